@@ -1,0 +1,90 @@
+"""The ``gripper-cvae`` command.
+
+``gripper-cvae grippers list``            name, actuated joints, asset source, cached?
+``gripper-cvae grippers check NAME|PATH`` load a gripper, print its facts and problems
+``gripper-cvae grippers show NAME|PATH``  PNG of the hand at a few configurations
+
+A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
+traceback and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import assets
+from .errors import GripperError
+from .manifest import load_manifest
+
+
+def _cmd_list(args) -> int:
+    from .gripper import load_gripper
+    from .registry import discover
+
+    rows = []
+    for name, folder in sorted(discover().items()):
+        try:
+            manifest = load_manifest(folder / "gripper.yaml")
+        except GripperError as exc:
+            rows.append((name, "?", "invalid manifest", "-", str(exc)))
+            continue
+        cached = assets.is_available(manifest.model.source)
+        joints = str(load_gripper(folder, log=lambda *_: None).num_joints) if cached else "?"
+        rows.append((name, joints, assets.describe(manifest.model.source), "yes" if cached else "no", str(folder)))
+    header = ("name", "joints", "asset source", "cached", "folder")
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(5)]
+    for row in [header, *rows]:
+        print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from .checks import check_gripper
+
+    problems = check_gripper(args.gripper, num_points=args.num_points, configs=args.configs)
+    return 1 if problems else 0
+
+
+def _cmd_show(args) -> int:
+    from .plotting import show_gripper
+
+    out = show_gripper(args.gripper, Path(args.output) if args.output else None, num_points=args.num_points,
+                       configs=args.configs, seed=args.seed)
+    print(f"wrote {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="gripper-cvae", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    grippers = sub.add_parser("grippers", help="list, check and show gripper plugins")
+    gsub = grippers.add_subparsers(dest="action", required=True)
+    gsub.add_parser("list", help="every gripper found (built-ins and $GRIPPER_CVAE_PATH)").set_defaults(fn=_cmd_list)
+    check = gsub.add_parser("check", help="load a gripper and report its facts and problems")
+    check.add_argument("gripper", help="built-in name or folder path")
+    check.add_argument("--num-points", type=int, default=512, help="points per cloud (default 512)")
+    check.add_argument("--configs", type=int, default=10_000, help="uniform configurations for the acceptance rate")
+    check.set_defaults(fn=_cmd_check)
+    show = gsub.add_parser("show", help="write a PNG of the hand and its three cloud kinds")
+    show.add_argument("gripper", help="built-in name or folder path")
+    show.add_argument("-o", "--output", help="PNG path (default: <name>.png)")
+    show.add_argument("--num-points", type=int, default=512)
+    show.add_argument("--configs", type=int, default=3, help="random configurations shown")
+    show.add_argument("--seed", type=int, default=0)
+    show.set_defaults(fn=_cmd_show)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except GripperError as exc:
+        print(f"gripper-cvae: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

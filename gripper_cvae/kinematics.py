@@ -1,0 +1,186 @@
+"""Batched forward kinematics of a gripper's link tree, with mimic and held joints.
+
+The joint vector of the model holds only the *actuated* joints. Mimic joints
+(``q_m = multiplier * q_a + offset``) and joints held at a constant (``joints.fixed``
+in the manifest) are expanded inside :class:`Kinematics`, so callers never see them.
+
+FK is evaluated level by level over the link tree: all links at one depth are posed
+with one batched matmul, so the cost grows with the tree's depth (about 6 for a hand),
+not with its number of links. The result is checked against yourdfpy and
+pytorch-kinematics in the tests; it is about 4x faster than pytorch-kinematics'
+``forward_kinematics_tensor`` on the CPU (see ``benchmarks/data_pipeline.py``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+import yourdfpy
+
+from .errors import GripperError
+
+MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+class Kinematics(torch.nn.Module):
+    """Forward kinematics for a ``(B, J)`` batch of actuated joints.
+
+    Args:
+        urdf: the parsed model.
+        actuated: actuated joint names, the order of the joint vector.
+        fixed: movable joints held at a constant value (rad or m).
+        file: the URDF path, for error messages.
+
+    Attributes:
+        link_names: the ``L`` links, parents before children (root first).
+        joint_names: the ``J`` actuated joints.
+        lower, upper: ``(J,)`` joint limits (rad or m).
+    """
+
+    def __init__(self, urdf: yourdfpy.URDF, actuated: list[str], fixed: dict[str, float], file: Path | str):
+        super().__init__()
+        joints = urdf.joint_map
+        for name in list(actuated) + list(fixed):
+            if name not in joints:
+                raise GripperError(f"joint '{name}' is not in the URDF; its joints are {sorted(joints)}", file=file)
+            if joints[name].type not in MOVABLE:
+                raise GripperError(f"joint '{name}' is {joints[name].type}, expected one of {MOVABLE}", file=file)
+        self.joint_names = list(actuated)
+        self.link_names = _links_by_depth(urdf)
+        index = {name: i for i, name in enumerate(self.link_names)}
+        child_joint = {j.child: j for j in urdf.robot.joints}
+
+        lower, upper = [], []
+        for name in self.joint_names:
+            limit = joints[name].limit
+            if limit is None or limit.lower is None or limit.upper is None or limit.lower >= limit.upper:
+                raise GripperError(
+                    f"actuated joint '{name}' has no usable <limit lower=.. upper=..> "
+                    f"(got {None if limit is None else (limit.lower, limit.upper)}); add limits to the URDF "
+                    f"or hold the joint at a value under 'joints.fixed' in gripper.yaml", file=file)
+            lower.append(limit.lower)
+            upper.append(limit.upper)
+
+        n_links, n_act = len(self.link_names), len(self.joint_names)
+        origin = np.tile(np.eye(4), (n_links, 1, 1))
+        rot_axis = np.zeros((n_links, 3))
+        trans_axis = np.zeros((n_links, 3))
+        # value of each link's joint = expand @ q + offset (zero row for fixed joints)
+        expand = np.zeros((n_links, n_act))
+        offset = np.zeros(n_links)
+        parent = np.zeros(n_links, dtype=np.int64)
+        depth = np.zeros(n_links, dtype=np.int64)
+        for i, link in enumerate(self.link_names[1:], start=1):
+            joint = child_joint[link]
+            parent[i] = index[joint.parent]
+            depth[i] = depth[parent[i]] + 1
+            if joint.origin is not None:
+                origin[i] = joint.origin
+            if joint.type not in MOVABLE:
+                continue
+            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            axis = axis / np.linalg.norm(axis)
+            (trans_axis if joint.type == "prismatic" else rot_axis)[i] = axis
+            row, const = _joint_expression(joint.name, joints, self.joint_names, fixed, file)
+            expand[i], offset[i] = row, const
+
+        skew = np.zeros((n_links, 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rot_axis[:, 2], rot_axis[:, 1], -rot_axis[:, 0]
+        skew = skew - skew.transpose(0, 2, 1)
+        f32 = dict(dtype=torch.float32)
+        self.register_buffer("lower", torch.tensor(lower, **f32))
+        self.register_buffer("upper", torch.tensor(upper, **f32))
+        self.register_buffer("_origin_rot", torch.tensor(origin[:, :3, :3], **f32))
+        self.register_buffer("_origin_pos", torch.tensor(origin[:, :3, 3], **f32))
+        self.register_buffer("_skew", torch.tensor(skew, **f32))
+        self.register_buffer("_skew2", torch.tensor(skew @ skew, **f32))
+        self.register_buffer("_trans_axis", torch.tensor(trans_axis, **f32))
+        self.register_buffer("_expand", torch.tensor(expand.T, **f32))
+        self.register_buffer("_offset", torch.tensor(offset, **f32))
+        # links are sorted by depth, so each level is a contiguous slice whose parents
+        # lie in the previous slice
+        bounds = np.flatnonzero(np.diff(depth)) + 1
+        self._levels = [(int(a), int(b)) for a, b in zip(np.r_[0, bounds], np.r_[bounds, n_links])]
+        self.register_buffer("_parent", torch.tensor(parent))
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joint_names)
+
+    def link_index(self, names: list[str]) -> torch.Tensor:
+        """``(len(names),)`` indices of links into the ``L`` axis of :meth:`forward`."""
+        return torch.tensor([self.link_names.index(n) for n in names], dtype=torch.long)
+
+    def forward(self, q: torch.Tensor) -> torch.Tensor:
+        """Link poses in the root frame.
+
+        Args:
+            q: ``(B, J)`` actuated joints (rad, or m for prismatic joints).
+
+        Returns:
+            ``(B, L, 4, 4)`` homogeneous transforms (metres), links in ``link_names`` order.
+        """
+        rot, pos = self.poses(q)
+        bottom = rot.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(*rot.shape[:2], 1, 4)
+        return torch.cat([torch.cat([rot, pos.unsqueeze(-1)], dim=-1), bottom], dim=-2)
+
+    def poses(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Like :meth:`forward` but split: ``(B, L, 3, 3)`` rotations and ``(B, L, 3)`` positions."""
+        value = torch.addmm(self._offset, q, self._expand)  # (B, L), one joint value per link
+        s, c = torch.sin(value)[..., None, None], torch.cos(value)[..., None, None]
+        motion = torch.eye(3, device=q.device, dtype=q.dtype) + s * self._skew + (1 - c) * self._skew2
+        local_rot = torch.matmul(self._origin_rot, motion)  # (B, L, 3, 3)
+        local_pos = self._origin_pos + torch.einsum("lij,blj->bli", self._origin_rot,
+                                                    value.unsqueeze(-1) * self._trans_axis)
+        rots, poss = [local_rot[:, :1]], [local_pos[:, :1]]
+        for start, stop in self._levels[1:]:
+            par = self._parent[start:stop]
+            prev_start = self._levels[len(rots) - 1][0]
+            prot, ppos = rots[-1][:, par - prev_start], poss[-1][:, par - prev_start]
+            rots.append(torch.matmul(prot, local_rot[:, start:stop]))
+            poss.append(torch.matmul(prot, local_pos[:, start:stop].unsqueeze(-1)).squeeze(-1) + ppos)
+        return torch.cat(rots, dim=1), torch.cat(poss, dim=1)
+
+    def normalise(self, q: torch.Tensor) -> torch.Tensor:
+        """Radians to the paper's ``[0, 1]`` per joint range: ``(B, J) -> (B, J)``."""
+        return (q - self.lower) / (self.upper - self.lower)
+
+    def denormalise(self, u: torch.Tensor) -> torch.Tensor:
+        """``[0, 1]`` per joint range back to radians: ``(B, J) -> (B, J)``."""
+        return self.lower + u * (self.upper - self.lower)
+
+
+def _links_by_depth(urdf: yourdfpy.URDF) -> list[str]:
+    children: dict[str, list[str]] = {}
+    for j in urdf.robot.joints:
+        children.setdefault(j.parent, []).append(j.child)
+    roots = [ln.name for ln in urdf.robot.links if ln.name not in {j.child for j in urdf.robot.joints}]
+    order, level = [], roots[:1]
+    while level:
+        order.extend(level)
+        level = [c for link in level for c in children.get(link, [])]
+    return order
+
+
+def _joint_expression(name: str, joints: dict, actuated: list[str], fixed: dict[str, float],
+                      file, _seen: tuple = ()) -> tuple[np.ndarray, float]:
+    """The joint's value as ``row @ q_actuated + const`` (follows mimic chains)."""
+    row = np.zeros(len(actuated))
+    if name in actuated:
+        row[actuated.index(name)] = 1.0
+        return row, 0.0
+    if name in fixed:
+        return row, float(fixed[name])
+    mimic = joints[name].mimic
+    if mimic is None:
+        raise GripperError(
+            f"joint '{name}' is movable but neither actuated, held under 'joints.fixed', nor a <mimic>; "
+            f"add it to 'joints.actuated' or 'joints.fixed' in gripper.yaml", file=file)
+    if mimic.joint in _seen or mimic.joint not in joints:
+        raise GripperError(f"joint '{name}' mimics '{mimic.joint}', which is missing or circular", file=file)
+    base_row, base_const = _joint_expression(mimic.joint, joints, actuated, fixed, file, _seen + (name,))
+    mult = 1.0 if mimic.multiplier is None else float(mimic.multiplier)
+    off = 0.0 if mimic.offset is None else float(mimic.offset)
+    return mult * base_row, mult * base_const + off

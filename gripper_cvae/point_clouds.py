@@ -1,0 +1,220 @@
+"""Point clouds of a posed gripper, in the paper's three kinds.
+
+Each cloud link's surface is sampled once per gripper (area-weighted, evenly spread by
+farthest-point sampling, cached on disk). A cloud kind is then a fixed set of ``N``
+*slots*: each slot belongs to one link and owns a *cell*, a contiguous run of that
+link's surface samples (a Voronoi cell around a farthest-point seed). Drawing a cloud
+picks one random sample per cell and moves it by the link's pose, so every cloud has
+exactly ``N`` evenly spread points, different for every draw, and batches stack.
+
+Kinds:
+
+* ``dense``: slots over every cloud link, in proportion to its area.
+* ``handprint``: only samples whose normal, at q = 0 in the root frame, has
+  ``dot(normal, direction) > threshold``; direction is the palm's inward normal (or a
+  per-link override). Slots in proportion to the kept area.
+* ``cluster``: per link, the samples within ``R = cluster_ratio * radius`` of a centre on
+  the link's inner surface (the inward-facing sample nearest the link's keypoint); the
+  ``N`` slots are shared evenly between links.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from enum import Enum
+
+import numpy as np
+import torch
+
+from .assets import cache_root
+from .errors import GripperError
+from .gripper import Gripper
+
+
+class CloudKind(str, Enum):
+    DENSE = "dense"
+    HANDPRINT = "handprint"
+    CLUSTER = "cluster"
+
+
+class SurfaceSamples:
+    """Per-gripper surface samples in link frames.
+
+    Attributes:
+        points: ``(S, 3)`` metres, link frame.
+        normals: ``(S, 3)`` unit outward normals, link frame.
+        link: ``(S,)`` index into ``gripper.cloud_links``.
+        area: ``(C,)`` surface area per cloud link (m^2).
+    """
+
+    def __init__(self, gripper: Gripper, seed: int = 0):
+        spec = gripper.manifest.clouds
+        meshes = [gripper.meshes[ln] for ln in gripper.cloud_links]
+        self.area = np.array([m.area for m in meshes])
+        counts = np.maximum(spec.min_points_per_link,
+                            np.round(spec.surface_points * self.area / self.area.sum())).astype(int)
+        key = hashlib.sha256(repr((seed, counts.tolist())).encode())
+        for m in meshes:
+            key.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
+            key.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
+        path = cache_root() / "surface" / f"{gripper.name}-{key.hexdigest()[:16]}.npz"
+        if path.is_file():
+            data = np.load(path)
+            self.points, self.normals, self.link = data["points"], data["normals"], data["link"]
+            return
+        rng = np.random.default_rng(seed)
+        pts, nrm, lnk = [], [], []
+        for i, (mesh, n) in enumerate(zip(meshes, counts)):
+            cand, faces = _sample_surface(mesh, 8 * n, rng)
+            keep = farthest_points(cand, n, rng)
+            pts.append(cand[keep])
+            nrm.append(mesh.face_normals[faces[keep]])
+            lnk.append(np.full(n, i))
+        self.points = np.concatenate(pts).astype(np.float32)
+        self.normals = np.concatenate(nrm).astype(np.float32)
+        self.link = np.concatenate(lnk)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, points=self.points, normals=self.normals, link=self.link)
+        tmp.replace(path)
+
+
+def _sample_surface(mesh, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Area-uniform random surface points: ``(count, 3)`` and their face indices."""
+    tri = mesh.triangles
+    area = mesh.area_faces
+    faces = rng.choice(len(area), size=count, p=area / area.sum())
+    u, v = rng.random((2, count))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    t = tri[faces]
+    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0]), faces
+
+
+def farthest_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``n`` farthest-point samples of ``(M, 3)`` points (all of them if ``n >= M``)."""
+    m = len(points)
+    if n >= m:
+        return np.arange(m)
+    chosen = np.empty(n, dtype=np.int64)
+    chosen[0] = rng.integers(m)
+    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for k in range(1, n):
+        chosen[k] = int(dist.argmax())
+        dist = np.minimum(dist, np.linalg.norm(points - points[chosen[k]], axis=1))
+    return chosen
+
+
+class CloudSampler(torch.nn.Module):
+    """Draws clouds of one kind from link poses.
+
+    Attributes:
+        num_points: ``N``, points per cloud.
+        slot_link: ``(N,)`` index into ``gripper.cloud_links`` of each slot's link.
+    """
+
+    def __init__(self, gripper: Gripper, surface: SurfaceSamples, kind: CloudKind | str, num_points: int = 512,
+                 seed: int = 0):
+        super().__init__()
+        self.kind = CloudKind(kind)
+        self.num_points = int(num_points)
+        rng = np.random.default_rng(seed)
+        candidates = _candidates(gripper, surface, self.kind)
+        slots = _allocate(gripper, surface, candidates, self.kind, self.num_points)
+        pool, cell_start, cell_size, slot_link = [], [], [], []
+        offset = 0
+        for c, (cand, n) in enumerate(zip(candidates, slots)):
+            if n == 0:
+                continue
+            pts = surface.points[cand]
+            if len(cand) < n:  # fewer samples than slots: the slots cycle through them
+                order = np.arange(len(cand))
+                start, size = np.arange(n) % len(cand), np.ones(n, dtype=np.int64)
+            else:
+                seeds = farthest_points(pts, n, rng)
+                owner = np.linalg.norm(pts[:, None, :] - pts[None, seeds, :], axis=-1).argmin(axis=1)
+                order = np.argsort(owner, kind="stable")
+                size = np.bincount(owner, minlength=n)
+                start = np.concatenate([[0], np.cumsum(size)[:-1]])
+            pool.append(pts[order])
+            cell_start.append(start + offset)
+            cell_size.append(size)
+            slot_link.append(np.full(n, c))
+            offset += len(order)
+        self.register_buffer("pool", torch.tensor(np.concatenate(pool), dtype=torch.float32))
+        self.register_buffer("cell_start", torch.tensor(np.concatenate(cell_start), dtype=torch.long))
+        self.register_buffer("cell_size", torch.tensor(np.concatenate(cell_size), dtype=torch.float32))
+        self.register_buffer("slot_link", torch.tensor(np.concatenate(slot_link), dtype=torch.long))
+        link_of_slot = self.slot_link.tolist()
+        bounds = np.flatnonzero(np.diff(link_of_slot)) + 1
+        starts, stops = np.r_[0, bounds], np.r_[bounds, len(link_of_slot)]
+        # contiguous runs of slots per link: the transform is one batched matmul per run
+        self._segments = [(link_of_slot[a], int(a), int(b)) for a, b in zip(starts, stops)]
+        self.register_buffer("_link_index", gripper.cloud_link_index)
+
+    def sample_local(self, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """``(batch, N, 3)`` random points in their links' frames (metres)."""
+        u = torch.rand(batch, self.num_points, generator=generator, device=self.pool.device)
+        idx = self.cell_start + (u * self.cell_size).long()
+        return self.pool.index_select(0, idx.view(-1)).view(batch, self.num_points, 3)
+
+    def forward(self, rot: torch.Tensor, pos: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Clouds from link poses.
+
+        Args:
+            rot: ``(B, L, 3, 3)`` and pos: ``(B, L, 3)`` from :meth:`Kinematics.poses`.
+            generator: the random stream (seeded for reproducible clouds).
+
+        Returns:
+            ``(B, N, 3)`` points in the root frame, metres.
+        """
+        local = self.sample_local(rot.shape[0], generator)
+        return self.transform(local, rot, pos)
+
+    def transform(self, local: torch.Tensor, rot: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
+        """Move ``(B, N, 3)`` link-frame points by the poses of their slots' links."""
+        out = torch.empty_like(local)
+        for c, a, b in self._segments:
+            li = int(self._link_index[c])
+            torch.matmul(local[:, a:b], rot[:, li].transpose(1, 2), out=out[:, a:b])
+            out[:, a:b] += pos[:, li].unsqueeze(1)
+        return out
+
+
+def _candidates(g: Gripper, s: SurfaceSamples, kind: CloudKind) -> list[np.ndarray]:
+    """Per cloud link, the indices of the surface samples this kind may use."""
+    per_link = [np.flatnonzero(s.link == c) for c in range(len(g.cloud_links))]
+    if kind is CloudKind.DENSE:
+        return per_link
+    rot, _ = g.kinematics.poses(g.q_zero[None])
+    rot = rot[0, g.cloud_link_index].numpy()  # (C, 3, 3)
+    facing = np.einsum("sij,sj->si", rot[s.link], s.normals)
+    inward = (facing * g.handprint_dirs.numpy()[s.link]).sum(-1) > g.manifest.handprint.threshold
+    if kind is CloudKind.HANDPRINT:
+        return [idx[inward[idx]] for idx in per_link]
+    out = []
+    ratio = g.manifest.clouds.cluster_ratio
+    for c, idx in enumerate(per_link):
+        inner = idx[inward[idx]] if inward[idx].any() else idx
+        kp = g.keypoints_local[c].numpy()
+        centre = s.points[inner[np.linalg.norm(s.points[inner] - kp, axis=1).argmin()]]
+        near = np.linalg.norm(s.points[idx] - centre, axis=1) <= ratio * float(g.radius[c])
+        out.append(idx[near])
+    return out
+
+
+def _allocate(g: Gripper, s: SurfaceSamples, candidates: list[np.ndarray], kind: CloudKind, n: int) -> np.ndarray:
+    """Slots per cloud link: even for clusters, else in proportion to the usable area."""
+    sizes = np.array([len(c) for c in candidates], dtype=float)
+    if kind is CloudKind.CLUSTER:
+        weight = (sizes > 0).astype(float)
+    else:
+        per_link = np.bincount(s.link, minlength=len(candidates))
+        weight = s.area * sizes / np.maximum(per_link, 1)
+    if weight.sum() == 0:
+        raise GripperError(f"no surface sample qualifies for the {kind.value} cloud; check 'palm.normal', "
+                           f"'handprint' and 'clouds.cluster_ratio'", file=g.manifest_file)
+    share = n * weight / weight.sum()
+    slots = np.floor(share).astype(int)
+    slots[np.argsort(slots - share)[: n - slots.sum()]] += 1  # largest remainders
+    return slots
