@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 import yourdfpy
+from lxml import etree
 
 from .errors import GripperError
 
@@ -42,6 +43,10 @@ def parse_urdf(urdf_path: Path) -> yourdfpy.URDF:
     """Parse the URDF's kinematics (meshes are loaded separately by :func:`link_meshes`)."""
     if not urdf_path.is_file():
         raise GripperError("URDF file not found; check 'model.urdf' in gripper.yaml", file=urdf_path)
+    try:  # yourdfpy silently "recovers" from broken XML, so check well-formedness first
+        etree.parse(str(urdf_path))
+    except etree.XMLSyntaxError as exc:
+        raise GripperError(f"is not a valid URDF: the XML does not parse ({exc})", file=urdf_path) from None
     try:
         return yourdfpy.URDF.load(str(urdf_path), build_scene_graph=False, load_meshes=False,
                                   load_collision_meshes=False)

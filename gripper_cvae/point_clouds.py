@@ -65,7 +65,7 @@ class SurfaceSamples:
         rng = np.random.default_rng(seed)
         pts, nrm, lnk = [], [], []
         for i, (mesh, n) in enumerate(zip(meshes, counts)):
-            cand, faces = _sample_surface(mesh, 8 * n, rng)
+            cand, faces = _sample_surface(mesh, 4 * n, rng)
             keep = farthest_points(cand, n, rng)
             pts.append(cand[keep])
             nrm.append(mesh.face_normals[faces[keep]])
