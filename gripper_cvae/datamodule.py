@@ -140,6 +140,7 @@ class GripperDataModule(L.LightningDataModule):
                  delta: float | None = None, seed: int = 0, num_workers: int = 0):
         super().__init__()
         CloudKind(cloud)  # fail early on a typo
+        gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
         self.save_hyperparameters()
         self.gripper_spec = gripper
         self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size

@@ -31,6 +31,9 @@ from .errors import GripperError
 from .gripper import Gripper
 
 
+_SURFACE_VERSION = 1  # bump when the sampling below changes, so stale caches are not reused
+
+
 class CloudKind(str, Enum):
     DENSE = "dense"
     HANDPRINT = "handprint"
@@ -53,7 +56,7 @@ class SurfaceSamples:
         self.area = np.array([m.area for m in meshes])
         counts = np.maximum(spec.min_points_per_link,
                             np.round(spec.surface_points * self.area / self.area.sum())).astype(int)
-        key = hashlib.sha256(repr((seed, counts.tolist())).encode())
+        key = hashlib.sha256(repr((_SURFACE_VERSION, seed, counts.tolist())).encode())
         for m in meshes:
             key.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
             key.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
@@ -186,21 +189,34 @@ def _candidates(g: Gripper, s: SurfaceSamples, kind: CloudKind) -> list[np.ndarr
     per_link = [np.flatnonzero(s.link == c) for c in range(len(g.cloud_links))]
     if kind is CloudKind.DENSE:
         return per_link
+    inward = _inward(g, s)
+    if kind is CloudKind.HANDPRINT:
+        return [idx[inward[idx]] for idx in per_link]
+    centres = cluster_centres(g, s, inward)
+    radius = g.manifest.clouds.cluster_ratio * g.radius.numpy()
+    return [idx[np.linalg.norm(s.points[idx] - centres[c], axis=1) <= radius[c]] for c, idx in enumerate(per_link)]
+
+
+def cluster_centres(g: Gripper, s: SurfaceSamples, inward: np.ndarray | None = None) -> np.ndarray:
+    """``(C, 3)`` cluster centres (link frames, metres): per link, the inward-facing surface
+    sample nearest the link's keypoint (any sample if none faces inward)."""
+    if inward is None:
+        inward = _inward(g, s)
+    out = []
+    for c in range(len(g.cloud_links)):
+        idx = np.flatnonzero(s.link == c)
+        inner = idx[inward[idx]] if inward[idx].any() else idx
+        kp = g.keypoints_local[c].numpy()
+        out.append(s.points[inner[np.linalg.norm(s.points[inner] - kp, axis=1).argmin()]])
+    return np.stack(out)
+
+
+def _inward(g: Gripper, s: SurfaceSamples) -> np.ndarray:
+    """``(S,)`` bool: the sample's normal at q = 0 passes the Handprint rule."""
     rot, _ = g.kinematics.poses(g.q_zero[None])
     rot = rot[0, g.cloud_link_index].numpy()  # (C, 3, 3)
     facing = np.einsum("sij,sj->si", rot[s.link], s.normals)
-    inward = (facing * g.handprint_dirs.numpy()[s.link]).sum(-1) > g.manifest.handprint.threshold
-    if kind is CloudKind.HANDPRINT:
-        return [idx[inward[idx]] for idx in per_link]
-    out = []
-    ratio = g.manifest.clouds.cluster_ratio
-    for c, idx in enumerate(per_link):
-        inner = idx[inward[idx]] if inward[idx].any() else idx
-        kp = g.keypoints_local[c].numpy()
-        centre = s.points[inner[np.linalg.norm(s.points[inner] - kp, axis=1).argmin()]]
-        near = np.linalg.norm(s.points[idx] - centre, axis=1) <= ratio * float(g.radius[c])
-        out.append(idx[near])
-    return out
+    return (facing * g.handprint_dirs.numpy()[s.link]).sum(-1) > g.manifest.handprint.threshold
 
 
 def _allocate(g: Gripper, s: SurfaceSamples, candidates: list[np.ndarray], kind: CloudKind, n: int) -> np.ndarray:

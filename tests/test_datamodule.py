@@ -1,0 +1,117 @@
+"""GripperDataModule: reproducible, distinct per rank and worker, resumable, fixed-size mode."""
+
+from __future__ import annotations
+
+import lightning as L
+import torch
+
+from gripper_cvae.datamodule import GripperDataModule, StreamSampler
+
+
+def fingerprint(batch) -> float:
+    return round(float(batch["joints"].sum()) + float(batch["points"].sum()), 4)
+
+
+def make_dm(pincer, **kw):
+    args = dict(gripper=pincer, cloud="dense", num_points=64, batch_size=16, batches_per_epoch=4, val_size=40,
+                test_size=24, seed=3)
+    args.update(kw)
+    return GripperDataModule(**args)
+
+
+def first_batches(dm, n):
+    dm.setup("fit")
+    it = iter(dm.train_dataloader())
+    return [fingerprint(next(it)) for _ in range(n)]
+
+
+def test_batches_have_the_documented_shapes(pincer):
+    dm = make_dm(pincer)
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["points"].shape == (16, 64, 3) and batch["joints"].shape == (16, 3)
+    g = dm.gripper
+    assert torch.all(batch["joints"] >= g.kinematics.lower) and torch.all(batch["joints"] <= g.kinematics.upper)
+    val = list(dm.val_dataloader())
+    assert [len(b["joints"]) for b in val] == [16, 16, 8]
+    assert sum(len(b["joints"]) for b in dm.test_dataloader()) == 24
+
+
+def test_same_seed_same_stream_other_seed_other_stream(pincer):
+    assert first_batches(make_dm(pincer), 3) == first_batches(make_dm(pincer), 3)
+    assert first_batches(make_dm(pincer), 3) != first_batches(make_dm(pincer, seed=4), 3)
+    a, b = make_dm(pincer), make_dm(pincer)
+    a.setup(), b.setup()
+    assert torch.equal(a._val["points"], b._val["points"])
+    assert not torch.equal(a._val["joints"][:24], a._test["joints"])  # validation and test are distinct sets
+
+
+def test_workers_draw_the_same_stream_as_the_main_process(pincer):
+    assert first_batches(make_dm(pincer, num_workers=2), 4) == first_batches(make_dm(pincer), 4)
+
+
+def test_ranks_draw_distinct_batches(pincer):
+    ranks = [list(StreamSampler(lambda: 0, 8, rank=r, world_size=2)) for r in range(2)]
+    assert ranks == [[0, 2, 4, 6], [1, 3, 5, 7]]
+    dm = make_dm(pincer)
+    dm.setup()
+    dataset = dm.train_dataloader().dataset
+    prints = [fingerprint(dataset[i]) for i in range(8)]
+    assert len(set(prints)) == 8
+
+
+def test_sampler_continues_from_the_consumed_position():
+    pos = {"n": 6}
+    sampler = StreamSampler(lambda: pos["n"], 4)
+    assert list(sampler) == [6, 7]  # the rest of epoch 1
+    pos["n"] = 8
+    assert list(sampler) == [8, 9, 10, 11]
+
+
+class Recorder(L.LightningModule):
+    """A real module with one parameter; it records the batches it trains on."""
+
+    def __init__(self):
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(3))
+        self.seen = []
+
+    def training_step(self, batch, batch_idx):
+        self.seen.append(fingerprint(batch))
+        return ((batch["joints"] - self.w) ** 2).mean()
+
+    def configure_optimizers(self):
+        return torch.optim.SGD(self.parameters(), lr=0.1)
+
+
+def fit(pincer, tmp_path, max_steps, ckpt_path=None, callbacks=()):
+    model, dm = Recorder(), make_dm(pincer)
+    trainer = L.Trainer(max_steps=max_steps, accelerator="cpu", logger=False, enable_progress_bar=False,
+                        enable_model_summary=False, limit_val_batches=0, default_root_dir=tmp_path,
+                        callbacks=list(callbacks), enable_checkpointing=bool(callbacks))
+    trainer.fit(model, dm, ckpt_path=ckpt_path)
+    return model.seen
+
+
+def test_resume_mid_epoch_continues_the_stream(pincer, tmp_path):
+    full = fit(pincer, tmp_path / "full", 7)
+    ckpt = L.pytorch.callbacks.ModelCheckpoint(dirpath=tmp_path / "ckpt", every_n_train_steps=3, save_top_k=-1)
+    first = fit(pincer, tmp_path / "a", 3, callbacks=[ckpt])
+    resumed = fit(pincer, tmp_path / "b", 7, ckpt_path=str(tmp_path / "ckpt" / "epoch=0-step=3.ckpt"))
+    assert first == full[:3]
+    assert resumed == full[3:]  # neither replayed nor skipped
+    assert len(set(full)) == 7
+
+
+def test_fixed_size_mode_splits_80_20_and_reshuffles(pincer):
+    dm = make_dm(pincer, num_samples=100, batch_size=10)
+    dm.setup("fit")
+    assert len(dm._train["joints"]) == 80 and len(dm._val["joints"]) == 20
+    assert dm._test is dm._val
+    loader = dm.train_dataloader()
+    epoch0 = [b["joints"] for b in loader]
+    assert len(epoch0) == 8
+    assert torch.equal(torch.cat(epoch0).sort(0).values, dm._train["joints"].sort(0).values)  # each pair once
+    dm.consumed = 8
+    epoch1 = [b["joints"] for b in loader]
+    assert not torch.equal(epoch0[0], epoch1[0])  # reshuffled
