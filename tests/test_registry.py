@@ -71,3 +71,9 @@ def test_grippers_check_fails_on_problems(tmp_path, capsys):
     folder = write_gripper(tmp_path / "g", manifest="model:\n  urdf: pincer.urdf\ncollision:\n  delta: 1.0\n")
     assert main(["grippers", "check", str(folder), "--configs", "500"]) == 1
     assert "PROBLEM" in capsys.readouterr().out
+
+
+def test_grippers_show_writes_a_png(pincer, tmp_path):
+    out = tmp_path / "pincer.png"
+    assert main(["grippers", "show", str(pincer), "-o", str(out), "--configs", "2", "--num-points", "64"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000

@@ -1,0 +1,65 @@
+"""Data pipeline throughput: FK, FK + self-collision filter, full (cloud, joints) pipeline.
+
+Usage: python benchmarks/data_pipeline.py [--gripper allegro] [--batch 4096] [--repeats 5]
+
+Prints samples per second on this machine (all its cores, as torch uses them), per cloud
+kind, and the ratio of our level-batched FK to pytorch-kinematics' own batched FK.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import pytorch_kinematics as pk
+import torch
+
+from gripper_cvae import load_gripper
+from gripper_cvae.point_clouds import CloudKind
+from gripper_cvae.sampling import PairSampler
+
+
+def rate(fn, items: int, repeats: int) -> float:
+    fn()  # warm-up
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    return items * repeats / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--gripper", default="allegro")
+    parser.add_argument("--batch", type=int, default=4096)
+    parser.add_argument("--num-points", type=int, default=512)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    g = load_gripper(args.gripper)
+    k, b, n = g.kinematics, args.batch, args.repeats
+    gen = torch.Generator().manual_seed(0)
+    q = k.denormalise(torch.rand(b, k.num_joints, generator=gen))
+    print(f"{g.name}: {k.num_joints} joints, {len(k.link_names)} links, batch {b}, "
+          f"{torch.get_num_threads()} torch threads")
+
+    chain = pk.build_chain_from_urdf(g.urdf_path.read_bytes())
+    q_full = torch.rand(b, len(chain.get_joint_parameter_names()), generator=gen)
+    fk_pk = rate(lambda: chain.forward_kinematics_tensor(q_full), b, n)
+    fk = rate(lambda: k.poses(q), b, n)
+    print(f"FK (pytorch-kinematics forward_kinematics_tensor): {fk_pk:>10,.0f} configs/s")
+    print(f"FK (gripper_cvae Kinematics.poses):                {fk:>10,.0f} configs/s  ({fk / fk_pk:.1f}x)")
+
+    for kind in CloudKind:
+        sampler = PairSampler(g, kind, args.num_points)
+
+        def fk_filter():
+            return sampler.collision.free(g.keypoints(*k.poses(q)))
+
+        configs = rate(fk_filter, b, n)
+        full = rate(lambda: sampler.sample(b, gen), b, n)
+        print(f"{kind.value:<10} FK + filter: {configs:>10,.0f} configs/s ({configs * sampler.acceptance:>9,.0f} "
+              f"accepted/s, acceptance {sampler.acceptance:.1%}); full pipeline: {full:>9,.0f} accepted "
+              f"{sampler.clouds.num_points}-point clouds/s")
+
+
+if __name__ == "__main__":
+    main()
