@@ -1,0 +1,21 @@
+"""The built-in gripper folders ship inside the wheel, so `pip install .` elsewhere finds them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_wheel_carries_the_builtin_grippers(tmp_path):
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w",
+                    str(tmp_path), str(ROOT)], check=True, capture_output=True)
+    (wheel,) = tmp_path.glob("gripper_cvae-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for folder in (ROOT / "grippers").iterdir():
+        for f in folder.iterdir():
+            assert f"gripper_cvae/_builtin_grippers/{folder.name}/{f.name}" in names
+    assert "gripper_cvae/registry.py" in names
