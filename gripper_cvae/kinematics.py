@@ -94,9 +94,11 @@ class Kinematics(torch.nn.Module):
         self.register_buffer("upper", torch.tensor(upper, **f32))
         self.register_buffer("_origin_rot", torch.tensor(origin[:, :3, :3], **f32))
         self.register_buffer("_origin_pos", torch.tensor(origin[:, :3, 3], **f32))
-        self.register_buffer("_skew", torch.tensor(skew, **f32))
-        self.register_buffer("_skew2", torch.tensor(skew @ skew, **f32))
-        self.register_buffer("_trans_axis", torch.tensor(trans_axis, **f32))
+        # local rotation = origin @ Rodrigues(axis, q) = O + sin q (O K) + (1 - cos q) (O K^2):
+        # precomputing O K and O K^2 turns it into elementwise work
+        self.register_buffer("_origin_skew", torch.tensor(origin[:, :3, :3] @ skew, **f32))
+        self.register_buffer("_origin_skew2", torch.tensor(origin[:, :3, :3] @ skew @ skew, **f32))
+        self.register_buffer("_origin_trans", torch.tensor(np.einsum("lij,lj->li", origin[:, :3, :3], trans_axis), **f32))
         self.register_buffer("_expand", torch.tensor(expand.T, **f32))
         self.register_buffer("_offset", torch.tensor(offset, **f32))
         # links are sorted by depth, so each level is a contiguous slice whose parents
@@ -130,10 +132,8 @@ class Kinematics(torch.nn.Module):
         """Like :meth:`forward` but split: ``(B, L, 3, 3)`` rotations and ``(B, L, 3)`` positions."""
         value = torch.addmm(self._offset, q, self._expand)  # (B, L), one joint value per link
         s, c = torch.sin(value)[..., None, None], torch.cos(value)[..., None, None]
-        motion = torch.eye(3, device=q.device, dtype=q.dtype) + s * self._skew + (1 - c) * self._skew2
-        local_rot = torch.matmul(self._origin_rot, motion)  # (B, L, 3, 3)
-        local_pos = self._origin_pos + torch.einsum("lij,blj->bli", self._origin_rot,
-                                                    value.unsqueeze(-1) * self._trans_axis)
+        local_rot = self._origin_rot + s * self._origin_skew + (1 - c) * self._origin_skew2  # (B, L, 3, 3)
+        local_pos = self._origin_pos + value.unsqueeze(-1) * self._origin_trans
         rots, poss = [local_rot[:, :1]], [local_pos[:, :1]]
         for start, stop in self._levels[1:]:
             par = self._parent[start:stop]

@@ -3,9 +3,12 @@
 Each cloud link's surface is sampled once per gripper (area-weighted, evenly spread by
 farthest-point sampling, cached on disk). A cloud kind is then a fixed set of ``N``
 *slots*: each slot belongs to one link and owns a *cell*, a contiguous run of that
-link's surface samples (a Voronoi cell around a farthest-point seed). Drawing a cloud
+link's surface samples (a Voronoi cell around a farthest-point seed). Drawing clouds
 picks one random sample per cell and moves it by the link's pose, so every cloud has
-exactly ``N`` evenly spread points, different for every draw, and batches stack.
+exactly ``N`` evenly spread points and batches stack. The random pick is shared by a
+group of ``GROUP`` (256) clouds of one batch and drawn afresh for the next group: the
+points of a cloud still vary from draw to draw, and the transform becomes one small
+GEMM per link instead of a gather and a 3x3 product per point.
 
 Kinds:
 
@@ -32,6 +35,11 @@ from .gripper import Gripper
 
 
 _SURFACE_VERSION = 1  # bump when the sampling below changes, so stale caches are not reused
+
+
+GROUP = 256
+"""Clouds that share one draw of surface points: each group of ``GROUP`` consecutive clouds
+in a batch gets its own random point per cell (see :meth:`CloudSampler.transform`)."""
 
 
 class CloudKind(str, Enum):
@@ -155,14 +163,14 @@ class CloudSampler(torch.nn.Module):
         self._segments = [(link_of_slot[a], int(a), int(b)) for a, b in zip(starts, stops)]
         self.register_buffer("_link_index", gripper.cloud_link_index)
 
-    def sample_local(self, batch: int, generator: torch.Generator | None = None) -> torch.Tensor:
-        """``(batch, N, 3)`` random points in their links' frames (metres)."""
-        u = torch.rand(batch, self.num_points, generator=generator, device=self.pool.device)
+    def sample_local(self, groups: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """``(groups, N, 3)`` draws of the slots' points in their links' frames (metres)."""
+        u = torch.rand(groups, self.num_points, generator=generator, device=self.pool.device)
         idx = self.cell_start + (u * self.cell_size).long()
-        return self.pool.index_select(0, idx.view(-1)).view(batch, self.num_points, 3)
+        return self.pool[idx]
 
     def forward(self, rot: torch.Tensor, pos: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Clouds from link poses.
+        """Clouds from link poses; every ``GROUP`` consecutive clouds share one draw of surface points.
 
         Args:
             rot: ``(B, L, 3, 3)`` and pos: ``(B, L, 3)`` from :meth:`Kinematics.poses`.
@@ -171,17 +179,34 @@ class CloudSampler(torch.nn.Module):
         Returns:
             ``(B, N, 3)`` points in the root frame, metres.
         """
-        local = self.sample_local(rot.shape[0], generator)
+        local = self.sample_local(-(-rot.shape[0] // GROUP), generator)
         return self.transform(local, rot, pos)
 
     def transform(self, local: torch.Tensor, rot: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
-        """Move ``(B, N, 3)`` link-frame points by the poses of their slots' links."""
-        out = torch.empty_like(local)
-        for c, a, b in self._segments:
-            li = int(self._link_index[c])
-            torch.matmul(local[:, a:b], rot[:, li].transpose(1, 2), out=out[:, a:b])
-            out[:, a:b] += pos[:, li].unsqueeze(1)
-        return out
+        """Move link-frame points by their links' poses.
+
+        Args:
+            local: ``(G, N, 3)`` point draws; draw ``g`` serves clouds ``g * GROUP`` to ``(g + 1) * GROUP - 1``.
+            rot, pos: ``(B, L, 3, 3)``, ``(B, L, 3)`` link poses, ``B <= G * GROUP``.
+
+        Returns:
+            ``(B, N, 3)`` metres.
+        """
+        batch, n = rot.shape[0], self.num_points
+        # one row of 12 pose numbers [R row-major, t] per (cloud, link); then each link's points
+        # are a (B, 12) @ (12, 3 n_link) GEMM, which is far faster than B tiny 3x3 matmuls
+        pose = torch.cat([rot[:, self._link_index].reshape(batch, -1, 9), pos[:, self._link_index]], dim=-1)
+        out = torch.empty(batch, 3 * n, dtype=rot.dtype, device=rot.device)
+        for g in range(-(-batch // GROUP)):
+            rows = slice(g * GROUP, (g + 1) * GROUP)
+            lift = torch.zeros(12, n, 3, dtype=rot.dtype, device=rot.device)
+            for i in range(3):
+                lift[3 * i:3 * i + 3, :, i] = local[g].T
+                lift[9 + i, :, i] = 1.0
+            lift = lift.view(12, 3 * n)
+            for c, a, b in self._segments:
+                torch.mm(pose[rows, c], lift[:, 3 * a:3 * b], out=out[rows, 3 * a:3 * b])
+        return out.view(batch, n, 3)
 
 
 def _candidates(g: Gripper, s: SurfaceSamples, kind: CloudKind) -> list[np.ndarray]:
