@@ -44,15 +44,15 @@ def main() -> None:
     chain = pk.build_chain_from_urdf(g.urdf_path.read_bytes())
     q_full = torch.rand(b, len(chain.get_joint_parameter_names()), generator=gen)
     fk_pk = rate(lambda: chain.forward_kinematics_tensor(q_full), b, n)
-    fk = rate(lambda: k.poses(q), b, n)
+    fk = rate(lambda: k.frames(q), b, n)
     print(f"FK (pytorch-kinematics forward_kinematics_tensor): {fk_pk:>10,.0f} configs/s")
-    print(f"FK (gripper_cvae Kinematics.poses):                {fk:>10,.0f} configs/s  ({fk / fk_pk:.1f}x)")
+    print(f"FK (gripper_cvae Kinematics.frames):               {fk:>10,.0f} configs/s  ({fk / fk_pk:.1f}x)")
 
     for kind in CloudKind:
         sampler = PairSampler(g, kind, args.num_points)
 
         def fk_filter():
-            return sampler.collision.free(g.keypoints(*k.poses(q)))
+            return sampler.collision.free(g.keypoints(g.cloud_frames(k.frames(q))))
 
         configs = rate(fk_filter, b, n)
         full = rate(lambda: sampler.sample(b, gen), b, n)

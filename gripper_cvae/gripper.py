@@ -89,21 +89,18 @@ class Gripper:
         k = self.kinematics
         return torch.zeros(k.num_joints).clamp(k.lower, k.upper)
 
-    def keypoints(self, rot: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
-        """Keypoints in the root frame from link poses.
+    def cloud_frames(self, frames: torch.Tensor) -> torch.Tensor:
+        """``(B, L, 3, 4)`` link frames from :meth:`Kinematics.frames` -> ``(B, C, 3, 4)`` of the cloud links."""
+        return frames[:, self.cloud_link_index.to(frames.device)]
 
-        Args:
-            rot: ``(B, L, 3, 3)`` and pos: ``(B, L, 3)`` from :meth:`Kinematics.poses`.
-
-        Returns:
-            ``(B, C, 3)`` metres.
-        """
-        idx = self.cloud_link_index.to(rot.device)
-        return torch.einsum("bkij,kj->bki", rot[:, idx], self.keypoints_local.to(rot)) + pos[:, idx]
+    def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
+        """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres."""
+        local = self.keypoints_local.to(cloud_frames)
+        return (cloud_frames[..., :3] * local[:, None, :]).sum(-1) + cloud_frames[..., 3]
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""
-        return self.keypoints(*self.kinematics.poses(q))
+        return self.keypoints(self.cloud_frames(self.kinematics.frames(q)))
 
 
 def load_gripper(spec: str | Path, log=print) -> Gripper:

@@ -89,16 +89,19 @@ class Kinematics(torch.nn.Module):
         skew = np.zeros((n_links, 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rot_axis[:, 2], rot_axis[:, 1], -rot_axis[:, 0]
         skew = skew - skew.transpose(0, 2, 1)
+        # Each link's local frame [R | t] (3 x 4) is origin @ joint motion. With Rodrigues,
+        # R = O + sin q (O K) + (1 - cos q) (O K^2) and t = o + q (O a) for prismatic joints:
+        # four constant (L, 3, 4) terms, so the local frames cost only elementwise work.
+        const, sin_term, cos_term, lin_term = (np.zeros((n_links, 3, 4)) for _ in range(4))
+        const[:, :, :3], const[:, :, 3] = origin[:, :3, :3], origin[:, :3, 3]
+        sin_term[:, :, :3] = origin[:, :3, :3] @ skew
+        cos_term[:, :, :3] = origin[:, :3, :3] @ skew @ skew
+        lin_term[:, :, 3] = np.einsum("lij,lj->li", origin[:, :3, :3], trans_axis)
         f32 = dict(dtype=torch.float32)
         self.register_buffer("lower", torch.tensor(lower, **f32))
         self.register_buffer("upper", torch.tensor(upper, **f32))
-        self.register_buffer("_origin_rot", torch.tensor(origin[:, :3, :3], **f32))
-        self.register_buffer("_origin_pos", torch.tensor(origin[:, :3, 3], **f32))
-        # local rotation = origin @ Rodrigues(axis, q) = O + sin q (O K) + (1 - cos q) (O K^2):
-        # precomputing O K and O K^2 turns it into elementwise work
-        self.register_buffer("_origin_skew", torch.tensor(origin[:, :3, :3] @ skew, **f32))
-        self.register_buffer("_origin_skew2", torch.tensor(origin[:, :3, :3] @ skew @ skew, **f32))
-        self.register_buffer("_origin_trans", torch.tensor(np.einsum("lij,lj->li", origin[:, :3, :3], trans_axis), **f32))
+        for name, value in (("_const", const), ("_sin", sin_term), ("_cos", cos_term), ("_lin", lin_term)):
+            self.register_buffer(name, torch.tensor(value, **f32))
         self.register_buffer("_expand", torch.tensor(expand.T, **f32))
         self.register_buffer("_offset", torch.tensor(offset, **f32))
         # links are sorted by depth, so each level is a contiguous slice whose parents
@@ -124,24 +127,22 @@ class Kinematics(torch.nn.Module):
         Returns:
             ``(B, L, 4, 4)`` homogeneous transforms (metres), links in ``link_names`` order.
         """
-        rot, pos = self.poses(q)
-        bottom = rot.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(*rot.shape[:2], 1, 4)
-        return torch.cat([torch.cat([rot, pos.unsqueeze(-1)], dim=-1), bottom], dim=-2)
+        frames = self.frames(q)
+        bottom = frames.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(*frames.shape[:2], 1, 4)
+        return torch.cat([frames, bottom], dim=-2)
 
-    def poses(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Like :meth:`forward` but split: ``(B, L, 3, 3)`` rotations and ``(B, L, 3)`` positions."""
-        value = torch.addmm(self._offset, q, self._expand)  # (B, L), one joint value per link
-        s, c = torch.sin(value)[..., None, None], torch.cos(value)[..., None, None]
-        local_rot = self._origin_rot + s * self._origin_skew + (1 - c) * self._origin_skew2  # (B, L, 3, 3)
-        local_pos = self._origin_pos + value.unsqueeze(-1) * self._origin_trans
-        rots, poss = [local_rot[:, :1]], [local_pos[:, :1]]
-        for start, stop in self._levels[1:]:
-            par = self._parent[start:stop]
-            prev_start = self._levels[len(rots) - 1][0]
-            prot, ppos = rots[-1][:, par - prev_start], poss[-1][:, par - prev_start]
-            rots.append(torch.matmul(prot, local_rot[:, start:stop]))
-            poss.append(torch.matmul(prot, local_pos[:, start:stop].unsqueeze(-1)).squeeze(-1) + ppos)
-        return torch.cat(rots, dim=1), torch.cat(poss, dim=1)
+    def frames(self, q: torch.Tensor) -> torch.Tensor:
+        """Like :meth:`forward` without the constant last row: ``(B, J) -> (B, L, 3, 4)`` ``[R | t]``."""
+        value = torch.addmm(self._offset, q, self._expand)[..., None, None]  # (B, L, 1, 1): each link's joint
+        local = (self._const + torch.sin(value) * self._sin + (1 - torch.cos(value)) * self._cos
+                 + value * self._lin)
+        levels = [local[:, :1]]
+        for (start, stop), (prev_start, _) in zip(self._levels[1:], self._levels):
+            parent = levels[-1][:, self._parent[start:stop] - prev_start]
+            frame = torch.matmul(parent[..., :3], local[:, start:stop])
+            frame[..., 3] += parent[..., 3]
+            levels.append(frame)
+        return torch.cat(levels, dim=1)
 
     def normalise(self, q: torch.Tensor) -> torch.Tensor:
         """Radians to the paper's ``[0, 1]`` per joint range: ``(B, J) -> (B, J)``."""

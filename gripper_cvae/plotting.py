@@ -24,11 +24,11 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
     surface = SurfaceSamples(g)
     q = torch.cat([g.q_zero[None], PairSampler(g, num_points=num_points).sample(configs - 1, seeded_generator(seed))
                    ["joints"]]) if configs > 1 else g.q_zero[None]
-    rot, pos = g.kinematics.poses(q)
-    kp = g.keypoints(rot, pos)
+    frames = g.cloud_frames(g.kinematics.frames(q))
+    kp = g.keypoints(frames)
     fig = plt.figure(figsize=(4 * len(CloudKind), 4 * len(q)))
     for col, kind in enumerate(CloudKind):
-        pts = CloudSampler(g, surface, kind, num_points)(rot, pos, seeded_generator(seed, col))
+        pts = CloudSampler(g, surface, kind, num_points)(frames, seeded_generator(seed, col))
         for row in range(len(q)):
             ax = fig.add_subplot(len(q), len(CloudKind), row * len(CloudKind) + col + 1, projection="3d")
             p, k = pts[row].numpy() * 1e3, kp[row].numpy() * 1e3

@@ -161,7 +161,6 @@ class CloudSampler(torch.nn.Module):
         starts, stops = np.r_[0, bounds], np.r_[bounds, len(link_of_slot)]
         # contiguous runs of slots per link: the transform is one batched matmul per run
         self._segments = [(link_of_slot[a], int(a), int(b)) for a, b in zip(starts, stops)]
-        self.register_buffer("_link_index", gripper.cloud_link_index)
 
     def sample_local(self, groups: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """``(groups, N, 3)`` draws of the slots' points in their links' frames (metres)."""
@@ -169,44 +168,46 @@ class CloudSampler(torch.nn.Module):
         idx = self.cell_start + (u * self.cell_size).long()
         return self.pool[idx]
 
-    def forward(self, rot: torch.Tensor, pos: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def forward(self, cloud_frames: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """Clouds from link poses; every ``GROUP`` consecutive clouds share one draw of surface points.
 
         Args:
-            rot: ``(B, L, 3, 3)`` and pos: ``(B, L, 3)`` from :meth:`Kinematics.poses`.
+            cloud_frames: ``(B, C, 3, 4)`` cloud-link frames ``[R | t]`` (:meth:`Gripper.cloud_frames`).
             generator: the random stream (seeded for reproducible clouds).
 
         Returns:
             ``(B, N, 3)`` points in the root frame, metres.
         """
-        local = self.sample_local(-(-rot.shape[0] // GROUP), generator)
-        return self.transform(local, rot, pos)
+        local = self.sample_local(-(-cloud_frames.shape[0] // GROUP), generator)
+        return self.transform(local, cloud_frames)
 
-    def transform(self, local: torch.Tensor, rot: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
-        """Move link-frame points by their links' poses.
+    def transform(self, local: torch.Tensor, cloud_frames: torch.Tensor) -> torch.Tensor:
+        """Move link-frame points by their links' frames.
 
         Args:
             local: ``(G, N, 3)`` point draws; draw ``g`` serves clouds ``g * GROUP`` to ``(g + 1) * GROUP - 1``.
-            rot, pos: ``(B, L, 3, 3)``, ``(B, L, 3)`` link poses, ``B <= G * GROUP``.
+            cloud_frames: ``(B, C, 3, 4)`` with ``B <= G * GROUP``.
 
         Returns:
             ``(B, N, 3)`` metres.
         """
-        batch, n = rot.shape[0], self.num_points
-        # one row of 12 pose numbers [R row-major, t] per (cloud, link); then each link's points
-        # are a (B, 12) @ (12, 3 n_link) GEMM, which is far faster than B tiny 3x3 matmuls
-        pose = torch.cat([rot[:, self._link_index].reshape(batch, -1, 9), pos[:, self._link_index]], dim=-1)
-        out = torch.empty(batch, 3 * n, dtype=rot.dtype, device=rot.device)
-        for g in range(-(-batch // GROUP)):
-            rows = slice(g * GROUP, (g + 1) * GROUP)
-            lift = torch.zeros(12, n, 3, dtype=rot.dtype, device=rot.device)
-            for i in range(3):
-                lift[3 * i:3 * i + 3, :, i] = local[g].T
-                lift[9 + i, :, i] = 1.0
-            lift = lift.view(12, 3 * n)
-            for c, a, b in self._segments:
-                torch.mm(pose[rows, c], lift[:, 3 * a:3 * b], out=out[rows, 3 * a:3 * b])
-        return out.view(batch, n, 3)
+        batch, n, groups = cloud_frames.shape[0], self.num_points, local.shape[0]
+        # Per link, the points of a group of clouds are one GEMM: (GROUP, 12) frame rows [R | t]
+        # times a (12, 3 n_link) "lift" of the link-frame points, far faster than a gather and
+        # a tiny 3 x 3 product per point.
+        pose = cloud_frames.reshape(batch, -1, 12)
+        if batch < groups * GROUP:
+            pose = torch.cat([pose, pose.new_zeros(groups * GROUP - batch, *pose.shape[1:])])
+        pose = pose.view(groups, GROUP, -1, 12)
+        lift = local.new_zeros(groups, 12, n, 3)
+        for i in range(3):
+            lift[:, 4 * i:4 * i + 3, :, i] = local.transpose(1, 2)
+            lift[:, 4 * i + 3, :, i] = 1.0
+        lift = lift.view(groups, 12, 3 * n)
+        out = local.new_empty(groups, GROUP, 3 * n)
+        for c, a, b in self._segments:
+            out[..., 3 * a:3 * b] = torch.bmm(pose[:, :, c], lift[..., 3 * a:3 * b])
+        return out.view(groups * GROUP, n, 3)[:batch]
 
 
 def _candidates(g: Gripper, s: SurfaceSamples, kind: CloudKind) -> list[np.ndarray]:
@@ -238,8 +239,7 @@ def cluster_centres(g: Gripper, s: SurfaceSamples, inward: np.ndarray | None = N
 
 def _inward(g: Gripper, s: SurfaceSamples) -> np.ndarray:
     """``(S,)`` bool: the sample's normal at q = 0 passes the Handprint rule."""
-    rot, _ = g.kinematics.poses(g.q_zero[None])
-    rot = rot[0, g.cloud_link_index].numpy()  # (C, 3, 3)
+    rot = g.cloud_frames(g.kinematics.frames(g.q_zero[None]))[0, :, :, :3].numpy()  # (C, 3, 3)
     facing = np.einsum("sij,sj->si", rot[s.link], s.normals)
     return (facing * g.handprint_dirs.numpy()[s.link]).sum(-1) > g.manifest.handprint.threshold
 

@@ -61,19 +61,18 @@ class PairSampler(torch.nn.Module):
         Returns:
             ``points``: ``(n, N, 3)`` metres in the root frame; ``joints``: ``(n, J)`` radians.
         """
-        rots, poss, qs, have = [], [], [], 0
+        frames, qs, have = [], [], 0
         while have < n:
-            draw = int((n - have) / self.acceptance * 1.1) + 8
+            draw = int((n - have) / self.acceptance * 1.03) + 16
             q = self.uniform_joints(draw, generator)
-            rot, pos = self.kinematics.poses(q)
-            free = self.collision.free(self.gripper.keypoints(rot, pos))
+            cloud_frames = self.gripper.cloud_frames(self.kinematics.frames(q))
+            free = self.collision.free(self.gripper.keypoints(cloud_frames))
             keep = torch.nonzero(free).squeeze(1)[: n - have]
-            rots.append(rot[keep])
-            poss.append(pos[keep])
+            frames.append(cloud_frames[keep])
             qs.append(q[keep])
             have += len(keep)
-        rot, pos, q = (torch.cat(x) if len(x) > 1 else x[0] for x in (rots, poss, qs))
-        return {"points": self.clouds(rot, pos, generator), "joints": q}
+        frames, q = (torch.cat(x) if len(x) > 1 else x[0] for x in (frames, qs))
+        return {"points": self.clouds(frames, generator), "joints": q}
 
     def acceptance_rate(self, n: int = 10_000, seed: int = 0) -> float:
         """Share of ``n`` uniform configurations that pass the self-collision filter."""

@@ -67,7 +67,7 @@ def test_mimic_joints_are_expanded(pincer):
     g = load_gripper(pincer)
     k = g.kinematics
     q = torch.tensor([[0.2, 0.8, -0.1]])  # left_base, left_tip, right_base
-    rot, _ = k.poses(q)
+    rot = k.frames(q)[..., :3]
     dist = k.link_names.index("right_dist")
     prox = k.link_names.index("right_prox")
     rel = rot[0, prox].T @ rot[0, dist]  # right_tip = 0.5 * left_tip + 0.1 = 0.5 rad about -x

@@ -19,24 +19,22 @@ def setup(request):
 
 def posed(g, n=6, seed=0):
     q = g.kinematics.denormalise(torch.rand(n, g.num_joints, generator=torch.Generator().manual_seed(seed)))
-    return g.kinematics.poses(q)
+    return g.cloud_frames(g.kinematics.frames(q))
 
 
 @pytest.mark.parametrize("kind", list(CloudKind))
 def test_every_point_lies_on_its_link_mesh(setup, kind):
     g, surface = setup
     cs = CloudSampler(g, surface, kind, 256)
-    rot, pos = posed(g, 3)
-    pts = cs(rot, pos, torch.Generator().manual_seed(0))
+    frames = posed(g, 3)
+    pts = cs(frames, torch.Generator().manual_seed(0))
     assert pts.shape == (3, 256, 3)
-    link_idx = g.cloud_link_index
     for c, link in enumerate(g.cloud_links):
         slots = (cs.slot_link == c).nonzero().flatten()
         if len(slots) == 0:
             continue
-        li = link_idx[c]
         for b in range(3):
-            local = (pts[b, slots] - pos[b, li]) @ rot[b, li]  # back into the link frame
+            local = (pts[b, slots] - frames[b, c, :, 3]) @ frames[b, c, :, :3]  # back into the link frame
             _, dist, _ = trimesh.proximity.closest_point(g.meshes[link], local.double().numpy())
             assert dist.max() < 1e-4, (link, dist.max())
 
@@ -44,7 +42,7 @@ def test_every_point_lies_on_its_link_mesh(setup, kind):
 def test_handprint_points_face_the_palm_side(setup):
     g, surface = setup
     cs = CloudSampler(g, surface, CloudKind.HANDPRINT, 512)
-    rot0, _ = g.kinematics.poses(g.q_zero[None])
+    rot0 = g.cloud_frames(g.kinematics.frames(g.q_zero[None]))[..., :3]
     # every pool sample's normal at q = 0 faces its link's handprint direction
     pool = cs.pool.numpy()
     owner = cs.slot_link.numpy()
@@ -55,7 +53,7 @@ def test_handprint_points_face_the_palm_side(setup):
         rows = torch.cat([torch.arange(s, s + n) for s, n in zip(starts.tolist(), sizes.tolist())]).numpy()
         for p in pool[rows]:
             normal = link_nrm[np.linalg.norm(link_pts - p, axis=1).argmin()]
-            world = rot0[0, g.cloud_link_index[c]].numpy() @ normal
+            world = rot0[0, c].numpy() @ normal
             assert world @ g.handprint_dirs[c].numpy() > 0
     dense = CloudSampler(g, surface, CloudKind.DENSE, 512)
     assert len(cs.pool) < 0.6 * len(dense.pool)  # roughly the inner half of the hand
@@ -77,10 +75,10 @@ def test_cluster_points_lie_within_r_of_their_centre(setup):
 def test_same_seed_same_clouds_other_seed_other_clouds(setup):
     g, surface = setup
     cs = CloudSampler(g, surface, CloudKind.DENSE, 512)
-    rot, pos = posed(g, 4)
-    a = cs(rot, pos, torch.Generator().manual_seed(7))
-    b = cs(rot, pos, torch.Generator().manual_seed(7))
-    c = cs(rot, pos, torch.Generator().manual_seed(8))
+    frames = posed(g, 4)
+    a = cs(frames, torch.Generator().manual_seed(7))
+    b = cs(frames, torch.Generator().manual_seed(7))
+    c = cs(frames, torch.Generator().manual_seed(8))
     assert torch.equal(a, b)
     assert not torch.allclose(a, c)
     assert torch.equal(torch.tensor(SurfaceSamples(g).points), torch.tensor(surface.points))  # cached, stable
@@ -89,8 +87,7 @@ def test_same_seed_same_clouds_other_seed_other_clouds(setup):
 def test_dense_points_are_evenly_spread(setup):
     g, surface = setup
     cs = CloudSampler(g, surface, CloudKind.DENSE, 512)
-    rot, pos = posed(g, 1)
-    pts = cs(rot, pos, torch.Generator().manual_seed(0))[0]
+    pts = cs(posed(g, 1), torch.Generator().manual_seed(0))[0]
     d = torch.cdist(pts, pts) + torch.eye(512)
     # one point per Voronoi cell: no two points coincide, unlike i.i.d. draws from the pool
     assert (d.min(dim=1).values > 1e-4).float().mean() > 0.98
