@@ -52,7 +52,7 @@ def main() -> None:
         sampler = PairSampler(g, kind, args.num_points)
 
         def fk_filter():
-            return sampler.collision.free(g.keypoints(g.cloud_frames(k.frames(q))))
+            return sampler.collision.free(g.keypoints(g.cloud_frames(q)))
 
         configs = rate(fk_filter, b, n)
         full = rate(lambda: sampler.sample(b, gen), b, n)

@@ -55,8 +55,10 @@ class SelfCollision(torch.nn.Module):
         self.register_buffer("_pair_diff", diff)
 
     def _squared_distances(self, keypoints: torch.Tensor) -> torch.Tensor:
-        diff = torch.matmul(keypoints.transpose(1, 2), self._pair_diff.to(keypoints))  # (B, 3, P)
-        return (diff * diff).sum(dim=1)
+        # (3, P, C) @ (3, C, B): three GEMMs over the batch; (3, C, B) is a free view of the
+        # component-major keypoints that Kinematics.frames produces
+        diff = torch.matmul(self._pair_diff.T.to(keypoints), keypoints.permute(2, 1, 0))  # (3, P, B)
+        return (diff * diff).sum(dim=0).T  # (B, P)
 
     def forward(self, keypoints: torch.Tensor) -> torch.Tensor:
         """Collision cost f: ``(B, K, 3)`` metres -> ``(B,)`` metres (0 = free)."""

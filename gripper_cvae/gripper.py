@@ -89,18 +89,19 @@ class Gripper:
         k = self.kinematics
         return torch.zeros(k.num_joints).clamp(k.lower, k.upper)
 
-    def cloud_frames(self, frames: torch.Tensor) -> torch.Tensor:
-        """``(B, L, 3, 4)`` link frames from :meth:`Kinematics.frames` -> ``(B, C, 3, 4)`` of the cloud links."""
-        return frames[:, self.cloud_link_index.to(frames.device)]
+    def cloud_frames(self, q: torch.Tensor) -> torch.Tensor:
+        """``(B, J)`` radians -> ``(B, C, 3, 4)`` frames ``[R | t]`` of the cloud links (metres)."""
+        return self.kinematics.frames(q, self.cloud_link_index)
 
     def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
         """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres."""
         local = self.keypoints_local.to(cloud_frames)
+        # elementwise, so the result keeps the frames' memory layout (see Kinematics.frames)
         return (cloud_frames[..., :3] * local[:, None, :]).sum(-1) + cloud_frames[..., 3]
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""
-        return self.keypoints(self.cloud_frames(self.kinematics.frames(q)))
+        return self.keypoints(self.cloud_frames(q))
 
 
 def load_gripper(spec: str | Path, log=print) -> Gripper:

@@ -101,7 +101,8 @@ class Kinematics(torch.nn.Module):
         self.register_buffer("lower", torch.tensor(lower, **f32))
         self.register_buffer("upper", torch.tensor(upper, **f32))
         for name, value in (("_const", const), ("_sin", sin_term), ("_cos", cos_term), ("_lin", lin_term)):
-            self.register_buffer(name, torch.tensor(value, **f32))
+            # stored component-major (3, 4, L, 1): see frames()
+            self.register_buffer(name, torch.tensor(value.transpose(1, 2, 0)[..., None].copy(), **f32))
         self.register_buffer("_expand", torch.tensor(expand.T, **f32))
         self.register_buffer("_offset", torch.tensor(offset, **f32))
         # links are sorted by depth, so each level is a contiguous slice whose parents
@@ -131,18 +132,32 @@ class Kinematics(torch.nn.Module):
         bottom = frames.new_tensor([0.0, 0.0, 0.0, 1.0]).expand(*frames.shape[:2], 1, 4)
         return torch.cat([frames, bottom], dim=-2)
 
-    def frames(self, q: torch.Tensor) -> torch.Tensor:
-        """Like :meth:`forward` without the constant last row: ``(B, J) -> (B, L, 3, 4)`` ``[R | t]``."""
-        value = torch.addmm(self._offset, q, self._expand)[..., None, None]  # (B, L, 1, 1): each link's joint
+    def frames(self, q: torch.Tensor, links: torch.Tensor | None = None) -> torch.Tensor:
+        """Like :meth:`forward` without the constant last row.
+
+        Args:
+            q: ``(B, J)`` actuated joints.
+            links: optional ``(L',)`` link indices (:meth:`link_index`) to return.
+
+        Returns:
+            ``(B, L', 3, 4)`` frames ``[R | t]`` (metres). The tensor is a view of
+            component-major memory (batch innermost), which keeps every step elementwise and
+            contiguous; call ``.contiguous()`` if you need row-major memory.
+        """
+        value = torch.addmm(self._offset, q, self._expand).T  # (L, B): each link's joint value
         local = (self._const + torch.sin(value) * self._sin + (1 - torch.cos(value)) * self._cos
-                 + value * self._lin)
-        levels = [local[:, :1]]
+                 + value * self._lin)  # (3, 4, L, B)
+        levels = [local[:, :, :1].expand(-1, -1, -1, q.shape[0])]
         for (start, stop), (prev_start, _) in zip(self._levels[1:], self._levels):
-            parent = levels[-1][:, self._parent[start:stop] - prev_start]
-            frame = torch.matmul(parent[..., :3], local[:, start:stop])
-            frame[..., 3] += parent[..., 3]
+            parent = levels[-1][:, :, self._parent[start:stop] - prev_start]  # (3, 4, n, B)
+            # parent @ local for n x B frames at once, as 3 x 3 x 4 broadcast products
+            frame = (parent[:, :3, None] * local[None, :, :, start:stop]).sum(1)
+            frame[:, 3] += parent[:, 3]
             levels.append(frame)
-        return torch.cat(levels, dim=1)
+        out = torch.cat(levels, dim=2)
+        if links is not None:
+            out = out[:, :, links.to(out.device)]
+        return out.permute(3, 2, 0, 1)
 
     def normalise(self, q: torch.Tensor) -> torch.Tensor:
         """Radians to the paper's ``[0, 1]`` per joint range: ``(B, J) -> (B, J)``."""

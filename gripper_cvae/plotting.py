@@ -24,7 +24,7 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
     surface = SurfaceSamples(g)
     q = torch.cat([g.q_zero[None], PairSampler(g, num_points=num_points).sample(configs - 1, seeded_generator(seed))
                    ["joints"]]) if configs > 1 else g.q_zero[None]
-    frames = g.cloud_frames(g.kinematics.frames(q))
+    frames = g.cloud_frames(q)
     kp = g.keypoints(frames)
     fig = plt.figure(figsize=(4 * len(CloudKind), 4 * len(q)))
     for col, kind in enumerate(CloudKind):

@@ -239,7 +239,7 @@ def cluster_centres(g: Gripper, s: SurfaceSamples, inward: np.ndarray | None = N
 
 def _inward(g: Gripper, s: SurfaceSamples) -> np.ndarray:
     """``(S,)`` bool: the sample's normal at q = 0 passes the Handprint rule."""
-    rot = g.cloud_frames(g.kinematics.frames(g.q_zero[None]))[0, :, :, :3].numpy()  # (C, 3, 3)
+    rot = g.cloud_frames(g.q_zero[None])[0, :, :, :3].numpy()  # (C, 3, 3)
     facing = np.einsum("sij,sj->si", rot[s.link], s.normals)
     return (facing * g.handprint_dirs.numpy()[s.link]).sum(-1) > g.manifest.handprint.threshold
 

@@ -65,7 +65,7 @@ class PairSampler(torch.nn.Module):
         while have < n:
             draw = int((n - have) / self.acceptance * 1.03) + 16
             q = self.uniform_joints(draw, generator)
-            cloud_frames = self.gripper.cloud_frames(self.kinematics.frames(q))
+            cloud_frames = self.gripper.cloud_frames(q)
             free = self.collision.free(self.gripper.keypoints(cloud_frames))
             keep = torch.nonzero(free).squeeze(1)[: n - have]
             frames.append(cloud_frames[keep])

@@ -19,7 +19,7 @@ def setup(request):
 
 def posed(g, n=6, seed=0):
     q = g.kinematics.denormalise(torch.rand(n, g.num_joints, generator=torch.Generator().manual_seed(seed)))
-    return g.cloud_frames(g.kinematics.frames(q))
+    return g.cloud_frames(q)
 
 
 @pytest.mark.parametrize("kind", list(CloudKind))
@@ -42,7 +42,7 @@ def test_every_point_lies_on_its_link_mesh(setup, kind):
 def test_handprint_points_face_the_palm_side(setup):
     g, surface = setup
     cs = CloudSampler(g, surface, CloudKind.HANDPRINT, 512)
-    rot0 = g.cloud_frames(g.kinematics.frames(g.q_zero[None]))[..., :3]
+    rot0 = g.cloud_frames(g.q_zero[None])[..., :3]
     # every pool sample's normal at q = 0 faces its link's handprint direction
     pool = cs.pool.numpy()
     owner = cs.slot_link.numpy()
