@@ -55,10 +55,11 @@ class SelfCollision(torch.nn.Module):
         self.register_buffer("_pair_diff", diff)
 
     def _squared_distances(self, keypoints: torch.Tensor) -> torch.Tensor:
-        # (3, P, C) @ (3, C, B): three GEMMs over the batch; (3, C, B) is a free view of the
-        # component-major keypoints that Kinematics.frames produces
-        diff = torch.matmul(self._pair_diff.T.to(keypoints), keypoints.permute(2, 1, 0))  # (3, P, B)
-        return (diff * diff).sum(dim=0).T  # (B, P)
+        batch, num = keypoints.shape[:2]
+        # one GEMM (P, K) @ (K, 3 B) with the batch innermost, the layout Kinematics.frames produces
+        diff = torch.mm(self._pair_diff.T.to(keypoints), keypoints.permute(1, 2, 0).reshape(num, 3 * batch))
+        x, y, z = diff.view(-1, 3, batch).unbind(1)
+        return (x * x).addcmul_(y, y).addcmul_(z, z).T  # (B, P)
 
     def forward(self, keypoints: torch.Tensor) -> torch.Tensor:
         """Collision cost f: ``(B, K, 3)`` metres -> ``(B,)`` metres (0 = free)."""

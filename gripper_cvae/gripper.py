@@ -95,9 +95,10 @@ class Gripper:
 
     def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
         """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres."""
-        local = self.keypoints_local.to(cloud_frames)
+        local = self.keypoints_local.to(cloud_frames)[:, None, :]  # (C, 1, 3)
         # elementwise, so the result keeps the frames' memory layout (see Kinematics.frames)
-        return (cloud_frames[..., :3] * local[:, None, :]).sum(-1) + cloud_frames[..., 3]
+        out = cloud_frames[..., 3] + cloud_frames[..., 0] * local[..., 0]
+        return out.addcmul_(cloud_frames[..., 1], local[..., 1]).addcmul_(cloud_frames[..., 2], local[..., 2])
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""

@@ -150,8 +150,10 @@ class Kinematics(torch.nn.Module):
         levels = [local[:, :, :1].expand(-1, -1, -1, q.shape[0])]
         for (start, stop), (prev_start, _) in zip(self._levels[1:], self._levels):
             parent = levels[-1][:, :, self._parent[start:stop] - prev_start]  # (3, 4, n, B)
-            # parent @ local for n x B frames at once, as 3 x 3 x 4 broadcast products
-            frame = (parent[:, :3, None] * local[None, :, :, start:stop]).sum(1)
+            # parent @ local for n x B frames at once, unrolled over the inner dimension
+            child = local[:, :, start:stop]
+            frame = parent[:, 0, None] * child[None, 0]
+            frame.addcmul_(parent[:, 1, None], child[None, 1]).addcmul_(parent[:, 2, None], child[None, 2])
             frame[:, 3] += parent[:, 3]
             levels.append(frame)
         out = torch.cat(levels, dim=2)

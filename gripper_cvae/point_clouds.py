@@ -198,7 +198,7 @@ class CloudSampler(torch.nn.Module):
         pose = cloud_frames.reshape(batch, -1, 12)
         if batch < groups * GROUP:
             pose = torch.cat([pose, pose.new_zeros(groups * GROUP - batch, *pose.shape[1:])])
-        pose = pose.view(groups, GROUP, -1, 12)
+        pose = pose.view(groups, GROUP, -1, 12).permute(2, 0, 1, 3).contiguous()  # (C, G, GROUP, 12)
         lift = local.new_zeros(groups, 12, n, 3)
         for i in range(3):
             lift[:, 4 * i:4 * i + 3, :, i] = local.transpose(1, 2)
@@ -206,7 +206,7 @@ class CloudSampler(torch.nn.Module):
         lift = lift.view(groups, 12, 3 * n)
         out = local.new_empty(groups, GROUP, 3 * n)
         for c, a, b in self._segments:
-            out[..., 3 * a:3 * b] = torch.bmm(pose[:, :, c], lift[..., 3 * a:3 * b])
+            out[..., 3 * a:3 * b] = torch.bmm(pose[c], lift[..., 3 * a:3 * b])
         return out.view(groups * GROUP, n, 3)[:batch]
 
 
