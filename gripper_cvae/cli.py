@@ -11,6 +11,7 @@ traceback and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -58,6 +59,9 @@ def _cmd_show(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gripper-cvae", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--assets", metavar="DIR",
+                        help="folder with downloaded asset wheels or unpacked copies, for machines without "
+                             "package-index access (same as GRIPPER_CVAE_ASSETS)")
     sub = parser.add_subparsers(dest="command", required=True)
     grippers = sub.add_parser("grippers", help="list, check and show gripper plugins")
     gsub = grippers.add_subparsers(dest="action", required=True)
@@ -79,6 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.assets:
+        os.environ["GRIPPER_CVAE_ASSETS"] = args.assets
     try:
         return args.fn(args)
     except GripperError as exc:

@@ -34,7 +34,7 @@ from .errors import GripperError
 from .gripper import Gripper
 
 
-_SURFACE_VERSION = 1  # bump when the sampling below changes, so stale caches are not reused
+_SURFACE_VERSION = 2  # bump when the sampling below changes, so stale caches are not reused
 
 
 GROUP = 256
@@ -107,12 +107,14 @@ def farthest_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.
     m = len(points)
     if n >= m:
         return np.arange(m)
+    pts = torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32))
     chosen = np.empty(n, dtype=np.int64)
-    chosen[0] = rng.integers(m)
-    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for k in range(1, n):
-        chosen[k] = int(dist.argmax())
-        dist = np.minimum(dist, np.linalg.norm(points - points[chosen[k]], axis=1))
+    dist = torch.full((m,), float("inf"))
+    current = int(rng.integers(m))
+    for k in range(n):
+        chosen[k] = current
+        torch.minimum(dist, ((pts - pts[current]) ** 2).sum(1), out=dist)
+        current = int(dist.argmax())
     return chosen
 
 

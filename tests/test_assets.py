@@ -37,6 +37,9 @@ def wheel_manifest(sha):
     licence: [LICENSE]
 palm:
   normal: [0, 1, 0]
+clouds:
+  surface_points: 3000
+  min_points_per_link: 200
 """
 
 
@@ -114,3 +117,15 @@ def test_installed_package_source(tmp_path, monkeypatch):
     with pytest.raises(GripperError, match="pip install no_such_pkg_xyz"):
         load_gripper(folder)
     sys.modules.pop("toyhands_pkg", None)
+
+
+def test_assets_flag_points_to_an_offline_folder(tmp_path, cache, monkeypatch, capsys):
+    from gripper_cvae.cli import main
+
+    monkeypatch.setenv("GRIPPER_CVAE_ASSETS", "")  # restored after the test, though main() sets it
+    _, sha = make_wheel(tmp_path / "offline")
+    folder = tmp_path / "hand"
+    folder.mkdir()
+    (folder / "gripper.yaml").write_text(wheel_manifest(sha))
+    assert main(["--assets", str(tmp_path / "offline"), "grippers", "check", str(folder), "--configs", "500"]) == 0
+    assert "unpacking toyhands/models/pincer" in capsys.readouterr().out

@@ -115,3 +115,21 @@ def test_fixed_size_mode_splits_80_20_and_reshuffles(pincer):
     dm.consumed = 8
     epoch1 = [b["joints"] for b in loader]
     assert not torch.equal(epoch0[0], epoch1[0])  # reshuffled
+
+
+def test_ddp_ranks_train_on_distinct_interleaved_batches(pincer, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).with_name("ddp_stream.py")
+    subprocess.run([sys.executable, str(script), str(pincer), str(tmp_path)], check=True, capture_output=True,
+                   timeout=300)
+    seen = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
+    dm = make_dm(pincer)
+    dm.setup()
+    dataset = dm.train_dataloader().dataset
+    for rank in range(2):
+        assert seen[rank] == [fingerprint(dataset[i * 2 + rank]) for i in range(3)]
+    assert not set(seen[0]) & set(seen[1])

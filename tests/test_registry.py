@@ -77,3 +77,10 @@ def test_grippers_show_writes_a_png(pincer, tmp_path):
     out = tmp_path / "pincer.png"
     assert main(["grippers", "show", str(pincer), "-o", str(out), "--configs", "2", "--num-points", "64"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("name", sorted(discover()))
+def test_every_builtin_gripper_checks(name, capsys):
+    assert main(["grippers", "check", name]) == 0
+    out = capsys.readouterr().out
+    assert "collision-free" in out and out.rstrip().endswith("OK")
