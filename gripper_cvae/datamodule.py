@@ -139,7 +139,8 @@ class GripperDataModule(L.LightningDataModule):
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0):
         super().__init__()
-        CloudKind(cloud)  # fail early on a typo
+        if cloud not in {k.value for k in CloudKind}:
+            raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
         gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
         self.save_hyperparameters()
         self.gripper_spec = gripper

@@ -18,7 +18,7 @@ finger groups       one group per finger
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +64,6 @@ class Gripper:
     fingers: dict[str, list[str]]
     finger_joints: dict[str, list[int]]
     finger_groups: dict[str, list[str]]
-    warnings: list[str] = field(default_factory=list)
 
     @property
     def manifest_file(self) -> Path:

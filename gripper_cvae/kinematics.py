@@ -4,11 +4,12 @@ The joint vector of the model holds only the *actuated* joints. Mimic joints
 (``q_m = multiplier * q_a + offset``) and joints held at a constant (``joints.fixed``
 in the manifest) are expanded inside :class:`Kinematics`, so callers never see them.
 
-FK is evaluated level by level over the link tree: all links at one depth are posed
-with one batched matmul, so the cost grows with the tree's depth (about 6 for a hand),
-not with its number of links. The result is checked against yourdfpy and
-pytorch-kinematics in the tests; it is about 4x faster than pytorch-kinematics'
-``forward_kinematics_tensor`` on the CPU (see ``benchmarks/data_pipeline.py``).
+FK is evaluated level by level over the link tree: all links at one depth are posed at
+once, with the batch as the innermost dimension, so the cost grows with the tree's depth
+(about 6 for a hand), not with its number of links. The URDF is parsed by yourdfpy, and
+the result is checked against yourdfpy's and pytorch-kinematics' FK in the tests; on the
+CPU it runs 2.5x-5x faster than pytorch-kinematics' ``forward_kinematics_tensor``
+(``benchmarks/data_pipeline.py`` prints the ratio).
 """
 
 from __future__ import annotations
