@@ -33,6 +33,7 @@ import lightning as L
 import torch
 from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
+from .errors import GripperError
 from .gripper import Gripper, load_gripper
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
@@ -78,13 +79,13 @@ class ShuffledBatches(Dataset):
 
 
 class FixedBatches(Dataset):
-    """Consecutive batches of fixed tensors (validation, test)."""
+    """Consecutive batches of fixed tensors (validation, test, prediction)."""
 
     def __init__(self, data: dict[str, torch.Tensor], batch_size: int):
         self.data, self.batch_size = data, batch_size
 
     def __len__(self) -> int:
-        return math.ceil(len(self.data["joints"]) / self.batch_size)
+        return math.ceil(len(next(iter(self.data.values()))) / self.batch_size)
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         sl = slice(index * self.batch_size, (index + 1) * self.batch_size)
@@ -132,12 +133,13 @@ class GripperDataModule(L.LightningDataModule):
         delta: self-collision threshold (metres); default: the manifest's ``collision.delta``.
         seed: the one seed every stream derives from.
         num_workers: dataloader worker processes (0 = generate in the main process).
+        path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in metres.
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
                  batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
-                 delta: float | None = None, seed: int = 0, num_workers: int = 0):
+                 delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
@@ -147,7 +149,7 @@ class GripperDataModule(L.LightningDataModule):
         self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size
         self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
         self.batches_per_epoch, self.val_size, self.test_size = batches_per_epoch, val_size, test_size
-        self.delta, self.seed, self.num_workers = delta, seed, num_workers
+        self.delta, self.seed, self.num_workers, self.path = delta, seed, num_workers, path
         self.consumed = 0  # training batches this rank has consumed (checkpointed)
         self._sampler: PairSampler | None = None
         self._train: dict[str, torch.Tensor] | None = None  # fixed-size mode only
@@ -212,6 +214,12 @@ class GripperDataModule(L.LightningDataModule):
         self.setup("test")
         return self._loader(FixedBatches(self._test, self.batch_size))
 
+    def predict_dataloader(self) -> DataLoader:
+        if self.path is None:
+            raise GripperError("predict needs clouds: pass --data.path FILE.npy holding (N, P, 3) points in metres")
+        # the point count is checked by the model, against the one it was trained on
+        return DataLoader(FixedBatches({"points": load_clouds(self.path)}, self.batch_size), batch_size=None)
+
     def on_after_batch_transfer(self, batch, dataloader_idx: int):
         if self.trainer is not None and self.trainer.training:
             self.consumed += 1
@@ -222,6 +230,29 @@ class GripperDataModule(L.LightningDataModule):
 
     def load_state_dict(self, state: dict) -> None:
         self.consumed = int(state["consumed"])
+
+
+def load_clouds(path: str | Path, num_points: int | None = None) -> torch.Tensor:
+    """Read ``(N, P, 3)`` clouds (metres) from a ``.npy`` file, checking shape, values and (if given) ``P``."""
+    import numpy as np
+
+    path = Path(path)
+    if not path.is_file():
+        raise GripperError("cloud file not found; expected a .npy of shape (N, P, 3) in metres", file=path)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError) as exc:
+        raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
+    if arr.ndim != 3 or arr.shape[-1] != 3:
+        raise GripperError(f"expected clouds of shape (N, P, 3) in metres, got {arr.shape}", file=path)
+    if num_points is not None and arr.shape[1] != num_points:
+        raise GripperError(f"the model expects {num_points} points per cloud, the file has {arr.shape[1]}; "
+                           f"resample the clouds or use a model trained on {arr.shape[1]} points", file=path)
+    bad = ~np.isfinite(arr).all(axis=(1, 2))
+    if bad.any():
+        raise GripperError(f"{int(bad.sum())} cloud(s) contain NaN or infinite values, first at index "
+                           f"{int(np.flatnonzero(bad)[0])}", file=path)
+    return torch.from_numpy(arr.astype(np.float32))
 
 
 def _one_thread(_worker_id: int) -> None:

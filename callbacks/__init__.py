@@ -1,0 +1,12 @@
+"""Lightning callbacks of gripper-cvae, importable as ``gripper_cvae.callbacks``.
+
+This folder sits at the top of the repository and is linked into the package
+(``gripper_cvae/callbacks`` is a symlink to it), so the wheel ships it and an editable
+checkout imports it under the same name.
+"""
+
+from .beta_schedule import BetaSchedule
+from .prediction_writer import PredictionWriter
+from .throughput import Throughput
+
+__all__ = ["BetaSchedule", "PredictionWriter", "Throughput"]

@@ -1,0 +1,228 @@
+"""``GripperCVAE``: the paper's conditional VAE from a point cloud to joint configurations.
+
+* Encoder (training only): PointNet(cloud) ++ MLP(normalised joints) -> latent mean and
+  log-variance of ``q(z | cloud, joints)``.
+* Decoder: a second PointNet(cloud) ++ z -> MLP -> normalised joints in ``[0, 1]`` units.
+* Prior ``N(0, I)``; inference uses ``z = 0`` (the prior mean) or K prior samples.
+* Loss: RMSE between normalised joints (the paper's Equation 4) + beta * KL, with beta
+  set by :class:`~gripper_cvae.callbacks.BetaSchedule` (constant without it).
+
+The joint count, limits and keypoints come from the gripper, so one class serves every
+gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import lightning as L
+import torch
+from torch import nn
+
+from .errors import GripperError
+from .gripper import Gripper, load_gripper
+from .metrics import CartesianError, JointError
+
+
+def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
+        layers.append(nn.Linear(a, b))
+        if i < len(sizes) - 2 or last_activation:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class PointNet(nn.Module):
+    """Shared per-point MLP + max pooling: ``(B, N, 3) -> (B, width)``."""
+
+    def __init__(self, widths: list[int]):
+        super().__init__()
+        self.net = mlp([3, *widths], last_activation=True)
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        return self.net(points).amax(dim=1)
+
+
+class GripperCVAE(L.LightningModule):
+    """CVAE from point clouds to joint configurations.
+
+    Args:
+        gripper: built-in name or folder of the gripper plugin (linked to the data's by the CLI).
+        cloud: cloud kind the model is trained on (recorded in checkpoints).
+        num_points: points per cloud (recorded in checkpoints and checked at predict time).
+        latent_dim: size of z.
+        point_widths: per-point MLP widths of each PointNet; the last is its feature size.
+        joint_widths: MLP widths on the normalised joints (encoder).
+        decoder_widths: hidden widths of the decoder MLP.
+        lr: Adam learning rate.
+        beta: KL weight when no BetaSchedule callback drives it.
+        best_of: K latent samples for the best-of-K validation metrics (0 disables them).
+    """
+
+    def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
+                 point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
+                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3, beta: float = 1e-4,
+                 best_of: int = 8):
+        super().__init__()
+        gripper = str(gripper)
+        self.save_hyperparameters()
+        self.gripper: Gripper = load_gripper(gripper)
+        self.kinematics = self.gripper.kinematics
+        j, z = self.gripper.num_joints, latent_dim
+        self.encoder_points = PointNet(list(point_widths))
+        self.encoder_joints = mlp([j, *joint_widths], last_activation=True)
+        self.encoder_latent = mlp([point_widths[-1] + joint_widths[-1], decoder_widths[0], 2 * z])
+        self.decoder_points = PointNet(list(point_widths))
+        self.decoder = mlp([point_widths[-1] + z, *decoder_widths, j])
+        # clouds are a few centimetres across: rescale to unit size around the hand's centre
+        kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0]
+        self.register_buffer("_centre", kp.mean(0))
+        self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
+        self.beta = float(beta)
+        self.predict_samples = 1  # latent samples per cloud in predict_step (set by the CLI)
+        self.val_metrics = self._metrics("val")
+        self.test_metrics = self._metrics("test")
+
+    def _metrics(self, stage: str) -> nn.ModuleDict:
+        k = self.kinematics
+        groups = {g: sorted({j for f in fs for j in self.gripper.finger_joints[f]})
+                  for g, fs in self.gripper.finger_groups.items()}
+        kp_groups = {g: [self.gripper.cloud_links.index(ln) for f in fs for ln in self.gripper.fingers[f]]
+                     for g, fs in self.gripper.finger_groups.items()}
+        metrics = {"joint": JointError(k.lower, k.upper, groups),
+                   "cartesian": CartesianError(self.gripper, kp_groups)}
+        if self.hparams.best_of:
+            metrics["joint_best"] = JointError(k.lower, k.upper, groups)
+            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups)
+        return nn.ModuleDict(metrics)
+
+    # ---- the network -------------------------------------------------------------------
+    def _normalise_points(self, points: torch.Tensor) -> torch.Tensor:
+        return (points - self._centre) * self._scale
+
+    def encode(self, points: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(B, N, 3)`` metres, ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
+        h = torch.cat([self.encoder_points(self._normalise_points(points)), self.encoder_joints(joints_norm)], -1)
+        mu, logvar = self.encoder_latent(h).chunk(2, dim=-1)
+        return mu, logvar
+
+    def decode(self, points: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """``(B, N, 3)`` metres and ``(B, Z)`` or ``(B, K, Z)`` -> normalised joints ``(B, J)`` or ``(B, K, J)``."""
+        feat = self.decoder_points(self._normalise_points(points))
+        if z.dim() == 3:
+            feat = feat[:, None].expand(-1, z.shape[1], -1)
+        return self.decoder(torch.cat([feat, z], dim=-1))
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        """Joints from clouds at ``z = 0``: ``(B, N, 3)`` metres -> ``(B, J)`` radians."""
+        z = points.new_zeros(points.shape[0], self.hparams.latent_dim)
+        return self.kinematics.denormalise(self.decode(points, z))
+
+    @torch.no_grad()
+    def predict(self, points: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None
+                ) -> torch.Tensor:
+        """Joint configurations for ``(B, N, 3)`` clouds (metres), in radians.
+
+        ``num_samples=1`` decodes the prior mean and returns ``(B, J)``; ``K > 1`` decodes K
+        prior samples and returns ``(B, K, J)``.
+        """
+        points = self._check_points(points)
+        if num_samples == 1:
+            return self(points)
+        z = torch.randn(points.shape[0], num_samples, self.hparams.latent_dim, generator=generator,
+                        device=points.device)
+        return self.kinematics.denormalise(self.decode(points, z))
+
+    def _check_points(self, points) -> torch.Tensor:
+        points = torch.as_tensor(points, dtype=torch.float32, device=self.device)
+        n = self.hparams.num_points
+        if points.dim() != 3 or points.shape[-1] != 3:
+            raise GripperError(f"clouds must have shape (B, {n}, 3) in metres, got {tuple(points.shape)}")
+        if points.shape[1] != n:
+            raise GripperError(f"this model was trained on {n}-point clouds, got {points.shape[1]} points per cloud; "
+                               f"resample the clouds to {n} points")
+        if not torch.isfinite(points).all():
+            bad = (~torch.isfinite(points)).any(-1).any(-1).nonzero().flatten().tolist()
+            raise GripperError(f"clouds contain NaN or infinite values (cloud indices {bad[:10]})")
+        return points
+
+    # ---- training ----------------------------------------------------------------------
+    def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum."""
+        target = self.kinematics.normalise(batch["joints"])
+        mu, logvar = self.encode(batch["points"], target)
+        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
+        pred = self.decode(batch["points"], z)
+        rmse = ((pred - target) ** 2).mean(-1).sqrt().mean()
+        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
+        return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}
+
+    def training_step(self, batch, batch_idx):
+        out = self.losses(batch)
+        bs = len(batch["joints"])
+        self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
+        self.log("train/beta", self.beta, batch_size=bs)
+        return out["loss"]
+
+    def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
+        out = self.losses(batch)
+        bs = len(batch["joints"])
+        self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
+        pred = self(batch["points"])
+        metrics["joint"].update(pred, batch["joints"])
+        metrics["cartesian"].update(pred, batch["joints"])
+        if "joint_best" in metrics:
+            samples = self.predict(batch["points"], self.hparams.best_of)
+            metrics["joint_best"].update(samples, batch["joints"])
+            metrics["cartesian_best"].update(samples, batch["joints"])
+        return pred
+
+    def _log_metrics(self, metrics: nn.ModuleDict, stage: str):
+        for name, metric in metrics.items():
+            self.log_dict({f"{stage}/{name}_{k}": v for k, v in metric.compute().items()}, sync_dist=True)
+            metric.reset()
+
+    def validation_step(self, batch, batch_idx):
+        return self._evaluate(batch, self.val_metrics, "val")
+
+    def on_validation_epoch_end(self):
+        self._log_metrics(self.val_metrics, "val")
+
+    def test_step(self, batch, batch_idx):
+        return self._evaluate(batch, self.test_metrics, "test")
+
+    def on_test_epoch_end(self):
+        self._log_metrics(self.test_metrics, "test")
+
+    def predict_step(self, batch, batch_idx):
+        return self.predict(batch["points"], self.predict_samples)
+
+    def configure_optimizers(self):
+        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+
+    # ---- checkpoints -------------------------------------------------------------------
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint["gripper_cvae"] = {"gripper": self.gripper.name, "joint_names": self.gripper.joint_names,
+                                      "cloud": self.hparams.cloud, "num_points": self.hparams.num_points,
+                                      "beta": self.beta}
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        meta = checkpoint.get("gripper_cvae", {})
+        if meta and meta["joint_names"] != self.gripper.joint_names:
+            raise GripperError(
+                f"the checkpoint was trained on gripper '{meta['gripper']}' ({len(meta['joint_names'])} joints), "
+                f"but this model is for '{self.gripper.name}' ({self.gripper.num_joints} joints); pass "
+                f"--gripper {meta['gripper']} or another checkpoint")
+        self.beta = float(meta.get("beta", self.beta))
+        if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
+            self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
+
+
+def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:
+    """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians."""
+    path = Path(ckpt_path)
+    if not path.is_file():
+        raise GripperError("checkpoint file not found", file=path)
+    model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=False)
+    return model.eval()

@@ -1,0 +1,62 @@
+"""``gripper-cvae fit|validate|test|predict``: LightningCLI with the project's defaults.
+
+* ``--gripper NAME|PATH`` is given once and sets both ``data.gripper`` and
+  ``model.gripper``; ``data.cloud`` and ``data.num_points`` flow into the model too.
+* Logging: W&B in offline mode under ``outputs/`` (``wandb sync outputs/wandb/offline-run-*``
+  uploads later); ``--trainer.logger CSVLogger`` or ``TensorBoardLogger`` swap it, and
+  ``WANDB_MODE=disabled`` turns W&B off.
+* Callbacks: best (lowest ``val/joint_rad``) and last checkpoints, the beta schedule,
+  samples/s in a rich progress bar; ``predict`` writes ``.npy`` + ``.csv`` joints.
+"""
+
+from __future__ import annotations
+
+from jsonargparse import lazy_instance
+from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
+from lightning.pytorch.cli import LightningCLI
+from lightning.pytorch.loggers import WandbLogger
+
+from .callbacks import BetaSchedule, PredictionWriter, Throughput
+from .datamodule import GripperDataModule
+from .model import GripperCVAE
+
+TRAINER_DEFAULTS = {
+    "default_root_dir": "outputs",
+    "logger": lazy_instance(WandbLogger, project="gripper-cvae", offline=True, save_dir="outputs"),
+}
+
+
+class GripperCLI(LightningCLI):
+    def add_arguments_to_parser(self, parser) -> None:
+        parser.add_argument("--gripper", type=str, default="allegro",
+                            help="built-in gripper name or gripper folder path (sets data and model)")
+        parser.link_arguments("gripper", "data.gripper")
+        parser.link_arguments("gripper", "model.gripper")
+        parser.link_arguments("data.cloud", "model.cloud")
+        parser.link_arguments("data.num_points", "model.num_points")
+        # always-on callbacks, each configurable as --<name>.<option> (e.g. --beta.end 0.01)
+        parser.add_lightning_class_args(BetaSchedule, "beta")
+        parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
+        parser.set_defaults({"checkpoint.monitor": "val/joint_rad", "checkpoint.mode": "min",
+                             "checkpoint.save_last": True, "checkpoint.filename": "best-{epoch}-{step}"})
+        parser.add_lightning_class_args(Throughput, "throughput")
+        parser.add_lightning_class_args(PredictionWriter, "predictions")
+        parser.add_lightning_class_args(RichProgressBar, "progress_bar")
+
+    def after_fit(self) -> None:
+        trainer = self.trainer
+        if trainer.global_rank != 0:
+            return
+        ckpt = trainer.checkpoint_callback
+        if ckpt is not None:
+            print(f"gripper-cvae: best checkpoint {ckpt.best_model_path or '(none yet)'}")
+            print(f"gripper-cvae: last checkpoint {ckpt.last_model_path or '(none yet)'}")
+        for logger in trainer.loggers:
+            run_dir = logger.experiment.dir if isinstance(logger, WandbLogger) else getattr(logger, "log_dir", None)
+            if run_dir:
+                print(f"gripper-cvae: {type(logger).__name__} run in {run_dir}")
+
+
+def run_lightning_cli(argv: list[str]) -> GripperCLI:
+    return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
+                      save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "gripper-cvae"})
