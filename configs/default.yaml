@@ -1,0 +1,30 @@
+# Default: a useful Allegro model on a 2-core CPU in about 15 minutes (on-the-fly data).
+# gripper-cvae fit --config configs/default.yaml
+gripper: allegro
+trainer:
+  max_time: "00:00:15:00"
+  precision: bf16-mixed        # bf16 autocast: faster on CPUs with AVX-512/AMX and on GPUs
+  val_check_interval: 1.0
+  log_every_n_steps: 10
+model:
+  point_widths: [32, 64, 128]
+  joint_widths: [128, 128]
+  decoder_widths: [256, 256]
+  latent_dim: 16
+  lr: 1.0e-3
+  best_of: 8
+data:
+  cloud: dense
+  num_points: 512
+  batch_size: 256
+  batches_per_epoch: 100
+  val_size: 2000
+  test_size: 2000
+  seed: 0
+beta:
+  mode: sigmoid
+  unit: step
+  start: 1.0e-4
+  end: 1.0e-2
+  ramp_start: 500
+  ramp_end: 1500

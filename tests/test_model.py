@@ -1,0 +1,86 @@
+"""GripperCVAE: shapes, loss, prediction API, bad clouds, checkpoints."""
+
+from __future__ import annotations
+
+import lightning as L
+import pytest
+import torch
+
+from gripper_cvae import GripperError
+from gripper_cvae.datamodule import GripperDataModule
+from gripper_cvae.model import GripperCVAE, load_model
+
+TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
+
+
+@pytest.fixture
+def model(pincer):
+    return GripperCVAE(str(pincer), **TINY)
+
+
+def clouds(model, n=5):
+    dm = GripperDataModule(model.hparams.gripper, num_points=64, batch_size=n)
+    return dm.pair_sampler.sample(n, torch.Generator().manual_seed(0))
+
+
+def test_shapes_and_units(model):
+    batch = clouds(model)
+    q = model.predict(batch["points"])
+    assert q.shape == (5, 3)
+    k = model.predict(batch["points"], num_samples=7)
+    assert k.shape == (5, 7, 3)
+    out = model.losses(batch)
+    assert set(out) == {"loss", "rmse", "kl"} and out["loss"].item() > 0
+    mu, logvar = model.encode(batch["points"], model.kinematics.normalise(batch["joints"]))
+    assert mu.shape == logvar.shape == (5, 4)
+
+
+def test_loss_is_rmse_plus_beta_kl(model):
+    batch = clouds(model)
+    torch.manual_seed(0)
+    a = model.losses(batch)
+    model.beta = 0.5
+    torch.manual_seed(0)
+    b = model.losses(batch)
+    assert b["loss"].item() == pytest.approx(b["rmse"].item() + 0.5 * b["kl"].item(), rel=1e-5)
+    assert a["rmse"].item() == pytest.approx(b["rmse"].item(), rel=1e-5)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (torch.zeros(2, 64, 2), "shape"),
+    (torch.zeros(2, 32, 3), "64-point clouds"),
+    (torch.full((2, 64, 3), float("nan")), "NaN"),
+])
+def test_bad_clouds_fail_clearly(model, bad, message):
+    with pytest.raises(GripperError, match=message):
+        model.predict(bad)
+
+
+def test_checkpoint_round_trip_and_metadata(model, tmp_path):
+    dm = GripperDataModule(model.hparams.gripper, num_points=64, batch_size=16, batches_per_epoch=2, val_size=16,
+                           test_size=16)
+    trainer = L.Trainer(max_steps=2, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu")
+    trainer.fit(model, dm)
+    path = tmp_path / "m.ckpt"
+    trainer.save_checkpoint(path)
+    ckpt = torch.load(path, weights_only=False)
+    assert ckpt["gripper_cvae"]["joint_names"] == ["left_base", "left_tip", "right_base"]
+    assert ckpt["gripper_cvae"]["cloud"] == "dense" and ckpt["gripper_cvae"]["num_points"] == 64
+    loaded = load_model(path)
+    points = clouds(model)["points"]
+    model.eval()
+    assert torch.allclose(loaded.predict(points), model.predict(points), atol=1e-6)
+
+
+def test_checkpoint_of_another_gripper_is_a_clear_error(model, tmp_path):
+    trainer = L.Trainer(max_steps=1, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu", limit_val_batches=0)
+    trainer.fit(model, GripperDataModule(model.hparams.gripper, num_points=64, batch_size=8, batches_per_epoch=1,
+                                         val_size=8, test_size=8))
+    trainer.save_checkpoint(tmp_path / "pincer.ckpt")
+    other = GripperCVAE("barrett", **TINY)
+    with pytest.raises(GripperError, match="trained on gripper 'pincer'.*--gripper pincer"):
+        other.on_load_checkpoint(torch.load(tmp_path / "pincer.ckpt", weights_only=False))
+    with pytest.raises(GripperError, match="checkpoint file not found"):
+        load_model(tmp_path / "missing.ckpt")
