@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import os
+
 from jsonargparse import lazy_instance
 from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
 from lightning.pytorch.cli import LightningCLI
@@ -22,7 +24,8 @@ from .model import GripperCVAE
 
 TRAINER_DEFAULTS = {
     "default_root_dir": "outputs",
-    "logger": lazy_instance(WandbLogger, project="gripper-cvae", offline=True, save_dir="outputs"),
+    # offline through WANDB_MODE (set below unless the user set it), so WANDB_MODE=disabled works
+    "logger": lazy_instance(WandbLogger, project="gripper-cvae", save_dir="outputs"),
 }
 
 
@@ -41,7 +44,11 @@ class GripperCLI(LightningCLI):
                              "checkpoint.save_last": True, "checkpoint.filename": "best-{epoch}-{step}"})
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
-        parser.add_lightning_class_args(RichProgressBar, "progress_bar")
+
+    def _instantiate_trainer(self, config: dict, callbacks: list):
+        if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off
+            callbacks = [*callbacks, RichProgressBar()]
+        return super()._instantiate_trainer(config, callbacks)
 
     def after_fit(self) -> None:
         trainer = self.trainer
@@ -58,5 +65,6 @@ class GripperCLI(LightningCLI):
 
 
 def run_lightning_cli(argv: list[str]) -> GripperCLI:
+    os.environ.setdefault("WANDB_MODE", "offline")
     return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
                       save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "gripper-cvae"})

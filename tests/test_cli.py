@@ -1,0 +1,137 @@
+"""The `gripper-cvae` LightningCLI: fit/validate/test/predict, logging, checkpoints, faults, DDP."""
+
+from __future__ import annotations
+
+import csv
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from gripper_cvae.cli import main
+
+
+def tiny(pincer, *extra: str) -> list[str]:
+    return ["--gripper", str(pincer), "--model.point_widths", "[16, 32]", "--model.joint_widths", "[32]",
+            "--model.decoder_widths", "[64]", "--model.latent_dim", "4", "--model.best_of", "4",
+            "--data.num_points", "64", "--data.batch_size", "32", "--data.batches_per_epoch", "4",
+            "--data.val_size", "64", "--data.test_size", "64", "--trainer.enable_model_summary", "false",
+            "--trainer.log_every_n_steps", "1", *extra]
+
+
+CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs"]
+
+
+def run_cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_SILENT": "true", **kw.pop("env", {})}
+    return subprocess.run([sys.executable, "-m", "gripper_cvae.cli", *args], cwd=cwd, capture_output=True,
+                          text=True, env=env, **kw)
+
+
+def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV)]) == 0
+    out = capsys.readouterr().out
+    assert "best checkpoint outputs/version_0/checkpoints/best-" in out
+    last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    assert last.is_file()
+    rows = list(csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()))
+    keys = set(rows[0])
+    for key in ("train/loss", "train/rmse", "train/kl", "train/beta", "train/samples_per_s", "val/joint_rad",
+                "val/joint_pct", "val/cartesian_mm", "val/joint_best_rad", "val/cartesian_best_mm",
+                "val/joint_left_prox_rad", "val/cartesian_right_prox_mm"):
+        assert key in keys, key
+    ckpt = torch.load(last, weights_only=False)
+    assert ckpt["global_step"] == 8 and "BetaSchedule" in str(list(ckpt["callbacks"]))
+    assert main(["test", *tiny(pincer, *CSV), "--ckpt_path", str(last)]) == 0
+    assert "test/joint_rad" in capsys.readouterr().out
+
+
+def test_print_config_links_the_gripper(pincer, capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--gripper", str(pincer), "--print_config"])
+    out = capsys.readouterr().out
+    assert f"gripper: {pincer}" in out and "beta:" in out and "WandbLogger" in out
+
+
+def test_default_logger_writes_an_offline_wandb_run(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_epochs", "1")], tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    runs = glob.glob(str(tmp_path / "outputs/wandb/offline-run-*/run-*.wandb"))
+    assert len(runs) == 1
+    data = Path(runs[0]).read_bytes()
+    for key in (b"train/loss", b"train/beta", b"val/joint_rad", b"val/cartesian_mm"):
+        assert key in data, key  # the logged history is in the run file, ready for `wandb sync`
+    assert "WandbLogger run in outputs/wandb/offline-run-" in proc.stdout
+
+
+def test_wandb_disabled_still_trains(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_steps", "2")], tmp_path, env={"WANDB_MODE": "disabled"},
+                   timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not (tmp_path / "outputs/wandb").exists() or not glob.glob(str(tmp_path / "outputs/wandb/offline-run-*"))
+
+
+def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "4", *CSV)]) == 0
+    ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
+    np.save(tmp_path / "clouds.npy", np.random.default_rng(0).normal(0, 0.05, (10, 64, 3)).astype(np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy"]) == 0
+    joints = np.load(tmp_path / "clouds.joints.npy")
+    assert joints.shape == (10, 3)
+    rows = list(csv.reader((tmp_path / "clouds.joints.csv").open()))
+    assert rows[0] == ["left_base", "left_tip", "right_base"] and len(rows) == 11
+    capsys.readouterr()
+    np.save(tmp_path / "bad.npy", np.full((2, 64, 3), np.nan, dtype=np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "bad.npy"]) == 2
+    assert "NaN" in capsys.readouterr().err
+    assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
+    assert "trained on gripper 'pincer'" in capsys.readouterr().err
+    np.save(tmp_path / "short.npy", np.zeros((2, 32, 3), dtype=np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "short.npy"]) == 2
+    assert "64-point clouds" in capsys.readouterr().err
+
+
+def test_killed_run_resumes_from_last_checkpoint(pincer, tmp_path):
+    args = ["fit", *tiny(pincer, "--trainer.max_epochs", "6", "--data.batches_per_epoch", "20", *CSV)]
+    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if last.is_file() and torch.load(last, weights_only=False)["epoch"] >= 1:
+            break
+        time.sleep(0.2)
+    time.sleep(0.5)  # now mid-epoch
+    assert proc.poll() is None, "training ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = torch.load(last, weights_only=False)
+    assert 40 <= killed_at["global_step"] < 120
+    resumed = run_cli([*args, "--ckpt_path", str(last)], tmp_path, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    final = max(glob.glob(str(tmp_path / "outputs/version_*/checkpoints/last.ckpt")),
+                key=os.path.getmtime)
+    done = torch.load(final, weights_only=False)
+    assert done["global_step"] == 120  # 6 epochs x 20 batches: it finished
+    # it lost at most the epoch in progress: it restarted from the last saved epoch end
+    assert killed_at["global_step"] % 20 == 0
+
+
+def test_ddp_on_two_cpu_processes(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_epochs", "1", "--trainer.strategy", "ddp",
+                                 "--trainer.devices", "2", "--trainer.accelerator", "cpu", *CSV)], tmp_path,
+                   timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ckpt = torch.load(tmp_path / "outputs/version_0/checkpoints/last.ckpt", weights_only=False)
+    assert ckpt["global_step"] == 2  # 4 global batches per epoch shared by 2 ranks
+    # the data module's stream position was saved for the rank that wrote the checkpoint
+    assert ckpt["GripperDataModule"]["consumed"] == 2
