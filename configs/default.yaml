@@ -11,20 +11,19 @@ model:
   joint_widths: [128, 128]
   decoder_widths: [256, 256]
   latent_dim: 16
-  lr: 1.0e-3
+  lr: 2.0e-3
   best_of: 8
 data:
   cloud: dense
   num_points: 512
-  batch_size: 256
+  batch_size: 64
   batches_per_epoch: 100
   val_size: 2000
   test_size: 2000
   seed: 0
+# beta = 1 from the start: with a small beta early on (the paper's 1e-4), the encoder passes the
+# joints to the decoder through z and the prior-mean (z = 0) answer stays near the mean pose
+# (measured in docs/training.md); the paper's sigmoid is in configs/paper.yaml.
 beta:
-  mode: sigmoid
-  unit: step
-  start: 1.0e-4
-  end: 1.0e-2
-  ramp_start: 500
-  ramp_end: 1500
+  mode: constant
+  end: 1.0

@@ -34,14 +34,24 @@ def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
 
 
 class PointNet(nn.Module):
-    """Shared per-point MLP + max pooling: ``(B, N, 3) -> (B, width)``."""
+    """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``."""
 
     def __init__(self, widths: list[int]):
         super().__init__()
-        self.net = mlp([3, *widths], last_activation=True)
+        layers: list[nn.Module] = []
+        for a, b in zip([3, *widths[:-1]], widths):
+            layers += [nn.Linear(a, b), _PointBatchNorm(b), nn.ReLU()]
+        self.net = nn.Sequential(*layers)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         return self.net(points).amax(dim=1)
+
+
+class _PointBatchNorm(nn.BatchNorm1d):
+    """BatchNorm over every point of every cloud: ``(B, N, C) -> (B, N, C)``."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return super().forward(x.reshape(-1, x.shape[-1])).view_as(x)
 
 
 class GripperCVAE(L.LightningModule):

@@ -6,7 +6,7 @@ import doctest
 
 import pytest
 
-import callbacks.beta_schedule as beta_module
+import gripper_cvae.callbacks.beta_schedule as beta_module
 from gripper_cvae.callbacks import BetaSchedule
 
 

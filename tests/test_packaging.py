@@ -1,4 +1,4 @@
-"""The built-in gripper folders ship inside the wheel, so `pip install .` elsewhere finds them."""
+"""The built-in gripper folders and callbacks ship inside the wheel, so `pip install .` elsewhere finds them."""
 
 from __future__ import annotations
 
@@ -19,3 +19,5 @@ def test_wheel_carries_the_builtin_grippers(tmp_path):
         for f in folder.iterdir():
             assert f"gripper_cvae/_builtin_grippers/{folder.name}/{f.name}" in names
     assert "gripper_cvae/registry.py" in names
+    for f in (ROOT / "callbacks").glob("*.py"):  # callbacks/ is linked into the package
+        assert f"gripper_cvae/callbacks/{f.name}" in names
