@@ -8,5 +8,6 @@ checkout imports it under the same name.
 from .beta_schedule import BetaSchedule
 from .prediction_writer import PredictionWriter
 from .throughput import Throughput
+from .validation_plots import ValidationPlots
 
-__all__ = ["BetaSchedule", "PredictionWriter", "Throughput"]
+__all__ = ["BetaSchedule", "PredictionWriter", "Throughput", "ValidationPlots"]

@@ -90,7 +90,6 @@ class GripperCVAE(L.LightningModule):
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
         self.beta = float(beta)
-        self.predict_samples = 1  # latent samples per cloud in predict_step (set by the CLI)
         self.val_metrics = self._metrics("val")
         self.test_metrics = self._metrics("test")
 
@@ -206,7 +205,7 @@ class GripperCVAE(L.LightningModule):
         self._log_metrics(self.test_metrics, "test")
 
     def predict_step(self, batch, batch_idx):
-        return self.predict(batch["points"], self.predict_samples)
+        return self.predict(batch["points"])
 
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)

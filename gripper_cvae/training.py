@@ -6,7 +6,8 @@
   uploads later); ``--trainer.logger CSVLogger`` or ``TensorBoardLogger`` swap it, and
   ``WANDB_MODE=disabled`` turns W&B off.
 * Callbacks: best (lowest ``val/joint_rad``) and last checkpoints, the beta schedule,
-  samples/s in a rich progress bar; ``predict`` writes ``.npy`` + ``.csv`` joints.
+  samples/s in a rich progress bar, per-epoch images in W&B; ``predict`` writes ``.npy`` +
+  ``.csv`` joints.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
 from lightning.pytorch.cli import LightningCLI
 from lightning.pytorch.loggers import WandbLogger
 
-from .callbacks import BetaSchedule, PredictionWriter, Throughput
+from .callbacks import BetaSchedule, PredictionWriter, Throughput, ValidationPlots
 from .datamodule import GripperDataModule
 from .model import GripperCVAE
 
@@ -44,6 +45,7 @@ class GripperCLI(LightningCLI):
                              "checkpoint.save_last": True, "checkpoint.filename": "best-{epoch}-{step}"})
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
+        parser.add_lightning_class_args(ValidationPlots, "plots")
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
         if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off

@@ -70,6 +70,8 @@ def test_default_logger_writes_an_offline_wandb_run(pincer, tmp_path):
     for key in (b"train/loss", b"train/beta", b"val/joint_rad", b"val/cartesian_mm"):
         assert key in data, key  # the logged history is in the run file, ready for `wandb sync`
     assert "WandbLogger run in outputs/wandb/offline-run-" in proc.stdout
+    images = glob.glob(str(tmp_path / "outputs/wandb/offline-run-*/files/media/images/val/*.png"))
+    assert {Path(p).name.split("_")[0] for p in images} >= {"keypoints", "joint"}
 
 
 def test_wandb_disabled_still_trains(pincer, tmp_path):
