@@ -37,7 +37,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--bf16", action="store_true", help="bf16 autocast for the training step")
-    parser.add_argument("--compile", action="store_true", help="torch.compile the model")
+    parser.add_argument("--compile", action="store_true", help="torch.compile the model's networks")
+    parser.add_argument("--shared", action="store_true", help="one PointNet for encoder and decoder")
     parser.add_argument("--point-widths", type=int, nargs="+", default=None)
     parser.add_argument("--latent", type=int, default=None)
     args = parser.parse_args()
@@ -47,15 +48,15 @@ def main() -> None:
         kwargs["point_widths"] = tuple(args.point_widths)
     if args.latent:
         kwargs["latent_dim"] = args.latent
-    model = GripperCVAE(args.gripper, num_points=args.num_points, **kwargs)
+    model = GripperCVAE(args.gripper, num_points=args.num_points, compile=args.compile, shared_pointnet=args.shared,
+                        **kwargs)
     batch = PairSampler(model.gripper, num_points=args.num_points).sample(args.batch, seeded_generator(0))
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    step_model = torch.compile(model) if args.compile else model
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if args.bf16 else contextlib.nullcontext()
 
     def step():
         with autocast:
-            loss = step_model.losses(batch)["loss"] if not args.compile else _compiled_loss(step_model, batch)
+            loss = model.losses(batch)["loss"]
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -63,7 +64,8 @@ def main() -> None:
     train = timed(step, args.steps)
     print(f"{model.gripper.name}: {sum(p.numel() for p in model.parameters()):,} parameters, point widths "
           f"{model.hparams.point_widths}, latent {model.hparams.latent_dim}, {args.threads} threads"
-          f"{', bf16 autocast' if args.bf16 else ''}{', compiled' if args.compile else ''}")
+          f"{', bf16 autocast' if args.bf16 else ''}{', compiled' if args.compile else ''}"
+          f"{', shared PointNet' if args.shared else ''}")
     print(f"train step, batch {args.batch}: {train * 1e3:8.1f} ms  ->  {args.batch / train:8.0f} samples/s")
 
     torch.set_num_threads(1)
@@ -73,10 +75,6 @@ def main() -> None:
         with torch.inference_mode():
             latency = timed(lambda: model(points), 200 if b == 1 else 20)
         print(f"inference, batch {b:>3}, 1 thread: {latency * 1e3:8.3f} ms per call ({latency * 1e3 / b:.4f} ms per cloud)")
-
-
-def _compiled_loss(model, batch):
-    return model.losses(batch)["loss"]
 
 
 if __name__ == "__main__":

@@ -68,12 +68,15 @@ class GripperCVAE(L.LightningModule):
         lr: Adam learning rate.
         beta: KL weight when no BetaSchedule callback drives it.
         best_of: K latent samples for the best-of-K validation metrics (0 disables them).
+        shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
+        compile: ``torch.compile`` the PointNets and MLPs (CPU and GPU; the first steps pay
+            the compilation).
     """
 
     def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3, beta: float = 1e-4,
-                 best_of: int = 8):
+                 best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
         super().__init__()
         gripper = str(gripper)
         self.save_hyperparameters()
@@ -83,8 +86,11 @@ class GripperCVAE(L.LightningModule):
         self.encoder_points = PointNet(list(point_widths))
         self.encoder_joints = mlp([j, *joint_widths], last_activation=True)
         self.encoder_latent = mlp([point_widths[-1] + joint_widths[-1], decoder_widths[0], 2 * z])
-        self.decoder_points = PointNet(list(point_widths))
+        self.decoder_points = self.encoder_points if shared_pointnet else PointNet(list(point_widths))
         self.decoder = mlp([point_widths[-1] + z, *decoder_widths, j])
+        if compile:
+            for name in ("encoder_points", "encoder_joints", "encoder_latent", "decoder_points", "decoder"):
+                getattr(self, name).compile()
         # clouds are a few centimetres across: rescale to unit size around the hand's centre
         kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0]
         self.register_buffer("_centre", kp.mean(0))

@@ -120,12 +120,15 @@ def test_killed_run_resumes_from_last_checkpoint(pincer, tmp_path):
     assert 40 <= killed_at["global_step"] < 120
     resumed = run_cli([*args, "--ckpt_path", str(last)], tmp_path, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    final = max(glob.glob(str(tmp_path / "outputs/version_*/checkpoints/last.ckpt")),
-                key=os.path.getmtime)
-    done = torch.load(final, weights_only=False)
-    assert done["global_step"] == 120  # 6 epochs x 20 batches: it finished
+    # the resumed run trained every remaining epoch in full and validated after each
+    rows = list(csv.DictReader((tmp_path / "outputs/version_1/metrics.csv").open()))
+    first_epoch = killed_at["epoch"] + 1
+    trained = [int(r["epoch"]) for r in rows if r.get("train/loss")]
+    assert trained == [e for e in range(first_epoch, 6) for _ in range(20)]
+    assert max(int(r["step"]) for r in rows) == 119  # 6 epochs x 20 batches: it finished
+    assert [int(r["epoch"]) for r in rows if r.get("val/joint_rad")] == list(range(first_epoch, 6))
     # it lost at most the epoch in progress: it restarted from the last saved epoch end
-    assert killed_at["global_step"] % 20 == 0
+    assert killed_at["global_step"] == 20 * first_epoch
 
 
 def test_ddp_on_two_cpu_processes(pincer, tmp_path):

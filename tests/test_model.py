@@ -84,3 +84,25 @@ def test_checkpoint_of_another_gripper_is_a_clear_error(model, tmp_path):
         other.on_load_checkpoint(torch.load(tmp_path / "pincer.ckpt", weights_only=False))
     with pytest.raises(GripperError, match="checkpoint file not found"):
         load_model(tmp_path / "missing.ckpt")
+
+
+def test_shared_pointnet_has_fewer_parameters(pincer):
+    two, one = GripperCVAE(str(pincer), **TINY), GripperCVAE(str(pincer), shared_pointnet=True, **TINY)
+    assert one.encoder_points is one.decoder_points
+    n_two, n_one = (sum(p.numel() for p in m.parameters()) for m in (two, one))
+    assert n_one == n_two - sum(p.numel() for p in two.decoder_points.parameters())
+
+
+@pytest.mark.slow
+def test_compiled_model_trains_and_matches_eager(pincer):
+    torch.manual_seed(0)
+    eager = GripperCVAE(str(pincer), **TINY)
+    compiled = GripperCVAE(str(pincer), compile=True, **TINY)
+    compiled.load_state_dict(eager.state_dict())
+    eager.eval(), compiled.eval()
+    batch = clouds(eager, 8)
+    assert torch.allclose(compiled.predict(batch["points"]), eager.predict(batch["points"]), atol=1e-5)
+    compiled.train()
+    loss = compiled.losses(batch)["loss"]
+    loss.backward()
+    assert all(p.grad is not None for p in compiled.decoder.parameters())
