@@ -109,11 +109,12 @@ class CartesianError(_GroupedError):
     Args:
         gripper: the loaded gripper (its kinematics and keypoints).
         groups: group name -> keypoint indices.
+        extent: the largest keypoint displacement in metres (default: :func:`largest_displacement`).
     """
 
-    def __init__(self, gripper, groups: dict[str, list[int]] | None = None):
+    def __init__(self, gripper, groups: dict[str, list[int]] | None = None, extent: float | None = None):
         self._gripper = gripper
-        extent = _largest_displacement(gripper)
+        extent = largest_displacement(gripper) if extent is None else extent
         super().__init__(groups or {}, torch.full((len(gripper.cloud_links),), extent), unit="mm", factor=1000.0)
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
@@ -130,7 +131,7 @@ class CartesianError(_GroupedError):
         self._accumulate((pred_kp - target_kp).norm(dim=-1))
 
 
-def _largest_displacement(gripper, samples: int = 1024, seed: int = 0) -> float:
+def largest_displacement(gripper, samples: int = 1024, seed: int = 0) -> float:
     """Largest distance between two positions of one keypoint over uniform configurations (metres)."""
     gen = torch.Generator().manual_seed(seed)
     k = gripper.kinematics

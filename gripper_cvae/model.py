@@ -21,7 +21,7 @@ from torch import nn
 
 from .errors import GripperError
 from .gripper import Gripper, load_gripper
-from .metrics import CartesianError, JointError
+from .metrics import CartesianError, JointError, largest_displacement
 
 
 def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
@@ -96,20 +96,21 @@ class GripperCVAE(L.LightningModule):
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
         self.beta = float(beta)
-        self.val_metrics = self._metrics("val")
-        self.test_metrics = self._metrics("test")
+        extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
+        self.val_metrics = self._metrics(extent)
+        self.test_metrics = self._metrics(extent)
 
-    def _metrics(self, stage: str) -> nn.ModuleDict:
+    def _metrics(self, extent: float) -> nn.ModuleDict:
         k = self.kinematics
         groups = {g: sorted({j for f in fs for j in self.gripper.finger_joints[f]})
                   for g, fs in self.gripper.finger_groups.items()}
         kp_groups = {g: [self.gripper.cloud_links.index(ln) for f in fs for ln in self.gripper.fingers[f]]
                      for g, fs in self.gripper.finger_groups.items()}
         metrics = {"joint": JointError(k.lower, k.upper, groups),
-                   "cartesian": CartesianError(self.gripper, kp_groups)}
+                   "cartesian": CartesianError(self.gripper, kp_groups, extent)}
         if self.hparams.best_of:
             metrics["joint_best"] = JointError(k.lower, k.upper, groups)
-            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups)
+            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups, extent)
         return nn.ModuleDict(metrics)
 
     # ---- the network -------------------------------------------------------------------
