@@ -5,7 +5,7 @@
 * Logging: W&B in offline mode under ``outputs/`` (``wandb sync outputs/wandb/offline-run-*``
   uploads later); ``--trainer.logger CSVLogger`` or ``TensorBoardLogger`` swap it, and
   ``WANDB_MODE=disabled`` turns W&B off.
-* Callbacks: best (lowest ``val/joint_rad``) and last checkpoints, the beta schedule,
+* Callbacks: best (lowest ``val/joint_rad``) and last (every epoch) checkpoints, the beta schedule,
   samples/s in a rich progress bar, per-epoch images in W&B; ``predict`` writes ``.npy`` +
   ``.csv`` joints.
 """
@@ -42,24 +42,29 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(BetaSchedule, "beta")
         parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
         parser.set_defaults({"checkpoint.monitor": "val/joint_rad", "checkpoint.mode": "min",
-                             "checkpoint.save_last": True, "checkpoint.filename": "best-{epoch}-{step}"})
+                             "checkpoint.filename": "best-{epoch}-{step}"})
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
         parser.add_lightning_class_args(ValidationPlots, "plots")
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
+        # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only
+        # when it also saves a new best, which would lose epochs on resume
+        callbacks = [*callbacks, ModelCheckpoint(filename="latest-{epoch}-{step}", save_top_k=1, save_last=True)]
         if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off
-            callbacks = [*callbacks, RichProgressBar()]
+            callbacks.append(RichProgressBar())
         return super()._instantiate_trainer(config, callbacks)
 
     def after_fit(self) -> None:
         trainer = self.trainer
         if trainer.global_rank != 0:
             return
-        ckpt = trainer.checkpoint_callback
-        if ckpt is not None:
-            print(f"gripper-cvae: best checkpoint {ckpt.best_model_path or '(none yet)'}")
-            print(f"gripper-cvae: last checkpoint {ckpt.last_model_path or '(none yet)'}")
+        best = trainer.checkpoint_callback  # the monitored one, configured as --checkpoint.*
+        last = [c for c in trainer.checkpoint_callbacks if c.save_last][-1:]
+        if best is not None:
+            print(f"gripper-cvae: best checkpoint {best.best_model_path or '(none yet)'}")
+        if last:
+            print(f"gripper-cvae: last checkpoint {last[0].last_model_path or '(none yet)'}")
         for logger in trainer.loggers:
             run_dir = logger.experiment.dir if isinstance(logger, WandbLogger) else getattr(logger, "log_dir", None)
             if run_dir:

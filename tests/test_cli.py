@@ -126,6 +126,8 @@ def test_killed_run_resumes_from_last_checkpoint(pincer, tmp_path):
     trained = [int(r["epoch"]) for r in rows if r.get("train/loss")]
     assert trained == [e for e in range(first_epoch, 6) for _ in range(20)]
     assert max(int(r["step"]) for r in rows) == 119  # 6 epochs x 20 batches: it finished
+    done = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=False)
+    assert done["global_step"] == 120 and done["epoch"] == 5  # and its last checkpoint is the final state
     assert [int(r["epoch"]) for r in rows if r.get("val/joint_rad")] == list(range(first_epoch, 6))
     # it lost at most the epoch in progress: it restarted from the last saved epoch end
     assert killed_at["global_step"] == 20 * first_epoch
