@@ -73,7 +73,7 @@ class SelfCollision(torch.nn.Module):
 
 def _keypoint_parents(gripper: Gripper) -> list[int]:
     """For each cloud link, the index of its nearest ancestor that is a cloud link (-1 if none)."""
-    parent = gripper.kinematics._parent.tolist()
+    parent = gripper.kinematics.parents
     names = gripper.kinematics.link_names
     pos = {ln: i for i, ln in enumerate(gripper.cloud_links)}
     out = []

@@ -184,7 +184,9 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
         finger_roots = dict(manifest.fingers)
     fingers = {f: [ln for ln in subtree(root) if ln in cloud_links] for f, root in finger_roots.items()}
     link_idx = {ln: i for i, ln in enumerate(kin.link_names)}
-    expand = kin._expand.T  # (L, J): which actuated joints move each link's own joint
+    # which actuated joints move each link's own joint: the expansion's (L, J) Jacobian
+    expand = kin.link_joint_values(torch.eye(kin.num_joints)) - kin.link_joint_values(torch.zeros(1, kin.num_joints))
+    expand = expand.T
     finger_joints = {}
     for f, f_links in fingers.items():
         moving = expand[[link_idx[ln] for ln in subtree(finger_roots[f])]].abs().sum(0) > 0

@@ -116,6 +116,16 @@ class Kinematics(torch.nn.Module):
     def num_joints(self) -> int:
         return len(self.joint_names)
 
+    @property
+    def parents(self) -> list[int]:
+        """For each link, the index of its parent link (0 for the root itself)."""
+        return self._parent.tolist()
+
+    def link_joint_values(self, q: torch.Tensor) -> torch.Tensor:
+        """``(B, J)`` actuated joints -> ``(B, L)`` value of the joint above each link (mimic and
+        held joints expanded; 0 for fixed joints and the root)."""
+        return torch.addmm(self._offset, q, self._expand)
+
     def link_index(self, names: list[str]) -> torch.Tensor:
         """``(len(names),)`` indices of links into the ``L`` axis of :meth:`forward`."""
         return torch.tensor([self.link_names.index(n) for n in names], dtype=torch.long)
@@ -145,7 +155,7 @@ class Kinematics(torch.nn.Module):
             component-major memory (batch innermost), which keeps every step elementwise and
             contiguous; call ``.contiguous()`` if you need row-major memory.
         """
-        value = torch.addmm(self._offset, q, self._expand).T  # (L, B): each link's joint value
+        value = self.link_joint_values(q).T  # (L, B): each link's joint value
         local = (self._const + torch.sin(value) * self._sin + (1 - torch.cos(value)) * self._cos
                  + value * self._lin)  # (3, 4, L, B)
         levels = [local[:, :, :1].expand(-1, -1, -1, q.shape[0])]

@@ -40,7 +40,7 @@ def test_fk_matches_pytorch_kinematics_on_the_full_joint_vector(gripper):
     chain = pk.build_chain_from_urdf(gripper.urdf_path.read_bytes())
     q = k.denormalise(torch.rand(16, k.num_joints, generator=torch.Generator().manual_seed(2)))
     # pytorch-kinematics ignores <mimic>: give it our expansion of every movable joint
-    full = torch.addmm(k._offset, q, k._expand)  # (B, L) one value per link's joint
+    full = k.link_joint_values(q)  # (B, L) one value per link's joint
     child_of = {}
     for link in chain.get_frame_names(exclude_fixed=False):
         frame = chain.find_frame(link)
