@@ -1,27 +1,36 @@
-"""CVAE speed: training samples/s and inference latency.
+"""CVAE speed: training samples/s and inference latency, for the models of given configs.
 
-Usage: python benchmarks/train.py [--gripper allegro] [--batch 500] [--threads 2] [--compile] [--bf16]
-       [--point-widths 64 128 256] [--latent 32]
+Usage: python benchmarks/train.py [CONFIG[+KEY=VALUE...] ...] [--batch 500] [--threads 2]
+       [--rounds 3] [--fp32] [--compile] [--system-malloc]
 
-Training: full steps (forward, backward, Adam) on real clouds from the data pipeline,
-the data generated beforehand so only the model is timed. Inference: ``model(points)``
-at batch 1 and batch 100 with one intra-op thread, as a controller would call it.
+e.g. ``configs/default.yaml configs/default.yaml+model.shared_pointnet=false``. Each config's
+``model:`` section, with the overrides after ``+``, builds a model (``trainer.precision: bf16-mixed`` turns on
+bf16 autocast for its training step, ``--fp32`` turns it off). Training: full steps
+(forward, backward, Adam) at ``--batch`` on real clouds from the data pipeline, the data made
+beforehand so only the model is timed. Inference: ``model(points)`` at batch 1 and 100 with
+one intra-op thread, as a controller would call it. The models are timed in turns over
+``--rounds`` rounds and the medians printed, so host noise hits every row alike.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import statistics
 import time
+from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
+from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.model import GripperCVAE
 from gripper_cvae.sampling import PairSampler, seeded_generator
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def timed(fn, repeats: int) -> float:
-    fn()
     fn()
     start = time.perf_counter()
     for _ in range(repeats):
@@ -29,52 +38,71 @@ def timed(fn, repeats: int) -> float:
     return (time.perf_counter() - start) / repeats
 
 
+def build(spec: str, args) -> tuple[GripperCVAE, bool]:
+    path, *overrides = spec.split("+")
+    file = Path(path) if Path(path).exists() else ROOT / path
+    cfg = OmegaConf.merge(OmegaConf.load(file), OmegaConf.from_dotlist(overrides))
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    model_args = dict(cfg.get("model") or {})
+    model_args.update(gripper=cfg.get("gripper", "allegro"), num_points=args.num_points, compile=args.compile)
+    bf16 = not args.fp32 and "bf16" in str((cfg.get("trainer") or {}).get("precision", ""))
+    return GripperCVAE(**model_args), bf16
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--gripper", default="allegro")
+    parser.add_argument("configs", nargs="*", default=["configs/default.yaml"],
+                        help="config files (relative to the repository root or the working folder)")
     parser.add_argument("--batch", type=int, default=500)
     parser.add_argument("--num-points", type=int, default=512)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--steps", type=int, default=10)
-    parser.add_argument("--bf16", action="store_true", help="bf16 autocast for the training step")
+    parser.add_argument("--steps", type=int, default=5, help="training steps per round")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--fp32", action="store_true", help="no bf16 autocast, whatever the config says")
     parser.add_argument("--compile", action="store_true", help="torch.compile the model's networks")
-    parser.add_argument("--shared", action="store_true", help="one PointNet for encoder and decoder")
-    parser.add_argument("--point-widths", type=int, nargs="+", default=None)
-    parser.add_argument("--latent", type=int, default=None)
+    parser.add_argument("--system-malloc", action="store_true",
+                        help="leave glibc malloc's defaults (the CLI keeps freed memory: gripper_cvae.allocator)")
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    kwargs = {}
-    if args.point_widths:
-        kwargs["point_widths"] = tuple(args.point_widths)
-    if args.latent:
-        kwargs["latent_dim"] = args.latent
-    model = GripperCVAE(args.gripper, num_points=args.num_points, compile=args.compile, shared_pointnet=args.shared,
-                        **kwargs)
-    batch = PairSampler(model.gripper, num_points=args.num_points).sample(args.batch, seeded_generator(0))
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    autocast = torch.autocast("cpu", dtype=torch.bfloat16) if args.bf16 else contextlib.nullcontext()
+    if not args.system_malloc:
+        keep_freed_memory()
+    models = {config: build(config, args) for config in args.configs}
+    gripper = next(iter(models.values()))[0].gripper
+    batch = PairSampler(gripper, num_points=args.num_points).sample(args.batch, seeded_generator(0))
+    train: dict[str, list[float]] = {c: [] for c in models}
+    latency: dict[tuple[str, int], list[float]] = {(c, b): [] for c in models for b in (1, 100)}
+    optimisers = {c: torch.optim.Adam(m.parameters(), lr=1e-3) for c, (m, _) in models.items()}
 
-    def step():
-        with autocast:
-            loss = model.losses(batch)["loss"]
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+    for _ in range(args.rounds):
+        for config, (model, bf16) in models.items():
+            def step(model=model, bf16=bf16, opt=optimisers[config]):
+                with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+                    loss = model.losses(batch)["loss"]
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
 
-    train = timed(step, args.steps)
-    print(f"{model.gripper.name}: {sum(p.numel() for p in model.parameters()):,} parameters, point widths "
-          f"{model.hparams.point_widths}, latent {model.hparams.latent_dim}, {args.threads} threads"
-          f"{', bf16 autocast' if args.bf16 else ''}{', compiled' if args.compile else ''}"
-          f"{', shared PointNet' if args.shared else ''}")
-    print(f"train step, batch {args.batch}: {train * 1e3:8.1f} ms  ->  {args.batch / train:8.0f} samples/s")
+            torch.set_num_threads(args.threads)
+            model.train()
+            train[config].append(timed(step, args.steps))
+            torch.set_num_threads(1)
+            model.eval()
+            for b in (1, 100):
+                points = batch["points"][:b]
+                with torch.inference_mode():
+                    latency[config, b].append(timed(lambda: model(points), 300 if b == 1 else 20))
 
-    torch.set_num_threads(1)
-    model.eval()
-    for b in (1, 100):
-        points = batch["points"][:b]
-        with torch.inference_mode():
-            latency = timed(lambda: model(points), 200 if b == 1 else 20)
-        print(f"inference, batch {b:>3}, 1 thread: {latency * 1e3:8.3f} ms per call ({latency * 1e3 / b:.4f} ms per cloud)")
+    print(f"{gripper.name}, {args.num_points} points, training at batch {args.batch} on {args.threads} threads, "
+          f"inference on 1 thread; medians of {args.rounds} rounds"
+          f"{', compiled' if args.compile else ''}{', system malloc' if args.system_malloc else ''}")
+    width = max(len(c) for c in models)
+    print(f"{'config':{width}s} {'parameters':>10s} {'precision':>9s} {'train samples/s':>16s} {'batch-1 ms':>11s} "
+          f"{'batch-100 ms/cloud':>19s}")
+    for config, (model, bf16) in models.items():
+        params = sum(p.numel() for p in model.parameters())
+        print(f"{config:{width}s} {params:10,d} {'bf16' if bf16 else 'fp32':>9s} "
+              f"{args.batch / statistics.median(train[config]):16.0f} "
+              f"{statistics.median(latency[config, 1]) * 1e3:11.3f} "
+              f"{statistics.median(latency[config, 100]) * 1e3 / 100:19.4f}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,8 @@ Modes (``phase`` counts epochs, fractional within an epoch, or optimiser steps):
 The value is set on the module (``pl_module.beta``) before every training step and
 logged as ``train/beta``. It is a pure function of the trainer's progress, which
 Lightning restores on resume, so a resumed run continues the schedule; the last value
-is also kept in the callback's checkpoint state for inspection.
+and the settings are also kept in the callback's checkpoint state (``gripper-cvae evaluate``
+draws the schedule a checkpoint was trained with from them).
 
 >>> s = BetaSchedule(mode="sigmoid", start=1e-4, end=1.0, ramp_start=50, ramp_end=100)
 >>> [round(s.value(p), 4) for p in (0, 50, 75, 100, 250)]
@@ -80,8 +81,13 @@ class BetaSchedule(L.Callback):
         self.beta = self.value(self.phase(trainer, batch_idx))
         pl_module.beta = self.beta
 
+    def settings(self) -> dict:
+        """The constructor arguments: ``BetaSchedule(**s.settings())`` is the same schedule."""
+        return {"mode": self.mode, "start": self.start, "end": self.end, "ramp_start": self.ramp_start,
+                "ramp_end": self.ramp_end, "steepness": self.steepness, "cycle": self.cycle, "unit": self.unit}
+
     def state_dict(self) -> dict:
-        return {"beta": self.beta}
+        return {"beta": self.beta, "settings": self.settings()}
 
     def load_state_dict(self, state_dict: dict) -> None:
         self.beta = float(state_dict["beta"])

@@ -7,17 +7,19 @@ trainer:
   val_check_interval: 1.0
   log_every_n_steps: 10
 model:
-  point_widths: [32, 64, 128]
+  point_widths: [32, 64]       # narrow per-point layers: the per-point work is most of the cost
+  shared_pointnet: true        # one PointNet serves encoder and decoder (measured in docs/training.md)
   joint_widths: [128, 128]
   decoder_widths: [256, 256]
   latent_dim: 16
   lr: 2.0e-3
+  lr_patience: 3               # halve the lr after 3 validations without a better val/joint_rad
   best_of: 8
 data:
   cloud: dense
   num_points: 512
   batch_size: 64
-  batches_per_epoch: 100
+  batches_per_epoch: 300
   val_size: 2000
   test_size: 2000
   seed: 0

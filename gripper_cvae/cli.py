@@ -5,6 +5,7 @@
 ``gripper-cvae grippers list``            name, actuated joints, asset source, cached?
 ``gripper-cvae grippers check NAME|PATH`` load a gripper, print its facts and problems
 ``gripper-cvae grippers show NAME|PATH``  PNG of the hand at a few configurations
+``gripper-cvae evaluate [--ckpt PATH ...]`` the paper's Table I (Markdown, CSV, JSON, figures, W&B)
 
 A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
 traceback and exits with status 2.
@@ -59,8 +60,25 @@ def _cmd_show(args) -> int:
     return 0
 
 
+def _cmd_evaluate(args) -> int:
+    from .allocator import keep_freed_memory
+    from .evaluation import evaluate
+    from .pretrained import pretrained_checkpoints
+
+    keep_freed_memory()
+    checkpoints = args.ckpt or list(pretrained_checkpoints(args.gripper).values())
+    if not checkpoints:
+        raise GripperError(f"gripper '{args.gripper}' ships no pretrained models; pass --ckpt PATH (one per cloud "
+                           f"kind)")
+    table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
+                     baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps, seed=args.seed,
+                     output=args.output, robot_name=args.robot_name)
+    print(table.markdown())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="gripper-cvae grippers", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="gripper-cvae", description=__doc__.split("\n\n")[0])
     parser.add_argument("--assets", metavar="DIR",
                         help="folder with downloaded asset wheels or unpacked copies, for machines without "
                              "package-index access (same as GRIPPER_CVAE_ASSETS)")
@@ -80,12 +98,27 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--configs", type=int, default=3, help="random configurations shown")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(fn=_cmd_show)
+    ev = sub.add_parser("evaluate", help="the paper's Table I for trained checkpoints, beside a fitting baseline")
+    ev.add_argument("--ckpt", action="append", metavar="PATH",
+                    help="a checkpoint (repeat, one per cloud kind); default: the gripper's pretrained models")
+    ev.add_argument("--gripper", default="allegro", help="whose pretrained models to use without --ckpt")
+    ev.add_argument("--joints", metavar="FILE",
+                    help="evaluate on these configurations (MultiDex .pt, .csv, .npy) instead of held-out ones")
+    ev.add_argument("--robot-name", help="MultiDex files with several robots: the records to keep")
+    ev.add_argument("--num-samples", type=int, default=5000, help="held-out configurations (default 5000)")
+    ev.add_argument("--best-of", type=int, default=8, help="K latent samples for the lowest-error rows")
+    ev.add_argument("--baseline-clouds", type=int, default=100,
+                    help="clouds fitted by the chamfer baseline (0 skips it; default 100)")
+    ev.add_argument("--baseline-steps", type=int, default=200, help="Adam steps of the baseline")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("-o", "--output", default="outputs/evaluate", help="folder for the table, figures and W&B run")
+    ev.set_defaults(fn=_cmd_evaluate)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if "grippers" not in argv[:3]:
+    if not {"grippers", "evaluate"} & set(argv[:3]):
         from .training import run_lightning_cli
 
         try:

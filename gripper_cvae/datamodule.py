@@ -38,7 +38,7 @@ from .gripper import Gripper, load_gripper
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
 
-TRAIN, VAL, TEST, FIXED, SHUFFLE = range(5)
+TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE = range(6)  # random streams (seeded_generator keys)
 
 
 class OnTheFlyBatches(Dataset):

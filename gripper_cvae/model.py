@@ -34,7 +34,14 @@ def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
 
 
 class PointNet(nn.Module):
-    """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``."""
+    """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``.
+
+    Without autograd in eval mode (inference), each BatchNorm is folded into its Linear, an
+    affine map of an affine map: that removes a pass over every point per layer, measured in
+    ``benchmarks/train.py``. The folded weights are made on the first inference call and
+    dropped by ``train()``/``eval()``, ``to()`` and ``load_state_dict()``; after editing
+    weights in place by hand, call ``eval()`` again.
+    """
 
     def __init__(self, widths: list[int]):
         super().__init__()
@@ -42,9 +49,41 @@ class PointNet(nn.Module):
         for a, b in zip([3, *widths[:-1]], widths):
             layers += [nn.Linear(a, b), _PointBatchNorm(b), nn.ReLU()]
         self.net = nn.Sequential(*layers)
+        self._folded: list[tuple[torch.Tensor, torch.Tensor]] | None = None
+        self.register_load_state_dict_post_hook(lambda module, _keys: module._unfold())
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        return self.net(points).amax(dim=1)
+        if self.training or torch.is_grad_enabled() or torch.compiler.is_compiling():
+            # max() routes the gradient by index; amax()'s backward builds and normalises a tie
+            # mask over every point, measured 2x slower for (500, 512, 128) activations
+            return self.net(points).max(dim=1).values
+        if self._folded is None:
+            self._folded = self._fold()
+        *hidden, (weight, bias) = self._folded
+        h = points
+        for w, b in hidden:
+            h = torch.relu(torch.nn.functional.linear(h, w, b))
+        # the last bias and ReLU commute with the max over points: apply them to (B, F) only
+        return torch.relu((h @ weight.T).amax(dim=1) + bias)
+
+    def _fold(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """``(weight, bias)`` of each Linear with its BatchNorm's running statistics folded in."""
+        layers = []
+        for linear, norm in zip(self.net[0::3], self.net[1::3]):
+            scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)
+            layers.append((linear.weight * scale[:, None], (linear.bias - norm.running_mean) * scale + norm.bias))
+        return layers
+
+    def _unfold(self) -> None:
+        self._folded = None
+
+    def train(self, mode: bool = True) -> PointNet:
+        self._unfold()
+        return super().train(mode)
+
+    def _apply(self, fn, *args, **kwargs):
+        self._unfold()
+        return super()._apply(fn, *args, **kwargs)
 
 
 class _PointBatchNorm(nn.BatchNorm1d):
@@ -66,6 +105,8 @@ class GripperCVAE(L.LightningModule):
         joint_widths: MLP widths on the normalised joints (encoder).
         decoder_widths: hidden widths of the decoder MLP.
         lr: Adam learning rate.
+        lr_patience: halve the learning rate when ``val/joint_rad`` has not improved for this
+            many validations (Lightning's ReduceLROnPlateau); 0 keeps it constant.
         beta: KL weight when no BetaSchedule callback drives it.
         best_of: K latent samples for the best-of-K validation metrics (0 disables them).
         shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
@@ -75,8 +116,8 @@ class GripperCVAE(L.LightningModule):
 
     def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
-                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3, beta: float = 1e-4,
-                 best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
+                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3, lr_patience: int = 0,
+                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
         super().__init__()
         gripper = str(gripper)
         self.save_hyperparameters()
@@ -96,44 +137,63 @@ class GripperCVAE(L.LightningModule):
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
         self.beta = float(beta)
-        extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
-        self.val_metrics = self._metrics(extent)
-        self.test_metrics = self._metrics(extent)
+        self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
+        self.val_metrics = self.make_metrics()
+        self.test_metrics = self.make_metrics()
 
-    def _metrics(self, extent: float) -> nn.ModuleDict:
+    def make_metrics(self, best_of: bool | None = None) -> nn.ModuleDict:
+        """Fresh ``joint`` and ``cartesian`` metrics by finger group, and ``*_best`` ones for best-of-K
+        when ``best_of`` (default: when the ``best_of`` hyperparameter is set)."""
         k = self.kinematics
         groups = {g: sorted({j for f in fs for j in self.gripper.finger_joints[f]})
                   for g, fs in self.gripper.finger_groups.items()}
         kp_groups = {g: [self.gripper.cloud_links.index(ln) for f in fs for ln in self.gripper.fingers[f]]
                      for g, fs in self.gripper.finger_groups.items()}
         metrics = {"joint": JointError(k.lower, k.upper, groups),
-                   "cartesian": CartesianError(self.gripper, kp_groups, extent)}
-        if self.hparams.best_of:
+                   "cartesian": CartesianError(self.gripper, kp_groups, self._extent)}
+        if self.hparams.best_of if best_of is None else best_of:
             metrics["joint_best"] = JointError(k.lower, k.upper, groups)
-            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups, extent)
+            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups, self._extent)
         return nn.ModuleDict(metrics)
 
     # ---- the network -------------------------------------------------------------------
     def _normalise_points(self, points: torch.Tensor) -> torch.Tensor:
         return (points - self._centre) * self._scale
 
-    def encode(self, points: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(B, N, 3)`` metres, ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
-        h = torch.cat([self.encoder_points(self._normalise_points(points)), self.encoder_joints(joints_norm)], -1)
-        mu, logvar = self.encoder_latent(h).chunk(2, dim=-1)
+    def features(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Cloud features for the encoder and the decoder: ``(B, N, 3)`` metres -> two ``(B, F)``.
+
+        A shared PointNet runs once and serves both.
+        """
+        p = self._normalise_points(points)
+        dec = self.decoder_points(p)
+        return (dec if self.hparams.shared_pointnet else self.encoder_points(p)), dec
+
+    def encode(self, features: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Encoder features ``(B, F)`` and joints ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
+        mu, logvar = self.encoder_latent(torch.cat([features, self.encoder_joints(joints_norm)], -1)).chunk(2, -1)
         return mu, logvar
 
-    def decode(self, points: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-        """``(B, N, 3)`` metres and ``(B, Z)`` or ``(B, K, Z)`` -> normalised joints ``(B, J)`` or ``(B, K, J)``."""
-        feat = self.decoder_points(self._normalise_points(points))
+    def decode(self, features: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Decoder features ``(B, F)`` and z ``(B, Z)`` or ``(B, K, Z)`` -> joints in [0, 1],
+        ``(B, J)`` or ``(B, K, J)``."""
         if z.dim() == 3:
-            feat = feat[:, None].expand(-1, z.shape[1], -1)
-        return self.decoder(torch.cat([feat, z], dim=-1))
+            features = features[:, None].expand(-1, z.shape[1], -1)
+        return self.decoder(torch.cat([features, z], dim=-1))
+
+    def _joints(self, features: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None
+                ) -> torch.Tensor:
+        """Radians from decoder features: the prior mean ``(B, J)``, or ``(B, K, J)`` for K prior samples."""
+        b, z_dim = features.shape[0], self.hparams.latent_dim
+        if num_samples == 1:
+            z = features.new_zeros(b, z_dim)
+        else:
+            z = torch.randn(b, num_samples, z_dim, generator=generator, device=features.device).to(features.dtype)
+        return self.kinematics.denormalise(self.decode(features, z))
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         """Joints from clouds at ``z = 0``: ``(B, N, 3)`` metres -> ``(B, J)`` radians."""
-        z = points.new_zeros(points.shape[0], self.hparams.latent_dim)
-        return self.kinematics.denormalise(self.decode(points, z))
+        return self._joints(self.decoder_points(self._normalise_points(points)))
 
     @torch.no_grad()
     def predict(self, points: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None
@@ -144,11 +204,7 @@ class GripperCVAE(L.LightningModule):
         prior samples and returns ``(B, K, J)``.
         """
         points = self._check_points(points)
-        if num_samples == 1:
-            return self(points)
-        z = torch.randn(points.shape[0], num_samples, self.hparams.latent_dim, generator=generator,
-                        device=points.device)
-        return self.kinematics.denormalise(self.decode(points, z))
+        return self._joints(self.decoder_points(self._normalise_points(points)), num_samples, generator)
 
     def _check_points(self, points) -> torch.Tensor:
         points = torch.as_tensor(points, dtype=torch.float32, device=self.device)
@@ -164,12 +220,17 @@ class GripperCVAE(L.LightningModule):
         return points
 
     # ---- training ----------------------------------------------------------------------
-    def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum."""
+    def losses(self, batch: dict[str, torch.Tensor],
+               features: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum.
+
+        ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
+        """
+        enc, dec = self.features(batch["points"]) if features is None else features
         target = self.kinematics.normalise(batch["joints"])
-        mu, logvar = self.encode(batch["points"], target)
+        mu, logvar = self.encode(enc, target)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
-        pred = self.decode(batch["points"], z)
+        pred = self.decode(dec, z)
         rmse = ((pred - target) ** 2).mean(-1).sqrt().mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
         return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}
@@ -179,17 +240,19 @@ class GripperCVAE(L.LightningModule):
         bs = len(batch["joints"])
         self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
         self.log("train/beta", self.beta, batch_size=bs)
+        self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"], batch_size=bs)
         return out["loss"]
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
-        out = self.losses(batch)
+        features = self.features(batch["points"])
+        out = self.losses(batch, features)
         bs = len(batch["joints"])
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
-        pred = self(batch["points"])
+        pred = self._joints(features[1])
         metrics["joint"].update(pred, batch["joints"])
         metrics["cartesian"].update(pred, batch["joints"])
         if "joint_best" in metrics:
-            samples = self.predict(batch["points"], self.hparams.best_of)
+            samples = self._joints(features[1], self.hparams.best_of)
             metrics["joint_best"].update(samples, batch["joints"])
             metrics["cartesian_best"].update(samples, batch["joints"])
         return pred
@@ -215,7 +278,11 @@ class GripperCVAE(L.LightningModule):
         return self.predict(batch["points"])
 
     def configure_optimizers(self):
-        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        if not self.hparams.lr_patience:
+            return optimizer
+        plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": plateau, "monitor": "val/joint_rad"}}
 
     # ---- checkpoints -------------------------------------------------------------------
     def on_save_checkpoint(self, checkpoint: dict) -> None:

@@ -1,4 +1,5 @@
-"""``gripper-cvae grippers show``: a PNG of the hand at a few configurations, per cloud kind."""
+"""Figures (matplotlib, headless): the hand per cloud kind (``gripper-cvae grippers show``),
+a model's answers (validation, evaluation) and datasets (the paper's Figures 3 to 5)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from .gripper import load_gripper
+from .gripper import Gripper, load_gripper
 from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from .sampling import PairSampler, seeded_generator
 
@@ -15,11 +16,7 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
                  seed: int = 0) -> Path:
     """Write a grid of 3-D scatter plots: rows = collision-free configurations (the first
     is q = 0), columns = the three cloud kinds, keypoints in black. Returns the PNG path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     g = load_gripper(spec)
     surface = SurfaceSamples(g)
     q = torch.cat([g.q_zero[None], PairSampler(g, num_points=num_points).sample(configs - 1, seeded_generator(seed))
@@ -46,3 +43,99 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
     fig.savefig(output, dpi=80)
     plt.close(fig)
     return output
+
+
+# ---- figures of a model's answers and of datasets (validation callback, evaluate) -----------
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def keypoint_figure(gripper: Gripper, points: torch.Tensor, true: torch.Tensor, pred: torch.Tensor, clouds: int = 2):
+    """Clouds ``(B, N, 3)`` metres with true and predicted keypoints (FK of ``(B, J)`` radians)."""
+    plt = _pyplot()
+    kp_true, kp_pred = gripper.keypoints_of(true).cpu() * 1e3, gripper.keypoints_of(pred).cpu() * 1e3
+    clouds = min(clouds, len(points))
+    fig = plt.figure(figsize=(5 * clouds, 5))
+    for i in range(clouds):
+        ax = fig.add_subplot(1, clouds, i + 1, projection="3d")
+        p = points[i].cpu() * 1e3
+        ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=1, c="lightgray")
+        ax.scatter(*kp_true[i].T, s=14, c="tab:green", label="true keypoints")
+        ax.scatter(*kp_pred[i].T, s=14, c="tab:red", marker="x", label="predicted")
+        ax.set(xlabel="x mm", ylabel="y mm", zlabel="z mm")
+    fig.axes[0].legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def joint_error_figure(gripper: Gripper, errors: torch.Tensor):
+    """Bars of the mean absolute error ``(J,)`` radians of each joint."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(max(6, 0.4 * len(errors)), 3))
+    ax.bar(range(len(errors)), errors.cpu().numpy())
+    ax.set_xticks(range(len(errors)), gripper.joint_names, rotation=90, fontsize=7)
+    ax.set_ylabel("mean abs error (rad)")
+    fig.tight_layout()
+    return fig
+
+
+def joint_distribution_figure(gripper: Gripper, sets: dict[str, torch.Tensor]):
+    """The paper's Figure 4: histogram of each normalised joint, one colour per set of ``(M, J)`` radians."""
+    plt = _pyplot()
+    j = gripper.num_joints
+    cols = min(j, 4)
+    rows = -(-j // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.2 * rows), squeeze=False)
+    for name, q in sets.items():
+        u = gripper.kinematics.normalise(q).cpu().numpy()
+        for i in range(j):
+            axes.flat[i].hist(u[:, i], bins=20, range=(0, 1), density=True, histtype="step", label=name)
+    for i, ax in enumerate(axes.flat):
+        if i < j:
+            ax.set_title(gripper.joint_names[i], fontsize=8)
+        else:
+            ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{gripper.name}: normalised joint values (0 = lower limit, 1 = upper)")
+    fig.tight_layout()
+    return fig
+
+
+def workspace_figure(gripper: Gripper, sets: dict[str, torch.Tensor], max_points: int = 5000):
+    """The paper's Figure 5: fingertip keypoints of the first finger of each finger group, per set."""
+    plt = _pyplot()
+    tips = {group: gripper.fingers[fingers[0]][-1] for group, fingers in gripper.finger_groups.items()}
+    fig = plt.figure(figsize=(5 * len(tips), 5))
+    for col, (group, link) in enumerate(tips.items()):
+        ax = fig.add_subplot(1, len(tips), col + 1, projection="3d")
+        index = gripper.cloud_links.index(link)
+        for name, q in sets.items():
+            kp = gripper.keypoints_of(q[:max_points])[:, index].cpu().numpy() * 1e3
+            ax.scatter(kp[:, 0], kp[:, 1], kp[:, 2], s=1, alpha=0.4, label=name)
+        ax.set_title(f"{group}: {link}", fontsize=9)
+        ax.set(xlabel="x mm", ylabel="y mm", zlabel="z mm")
+    fig.axes[0].legend(fontsize=8, markerscale=8)
+    fig.suptitle(f"{gripper.name}: fingertip workspace")
+    fig.tight_layout()
+    return fig
+
+
+def beta_figure(values: list[float], unit: str):
+    """The paper's Figure 3: beta over training, one value per epoch or step."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot(range(len(values)), values)
+    ax.set(xlabel=unit, ylabel="beta", yscale="log" if min(values) > 0 else "linear", title="beta schedule")
+    fig.tight_layout()
+    return fig
+
+
+def save(fig, path: Path) -> Path:
+    """Write ``fig`` as PNG and close it."""
+    fig.savefig(path, dpi=90)
+    _pyplot().close(fig)
+    return path

@@ -20,8 +20,10 @@ from lightning.pytorch.cli import LightningCLI
 from lightning.pytorch.loggers import WandbLogger
 
 from .callbacks import BetaSchedule, PredictionWriter, Throughput, ValidationPlots
+from .allocator import keep_freed_memory
 from .datamodule import GripperDataModule
 from .model import GripperCVAE
+from .pretrained import pretrained_checkpoint
 
 TRAINER_DEFAULTS = {
     "default_root_dir": "outputs",
@@ -46,6 +48,15 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
         parser.add_lightning_class_args(ValidationPlots, "plots")
+
+    def _parse_ckpt_path(self) -> None:
+        # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind. Set
+        # here, before Lightning reads the checkpoint's hyperparameters to build the model.
+        sub = self.config.get("subcommand")
+        if sub == "predict" and not self.config[sub].get("ckpt_path"):
+            config = self.config[sub]
+            config.ckpt_path = str(pretrained_checkpoint(config.gripper, config.data.cloud))
+        super()._parse_ckpt_path()
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
         # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only
@@ -73,5 +84,6 @@ class GripperCLI(LightningCLI):
 
 def run_lightning_cli(argv: list[str]) -> GripperCLI:
     os.environ.setdefault("WANDB_MODE", "offline")
+    keep_freed_memory()
     return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
                       save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "gripper-cvae"})

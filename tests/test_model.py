@@ -8,7 +8,7 @@ import torch
 
 from gripper_cvae import GripperError
 from gripper_cvae.datamodule import GripperDataModule
-from gripper_cvae.model import GripperCVAE, load_model
+from gripper_cvae.model import GripperCVAE, PointNet, load_model
 
 TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
@@ -31,7 +31,9 @@ def test_shapes_and_units(model):
     assert k.shape == (5, 7, 3)
     out = model.losses(batch)
     assert set(out) == {"loss", "rmse", "kl"} and out["loss"].item() > 0
-    mu, logvar = model.encode(batch["points"], model.kinematics.normalise(batch["joints"]))
+    enc, dec = model.features(batch["points"])
+    assert enc.shape == dec.shape == (5, model.hparams.point_widths[-1])
+    mu, logvar = model.encode(enc, model.kinematics.normalise(batch["joints"]))
     assert mu.shape == logvar.shape == (5, 4)
 
 
@@ -86,11 +88,19 @@ def test_checkpoint_of_another_gripper_is_a_clear_error(model, tmp_path):
         load_model(tmp_path / "missing.ckpt")
 
 
-def test_shared_pointnet_has_fewer_parameters(pincer):
+def test_shared_pointnet_has_fewer_parameters_and_runs_once_per_step(pincer):
     two, one = GripperCVAE(str(pincer), **TINY), GripperCVAE(str(pincer), shared_pointnet=True, **TINY)
     assert one.encoder_points is one.decoder_points
     n_two, n_one = (sum(p.numel() for p in m.parameters()) for m in (two, one))
     assert n_one == n_two - sum(p.numel() for p in two.decoder_points.parameters())
+    calls = []
+    for m in (one, two):
+        for net in {m.encoder_points, m.decoder_points}:
+            net.register_forward_hook(lambda *_: calls.append(1))
+    one.losses(clouds(one))
+    assert len(calls) == 1
+    two.losses(clouds(two))
+    assert len(calls) == 3
 
 
 @pytest.mark.slow
@@ -106,3 +116,30 @@ def test_compiled_model_trains_and_matches_eager(pincer):
     loss = compiled.losses(batch)["loss"]
     loss.backward()
     assert all(p.grad is not None for p in compiled.decoder.parameters())
+
+
+def test_inference_folds_batchnorm_and_refreshes_after_updates():
+    torch.manual_seed(0)
+    net = PointNet([8, 16])
+    points = torch.randn(4, 32, 3)
+    net.train()
+    opt = torch.optim.SGD(net.parameters(), lr=0.1)
+    for _ in range(2):  # fills the running statistics and moves the weights away from their init
+        net(points).sum().backward()
+        opt.step()
+    net.eval()
+    reference = net(points).detach()  # autograd on: the plain Linear-BatchNorm-ReLU path
+    with torch.inference_mode():
+        assert torch.allclose(net(points), reference, atol=1e-5)
+    net.train()
+    net(points).sum().backward()
+    opt.step()
+    net.eval()  # a training step happens in train mode, so eval() refolds
+    moved = net(points).detach()
+    assert not torch.allclose(moved, reference, atol=1e-3)
+    with torch.no_grad():
+        assert torch.allclose(net(points), moved, atol=1e-5)  # the cache followed the update
+    net.load_state_dict({k: v.clone() for k, v in PointNet([8, 16]).state_dict().items()})
+    fresh = net(points).detach()
+    with torch.no_grad():
+        assert torch.allclose(net(points), fresh, atol=1e-5)

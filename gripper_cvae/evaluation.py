@@ -1,0 +1,255 @@
+"""``gripper-cvae evaluate``: the paper's Table I for trained models, beside the fitting baseline.
+
+For each checkpoint (one per cloud kind) the same joint configurations are scored: held-out
+collision-free uniform ones (a random stream training never draws) or an external joint
+file (:mod:`gripper_cvae.joint_sets`, colliding configurations included), each turned into
+a cloud of the checkpoint's kind by the training sampler. Columns: every checkpoint, each
+of its finger groups, and :class:`~gripper_cvae.baseline.ChamferFit` on the first clouds of
+the first checkpoint's kind. Rows: the paper's, plus the inference time at batch 100 and
+batch 1 (one thread, as a controller would call it).
+
+Output: ``table.md``, ``table.csv``, ``table.json`` (the raw numbers, the dataset statistics
+and the settings), the figures as PNG, and the same in an offline W&B run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from .baseline import ChamferFit
+from .datamodule import EVALUATE
+from .errors import GripperError
+from .gripper import Gripper
+from .joint_sets import load_joint_set
+from .model import GripperCVAE, load_model
+from .point_clouds import CloudSampler, SurfaceSamples
+from .sampling import PairSampler, seeded_generator
+from . import plotting
+
+ROWS = [
+    ("Mean joint error (rad)", "joint", "rad"),
+    ("Mean joint error (% of range)", "joint", "pct"),
+    ("Mean of lowest joint error over K samples (rad)", "joint_best", "rad"),
+    ("Mean of lowest joint error over K samples (%)", "joint_best", "pct"),
+    ("Mean Cartesian error (mm)", "cartesian", "mm"),
+    ("Mean Cartesian error (% of largest displacement)", "cartesian", "pct"),
+    ("Mean of lowest Cartesian error over K samples (mm)", "cartesian_best", "mm"),
+    ("Mean of lowest Cartesian error over K samples (%)", "cartesian_best", "pct"),
+    ("Time, batch of 100 (ms)", "time", "batch100"),
+    ("Time, batch of 1 (ms)", "time", "batch1"),
+]
+"""(row label, metric, value): the table's rows; ``rad`` and ``mm`` rows show ``mean ± std``."""
+
+
+@dataclass
+class Table:
+    """Table I: ``columns`` maps a column name to its numbers (``"joint/rad"``, ``"time/batch1"``, ...)."""
+
+    columns: dict[str, dict[str, float]] = field(default_factory=dict)
+    best_of: int = 8
+
+    def cell(self, column: str, metric: str, value: str) -> str:
+        numbers = self.columns[column]
+        key = f"{metric}/{value}"
+        if key not in numbers:
+            return "-"
+        if value in ("rad", "mm"):
+            return f"{numbers[key]:.3f} ± {numbers[key + '_std']:.3f}"
+        if value == "pct":
+            return f"{numbers[key]:.2f}%"
+        return f"{numbers[key]:.3f}"
+
+    def rows(self) -> list[list[str]]:
+        label = lambda text: text.replace("K samples", f"K = {self.best_of} samples")  # noqa: E731
+        return [[label(text), *(self.cell(c, m, v) for c in self.columns)] for text, m, v in ROWS]
+
+    def markdown(self) -> str:
+        head = ["Metric", *self.columns]
+        lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
+        lines += ["| " + " | ".join(row) + " |" for row in self.rows()]
+        return "\n".join(lines) + "\n"
+
+    def write(self, folder: Path, extra: dict) -> list[Path]:
+        folder.mkdir(parents=True, exist_ok=True)
+        md, csv_path, js = folder / "table.md", folder / "table.csv", folder / "table.json"
+        md.write_text(self.markdown())
+        with csv_path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["metric", *self.columns])
+            writer.writerows(self.rows())
+        js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of, **extra}, indent=2))
+        return [md, csv_path, js]
+
+
+def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None = None) -> torch.Tensor:
+    """``(n, J)`` collision-free uniform configurations (radians) from the evaluation stream."""
+    return PairSampler(gripper, delta=delta, surface_seed=seed).sample(n, seeded_generator(seed, EVALUATE))["joints"]
+
+
+def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0) -> torch.Tensor:
+    """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler."""
+    g, hp = model.gripper, model.hparams
+    sampler = CloudSampler(g, SurfaceSamples(g, seed), hp.cloud, hp.num_points, seed)
+    return torch.cat([sampler(g.cloud_frames(q), seeded_generator(seed, EVALUATE, 1, i))
+                      for i, q in enumerate(joints.split(4096))])
+
+
+def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_of: int,
+          predictions: torch.Tensor | None = None, batch_size: int = 500, seed: int = 0) -> dict[str, dict[str, float]]:
+    """Metrics of ``predictions`` ``(M, J)`` radians (default: the model's answers at z = 0) and,
+    for the model, of its best of ``best_of`` latent samples; per finger group:
+    ``{"": {"joint/rad": ...}, "thumb": {...}}``."""
+    metrics = model.make_metrics(best_of=best_of > 1 and predictions is None)
+    with torch.inference_mode():
+        for i, (p, q) in enumerate(zip(points.split(batch_size), joints.split(batch_size))):
+            pred = model.predict(p) if predictions is None else predictions[i * batch_size:i * batch_size + len(q)]
+            metrics["joint"].update(pred, q)
+            metrics["cartesian"].update(pred, q)
+            if "joint_best" in metrics:
+                samples = model.predict(p, best_of, generator=seeded_generator(seed, EVALUATE, 2, i))
+                metrics["joint_best"].update(samples, q)
+                metrics["cartesian_best"].update(samples, q)
+    groups: dict[str, dict[str, float]] = {"": {}, **{g: {} for g in model.gripper.finger_groups}}
+    for name, metric in metrics.items():
+        for key, value in metric.compute().items():
+            group = next((g for g in groups if g and key.startswith(g + "_")), "")
+            groups[group][f"{name}/{key[len(group) + 1:] if group else key}"] = float(value)
+    return groups
+
+
+def inference_ms(model: GripperCVAE, points: torch.Tensor, batch: int, repeats: int) -> float:
+    """Median wall time of ``model(points[:batch])`` on one thread, in milliseconds."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        x = points[:batch]
+        times = []
+        with torch.inference_mode():
+            model(x)
+            for _ in range(repeats):
+                start = time.perf_counter()
+                model(x)
+                times.append(time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(threads)
+    return 1e3 * statistics.median(times)
+
+
+def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,
+             best_of: int = 8, baseline_clouds: int = 100, baseline_steps: int = 200, seed: int = 0,
+             output: str | Path = "outputs/evaluate", robot_name: str | None = None, log=print) -> Table:
+    """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it."""
+    if not checkpoints:
+        raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
+    models = {}
+    for path in checkpoints:
+        model = load_model(path)
+        name = model.hparams.cloud if model.hparams.cloud not in models else Path(path).stem
+        models[name] = model
+    gripper = next(iter(models.values())).gripper
+    for name, model in models.items():
+        if model.gripper.joint_names != gripper.joint_names:
+            raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
+                               f"'{gripper.name}'; evaluate one gripper at a time", file=checkpoints[0])
+    training = held_out_joints(gripper, num_samples, seed)
+    extra: dict = {"gripper": gripper.name, "checkpoints": {n: str(p) for n, p in zip(models, checkpoints)}}
+    if joints_file is None:
+        joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
+    else:
+        external = load_joint_set(joints_file, gripper, robot_name=robot_name)
+        joints = external.joints
+        extra["dataset"] = {"name": str(joints_file), **external.statistics(gripper),
+                            "outside_limits": {k: {"count": c, "largest_excess_rad": e}
+                                               for k, (c, e) in external.out_of_limits.items()},
+                            "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
+    extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
+    table = Table(best_of=best_of)
+    first_points = None
+    for name, model in models.items():
+        start = time.perf_counter()
+        points = clouds_of(model, joints, seed)
+        first_points = points if first_points is None else first_points
+        results = score(model, points, joints, best_of, seed=seed)
+        times = {"time/batch100": inference_ms(model, points, 100, 50),
+                 "time/batch1": inference_ms(model, points, 1, 200)}
+        for group, numbers in results.items():
+            table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
+        log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    if baseline_clouds:
+        first = next(iter(models.values()))
+        fit = ChamferFit(gripper, CloudSampler(gripper, SurfaceSamples(gripper, seed), first.hparams.cloud,
+                                               first.hparams.num_points, seed), steps=baseline_steps)
+        subset = first_points[:baseline_clouds]
+        start = time.perf_counter()
+        fitted = fit(subset)
+        batch_ms = 1e3 * (time.perf_counter() - start) * 100 / len(subset)
+        start = time.perf_counter()
+        fit(subset[:1])
+        single_ms = 1e3 * (time.perf_counter() - start)
+        results = score(first, subset, joints[:len(subset)], 1, predictions=fitted)
+        table.columns[f"chamfer fit ({first.hparams.cloud}, {len(subset)} clouds)"] = {
+            **results[""], "time/batch100": batch_ms, "time/batch1": single_ms}
+        extra["baseline"] = {"steps": baseline_steps, "clouds": len(subset), "lr": fit.lr}
+    folder = Path(output)
+    files = table.write(folder, extra)
+    figures = _figures(gripper, models, extra["checkpoints"], training, joints if joints_file else None,
+                       first_points, folder)
+    _log_wandb(table, extra, figures, folder)
+    for f in files + figures:
+        log(f"gripper-cvae: wrote {f}")
+    return table
+
+
+def _figures(gripper: Gripper, models: dict[str, GripperCVAE], paths: dict[str, str], training: torch.Tensor,
+             external: torch.Tensor | None, points: torch.Tensor, folder: Path) -> list[Path]:
+    """The paper's Figures 3-5 and a few clouds with true and predicted keypoints, as PNG."""
+    sets = {"training distribution": training}
+    if external is not None:
+        sets["evaluated set"] = external
+    first = next(iter(models.values()))
+    joints = external if external is not None else training
+    with torch.inference_mode():
+        pred = first.predict(points[:3])
+    figures = {"joint_distribution": plotting.joint_distribution_figure(gripper, sets),
+               "workspace": plotting.workspace_figure(gripper, sets),
+               "keypoints": plotting.keypoint_figure(gripper, points[:3], joints[:3], pred, clouds=3)}
+    for name in models:
+        schedule = beta_over_training(paths[name])
+        if schedule:
+            figures[f"beta_{name}"] = plotting.beta_figure(*schedule)
+    return [plotting.save(fig, folder / f"{name}.png") for name, fig in figures.items()]
+
+
+def beta_over_training(checkpoint: str | Path) -> tuple[list[float], str] | None:
+    """beta at every epoch (or step) a checkpoint was trained for, from the BetaSchedule
+    state in it, and the unit; ``None`` for checkpoints without one."""
+    from .callbacks import BetaSchedule
+
+    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    state = next((v for k, v in ckpt.get("callbacks", {}).items() if "BetaSchedule" in k and "settings" in v), None)
+    if state is None:
+        return None
+    schedule = BetaSchedule(**state["settings"])
+    length = ckpt["global_step"] if schedule.unit == "step" else ckpt["epoch"]
+    return [schedule.value(x) for x in range(length + 1)], schedule.unit
+
+
+def _log_wandb(table: Table, extra: dict, figures: list[Path], folder: Path) -> None:
+    """The table, its numbers and the figures in a W&B run under ``folder`` (offline unless WANDB_MODE says)."""
+    import wandb
+
+    run = wandb.init(project="gripper-cvae", job_type="evaluate", dir=str(folder), config=extra,
+                     mode=os.environ.get("WANDB_MODE", "offline"))
+    run.log({"table_1": wandb.Table(columns=["metric", *table.columns], data=table.rows()),
+             **{f"{column}/{key}": value for column, numbers in table.columns.items()
+                for key, value in numbers.items()},
+             **{f"figures/{path.stem}": wandb.Image(str(path)) for path in figures}})
+    run.finish()
