@@ -102,7 +102,7 @@ def main() -> None:
         print(f"{config:{width}s} {params:10,d} {'bf16' if bf16 else 'fp32':>9s} "
               f"{args.batch / statistics.median(train[config]):16.0f} "
               f"{statistics.median(latency[config, 1]) * 1e3:11.3f} "
-              f"{statistics.median(latency[config, 100]) * 1e3 / 100:19.4f}")
+              f"{statistics.median(latency[config, 100]) * 1e3 / min(100, args.batch):19.4f}")
 
 
 if __name__ == "__main__":

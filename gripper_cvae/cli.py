@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--best-of", type=int, default=8, help="K latent samples for the lowest-error rows")
     ev.add_argument("--baseline-clouds", type=int, default=100,
                     help="clouds fitted by the chamfer baseline (0 skips it; default 100)")
-    ev.add_argument("--baseline-steps", type=int, default=200, help="Adam steps of the baseline")
+    ev.add_argument("--baseline-steps", type=int, default=100, help="Adam steps of the baseline (default 100)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("-o", "--output", default="outputs/evaluate", help="folder for the table, figures and W&B run")
     ev.set_defaults(fn=_cmd_evaluate)

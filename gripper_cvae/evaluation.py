@@ -4,8 +4,8 @@ For each checkpoint (one per cloud kind) the same joint configurations are score
 collision-free uniform ones (a random stream training never draws) or an external joint
 file (:mod:`gripper_cvae.joint_sets`, colliding configurations included), each turned into
 a cloud of the checkpoint's kind by the training sampler. Columns: every checkpoint, each
-of its finger groups, and :class:`~gripper_cvae.baseline.ChamferFit` on the first clouds of
-the first checkpoint's kind. Rows: the paper's, plus the inference time at batch 100 and
+of its finger groups, and :class:`~gripper_cvae.fitting.ChamferFit` on the first clouds of
+the dense checkpoint (else the first one). Rows: the paper's, plus the inference time at batch 100 and
 batch 1 (one thread, as a controller would call it).
 
 Output: ``table.md``, ``table.csv``, ``table.json`` (the raw numbers, the dataset statistics
@@ -24,9 +24,9 @@ from pathlib import Path
 
 import torch
 
-from .baseline import ChamferFit
 from .datamodule import EVALUATE
 from .errors import GripperError
+from .fitting import ChamferFit, HandCloud
 from .gripper import Gripper
 from .joint_sets import load_joint_set
 from .model import GripperCVAE, load_model
@@ -94,10 +94,15 @@ def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None
     return PairSampler(gripper, delta=delta, surface_seed=seed).sample(n, seeded_generator(seed, EVALUATE))["joints"]
 
 
+def cloud_sampler(model: GripperCVAE, seed: int = 0) -> CloudSampler:
+    """The sampler of the model's cloud kind and point count, as training (data seed ``seed``) built it."""
+    g = model.gripper
+    return CloudSampler(g, SurfaceSamples(g, seed), model.hparams.cloud, model.hparams.num_points, seed)
+
+
 def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0) -> torch.Tensor:
     """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler."""
-    g, hp = model.gripper, model.hparams
-    sampler = CloudSampler(g, SurfaceSamples(g, seed), hp.cloud, hp.num_points, seed)
+    sampler, g = cloud_sampler(model, seed), model.gripper
     return torch.cat([sampler(g.cloud_frames(q), seeded_generator(seed, EVALUATE, 1, i))
                       for i, q in enumerate(joints.split(4096))])
 
@@ -144,7 +149,7 @@ def inference_ms(model: GripperCVAE, points: torch.Tensor, batch: int, repeats: 
 
 
 def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,
-             best_of: int = 8, baseline_clouds: int = 100, baseline_steps: int = 200, seed: int = 0,
+             best_of: int = 8, baseline_clouds: int = 100, baseline_steps: int = 100, seed: int = 0,
              output: str | Path = "outputs/evaluate", robot_name: str | None = None, log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it."""
     if not checkpoints:
@@ -172,57 +177,57 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
     extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
     table = Table(best_of=best_of)
-    first_points = None
+    clouds = {}
     for name, model in models.items():
         start = time.perf_counter()
-        points = clouds_of(model, joints, seed)
-        first_points = points if first_points is None else first_points
+        points = clouds[name] = clouds_of(model, joints, seed)
         results = score(model, points, joints, best_of, seed=seed)
         times = {"time/batch100": inference_ms(model, points, 100, 50),
                  "time/batch1": inference_ms(model, points, 1, 200)}
         for group, numbers in results.items():
             table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
         log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    # the baseline on dense clouds where there are some: its chamfer assumes the whole hand is seen
+    base = "dense" if "dense" in models else next(iter(models))
     if baseline_clouds:
-        first = next(iter(models.values()))
-        fit = ChamferFit(gripper, CloudSampler(gripper, SurfaceSamples(gripper, seed), first.hparams.cloud,
-                                               first.hparams.num_points, seed), steps=baseline_steps)
-        subset = first_points[:baseline_clouds]
+        fit = ChamferFit(HandCloud(gripper, cloud_sampler(models[base], seed)), steps=baseline_steps)
+        subset = clouds[base][:baseline_clouds]
         start = time.perf_counter()
         fitted = fit(subset)
         batch_ms = 1e3 * (time.perf_counter() - start) * 100 / len(subset)
         start = time.perf_counter()
         fit(subset[:1])
         single_ms = 1e3 * (time.perf_counter() - start)
-        results = score(first, subset, joints[:len(subset)], 1, predictions=fitted)
-        table.columns[f"chamfer fit ({first.hparams.cloud}, {len(subset)} clouds)"] = {
+        results = score(models[base], subset, joints[:len(subset)], 1, predictions=fitted)
+        table.columns[f"chamfer fit ({models[base].hparams.cloud}, {len(subset)} clouds)"] = {
             **results[""], "time/batch100": batch_ms, "time/batch1": single_ms}
         extra["baseline"] = {"steps": baseline_steps, "clouds": len(subset), "lr": fit.lr}
     folder = Path(output)
     files = table.write(folder, extra)
-    figures = _figures(gripper, models, extra["checkpoints"], training, joints if joints_file else None,
-                       first_points, folder)
+    figures = _figures(models[base], clouds[base], extra["checkpoints"], training,
+                       joints if joints_file else None, folder)
     _log_wandb(table, extra, figures, folder)
     for f in files + figures:
         log(f"gripper-cvae: wrote {f}")
     return table
 
 
-def _figures(gripper: Gripper, models: dict[str, GripperCVAE], paths: dict[str, str], training: torch.Tensor,
-             external: torch.Tensor | None, points: torch.Tensor, folder: Path) -> list[Path]:
-    """The paper's Figures 3-5 and a few clouds with true and predicted keypoints, as PNG."""
+def _figures(model: GripperCVAE, points: torch.Tensor, paths: dict[str, str], training: torch.Tensor,
+             external: torch.Tensor | None, folder: Path) -> list[Path]:
+    """The paper's Figures 3-5 (beta for every checkpoint in ``paths``) and three of ``points``
+    with their true and predicted keypoints, as PNG."""
+    gripper = model.gripper
     sets = {"training distribution": training}
     if external is not None:
         sets["evaluated set"] = external
-    first = next(iter(models.values()))
     joints = external if external is not None else training
     with torch.inference_mode():
-        pred = first.predict(points[:3])
+        pred = model.predict(points[:3])
     figures = {"joint_distribution": plotting.joint_distribution_figure(gripper, sets),
                "workspace": plotting.workspace_figure(gripper, sets),
                "keypoints": plotting.keypoint_figure(gripper, points[:3], joints[:3], pred, clouds=3)}
-    for name in models:
-        schedule = beta_over_training(paths[name])
+    for name, path in paths.items():
+        schedule = beta_over_training(path)
         if schedule:
             figures[f"beta_{name}"] = plotting.beta_figure(*schedule)
     return [plotting.save(fig, folder / f"{name}.png") for name, fig in figures.items()]

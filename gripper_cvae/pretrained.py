@@ -11,15 +11,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import GripperError
+from .point_clouds import CloudKind
 from .registry import find
 
 FOLDER = "pretrained"
 
 
 def pretrained_checkpoints(gripper: str | Path) -> dict[str, Path]:
-    """Cloud kind -> checkpoint shipped with the gripper (empty when it ships none)."""
+    """Cloud kind -> checkpoint shipped with the gripper, in CloudKind order (empty when it ships none)."""
     folder = find(gripper) / FOLDER
-    return {p.stem: p for p in sorted(folder.glob("*.ckpt"))} if folder.is_dir() else {}
+    found = {p.stem: p for p in folder.glob("*.ckpt")} if folder.is_dir() else {}
+    kinds = [k.value for k in CloudKind]
+    return dict(sorted(found.items(), key=lambda item: (kinds.index(item[0]) if item[0] in kinds else len(kinds),
+                                                        item[0])))
 
 
 def pretrained_checkpoint(gripper: str | Path, cloud: str = "dense") -> Path:

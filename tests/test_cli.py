@@ -102,6 +102,25 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     assert "64-point clouds" in capsys.readouterr().err
 
 
+def test_predict_without_a_checkpoint_uses_the_shipped_allegro_model(tmp_path, monkeypatch):
+    from gripper_cvae import load_gripper
+    from gripper_cvae.evaluation import clouds_of, held_out_joints
+    from gripper_cvae.model import load_model
+    from gripper_cvae.pretrained import pretrained_checkpoint
+
+    monkeypatch.chdir(tmp_path)
+    g = load_gripper("allegro", log=lambda *_: None)
+    model = load_model(pretrained_checkpoint("allegro", "dense"))
+    joints = held_out_joints(g, 4)
+    points = clouds_of(model, joints)
+    np.save(tmp_path / "clouds.npy", points.numpy())
+    assert main(["predict", "--gripper", "allegro", "--data.path", "clouds.npy", *CSV]) == 0
+    pred = np.load(tmp_path / "clouds.joints.npy")
+    assert pred.shape == (4, 16)
+    assert np.allclose(pred, model.predict(points).numpy(), atol=1e-5)
+    assert np.abs(pred - joints.numpy()).mean() < 0.2  # a trained model, not the mid-range guess (~0.4 rad)
+
+
 def test_killed_run_resumes_from_last_checkpoint(pincer, tmp_path):
     args = ["fit", *tiny(pincer, "--trainer.max_epochs", "6", "--data.batches_per_epoch", "20", *CSV)]
     proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli", *args], cwd=tmp_path,

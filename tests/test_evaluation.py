@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from gripper_cvae import load_gripper
-from gripper_cvae.baseline import ChamferFit, chamfer
+from gripper_cvae.fitting import ChamferFit, HandCloud, chamfer, select_by_chamfer
 from gripper_cvae.callbacks import BetaSchedule
 from gripper_cvae.cli import main
 from gripper_cvae.datamodule import GripperDataModule
@@ -45,11 +45,25 @@ def test_baseline_fit_recovers_joints_far_better_than_its_mid_range_start(pincer
     q = held_out_joints(g, 16)
     clouds = CloudSampler(g, SurfaceSamples(g), "dense", 128)
     points = clouds(g.cloud_frames(q), torch.Generator().manual_seed(1))
-    fitted = ChamferFit(g, clouds, steps=150, lr=0.05)(points)
+    fit = ChamferFit(HandCloud(g, clouds), steps=150, lr=0.05)
+    fitted = fit(points)
     mid = g.kinematics.denormalise(torch.full_like(q, 0.5))
     assert fitted.shape == q.shape
     assert ((fitted >= g.kinematics.lower - 1e-6) & (fitted <= g.kinematics.upper + 1e-6)).all()
     assert (fitted - q).abs().mean() < 0.3 * (mid - q).abs().mean()
+    # a given start is used: a few steps from the truth stay far nearer it than from mid-range
+    short = ChamferFit(HandCloud(g, clouds), steps=5, lr=0.05)
+    assert (short(points, init=q) - q).abs().mean() < 0.5 * (short(points) - q).abs().mean()
+
+
+def test_select_by_chamfer_picks_the_true_configuration_among_decoys(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    q = held_out_joints(g, 8)
+    clouds = CloudSampler(g, SurfaceSamples(g), "dense", 128)
+    points = clouds(g.cloud_frames(q), torch.Generator().manual_seed(2))
+    decoys = g.kinematics.denormalise(torch.rand(8, 4, 3, generator=torch.Generator().manual_seed(3)))
+    candidates = torch.cat([decoys[:, :2], q[:, None], decoys[:, 2:]], dim=1)  # the truth at index 2
+    assert torch.equal(select_by_chamfer(HandCloud(g, clouds), points, candidates), q)
 
 
 def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):

@@ -15,9 +15,10 @@ def test_wheel_carries_the_builtin_grippers(tmp_path):
                     str(tmp_path), str(ROOT)], check=True, capture_output=True)
     (wheel,) = tmp_path.glob("gripper_cvae-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for folder in (ROOT / "grippers").iterdir():
-        for f in folder.iterdir():
-            assert f"gripper_cvae/_builtin_grippers/{folder.name}/{f.name}" in names
+    shipped = [f for f in (ROOT / "grippers").rglob("*") if f.is_file()]
+    assert any(f.suffix == ".ckpt" for f in shipped)  # the pretrained models travel too
+    for f in shipped:
+        assert f"gripper_cvae/_builtin_grippers/{f.relative_to(ROOT / 'grippers').as_posix()}" in names
     assert "gripper_cvae/registry.py" in names
     for f in (ROOT / "callbacks").glob("*.py"):  # callbacks/ is linked into the package
         assert f"gripper_cvae/callbacks/{f.name}" in names
