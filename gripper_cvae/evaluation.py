@@ -171,6 +171,11 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     else:
         external = load_joint_set(joints_file, gripper, robot_name=robot_name)
         joints = external.joints
+        if external.out_of_limits:
+            worst = max(external.out_of_limits.items(), key=lambda item: item[1][1])
+            log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
+                f"limits in {len(external.out_of_limits)} joints (largest: {worst[0]}, {worst[1][1]:.4f} rad), "
+                f"clamped onto the limits; details in table.json")
         extra["dataset"] = {"name": str(joints_file), **external.statistics(gripper),
                             "outside_limits": {k: {"count": c, "largest_excess_rad": e}
                                                for k, (c, e) in external.out_of_limits.items()},

@@ -97,6 +97,12 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
         assert (out / f"{png}.png").stat().st_size > 5000
     runs = list((out / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(runs) == 1 and b"table_1" in runs[0].read_bytes()
+    # seeded end to end: a second run gives the same errors (only the times differ)
+    again = evaluate([dense, cluster], num_samples=60, best_of=4, baseline_clouds=6, baseline_steps=10,
+                     output=tmp_path / "again", log=lambda *_: None)
+    for column, numbers in table.columns.items():
+        assert {k: v for k, v in again.columns[column].items() if not k.startswith("time/")} == \
+               {k: v for k, v in numbers.items() if not k.startswith("time/")}
 
 
 def test_beta_over_training_follows_the_checkpointed_schedule(pincer, tmp_path):
@@ -115,7 +121,9 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
     out = tmp_path / "eval"
     rc = main(["evaluate", "--ckpt", str(dense), "--joints", str(tmp_path / "ext.csv"), "--baseline-clouds", "0",
                "--best-of", "2", "-o", str(out)])
-    assert rc == 0 and "| Mean joint error (rad) |" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert rc == 0 and "| Mean joint error (rad) |" in printed
+    assert "1 joint values outside the URDF limits in 1 joints (largest: left_base, 0.0500 rad), clamped" in printed
     data = json.loads((out / "table.json").read_text())["dataset"]
     assert data["configurations"] == 30 and data["values_outside_limits"] == 1
     assert data["outside_limits"]["left_base"]["count"] == 1
