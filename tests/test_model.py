@@ -143,3 +143,13 @@ def test_inference_folds_batchnorm_and_refreshes_after_updates():
     fresh = net(points).detach()
     with torch.no_grad():
         assert torch.allclose(net(points), fresh, atol=1e-5)
+
+
+def test_lr_patience_halves_the_learning_rate_on_a_validation_plateau(pincer):
+    assert isinstance(GripperCVAE(str(pincer), **TINY).configure_optimizers(), torch.optim.Adam)
+    config = GripperCVAE(str(pincer), lr=1e-3, lr_patience=1, **TINY).configure_optimizers()
+    assert config["lr_scheduler"]["monitor"] == "val/joint_rad"
+    plateau, optimizer = config["lr_scheduler"]["scheduler"], config["optimizer"]
+    for error in (0.3, 0.3, 0.3):  # no improvement for more than one validation
+        plateau.step(error)
+    assert optimizer.param_groups[0]["lr"] == pytest.approx(5e-4)
