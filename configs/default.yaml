@@ -13,7 +13,7 @@ model:
   decoder_widths: [256, 256]
   latent_dim: 16
   lr: 2.0e-3
-  lr_patience: 3               # halve the lr after 3 validations without a better val/joint_rad
+  lr_schedule: cosine          # from lr to 0 over the 15 minutes (measured in docs/training.md)
   best_of: 8
 data:
   cloud: dense

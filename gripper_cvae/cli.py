@@ -71,10 +71,39 @@ def _cmd_evaluate(args) -> int:
         raise GripperError(f"gripper '{args.gripper}' ships no pretrained models; pass --ckpt PATH (one per cloud "
                            f"kind)")
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
-                     baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps, seed=args.seed,
-                     output=args.output, robot_name=args.robot_name)
+                     baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps,
+                     refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,
+                     seed=args.seed, output=args.output, robot_name=args.robot_name)
     print(table.markdown())
     return 0
+
+
+def _sensor(text: str):
+    """``--sensor 'noise_mm=1,view=true'`` -> a :class:`~gripper_cvae.sensor.Sensor`."""
+    import dataclasses
+
+    from .sensor import Sensor
+
+    fields = {f.name: f.type for f in dataclasses.fields(Sensor)}
+    values = {}
+    for item in filter(None, text.split(",")):
+        name, _, value = item.partition("=")
+        name = name.strip()
+        if name not in fields:
+            raise argparse.ArgumentTypeError(f"unknown sensor field {name!r} in {text!r}; fields: {', '.join(fields)}")
+        if fields[name] == "bool":
+            if value.strip().lower() not in ("true", "false", "1", "0", ""):
+                raise argparse.ArgumentTypeError(f"sensor field {name} takes true or false, got {value!r}")
+            values[name] = value.strip().lower() in ("true", "1", "")
+        else:
+            try:
+                values[name] = float(value)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"sensor field {name} takes a number, got {value!r}") from None
+    try:
+        return Sensor(**values)
+    except GripperError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -106,7 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="evaluate on these configurations (MultiDex .pt, .csv, .npy) instead of held-out ones")
     ev.add_argument("--robot-name", help="MultiDex files with several robots: the records to keep")
     ev.add_argument("--num-samples", type=int, default=5000, help="held-out configurations (default 5000)")
-    ev.add_argument("--best-of", type=int, default=8, help="K latent samples for the lowest-error rows")
+    ev.add_argument("--best-of", type=int, default=16,
+                    help="K latent samples for the best-of-K rows, with and without ground truth (default 16)")
+    ev.add_argument("--refine-steps", type=int, default=8,
+                    help="Gauss-Newton steps of the refinement column (0 skips it; default 8)")
+    ev.add_argument("--refine-clouds", type=int, default=500, help="clouds refined (default 500)")
+    ev.add_argument("--sensor", action="append", default=[], metavar="FIELD=VALUE[,...]", type=_sensor,
+                    help="add columns for clouds corrupted like a sensor's, e.g. 'noise_mm=1', 'view=true', "
+                         "'dropout=0.5', 'outliers=0.05' (repeat for several)")
     ev.add_argument("--baseline-clouds", type=int, default=100,
                     help="clouds fitted by the chamfer baseline (0 skips it; default 100)")
     ev.add_argument("--baseline-steps", type=int, default=100, help="Adam steps of the baseline (default 100)")

@@ -37,6 +37,7 @@ from .errors import GripperError
 from .gripper import Gripper, load_gripper
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
+from .sensor import Sensor
 
 TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE = range(6)  # random streams (seeded_generator keys)
 
@@ -134,17 +135,22 @@ class GripperDataModule(L.LightningDataModule):
         seed: the one seed every stream derives from.
         num_workers: dataloader worker processes (0 = generate in the main process).
         path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in metres.
+        sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
+            ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.sensor.Sensor`).
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
                  batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
-                 delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None):
+                 delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
+                 sensor: Sensor | None = None):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
         gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
-        self.save_hyperparameters()
+        self.sensor = sensor or Sensor()
+        self.save_hyperparameters(ignore=["sensor"])
+        self.hparams["sensor"] = self.sensor.to_dict()  # plain values, for the same reason
         self.gripper_spec = gripper
         self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size
         self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
@@ -164,7 +170,7 @@ class GripperDataModule(L.LightningDataModule):
     def pair_sampler(self) -> PairSampler:
         if self._sampler is None:
             self._sampler = PairSampler(load_gripper(self.gripper_spec), self.cloud, self.num_points, self.delta,
-                                        surface_seed=self.seed)
+                                        surface_seed=self.seed, sensor=self.sensor)
         return self._sampler
 
     def prepare_data(self) -> None:

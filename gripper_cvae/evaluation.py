@@ -4,9 +4,12 @@ For each checkpoint (one per cloud kind) the same joint configurations are score
 collision-free uniform ones (a random stream training never draws) or an external joint
 file (:mod:`gripper_cvae.joint_sets`, colliding configurations included), each turned into
 a cloud of the checkpoint's kind by the training sampler. Columns: every checkpoint, each
-of its finger groups, and :class:`~gripper_cvae.fitting.ChamferFit` on the first clouds of
-the dense checkpoint (else the first one). Rows: the paper's, plus the inference time at batch 100 and
-batch 1 (one thread, as a controller would call it).
+of its finger groups, each sensor-like corruption of its clouds (:mod:`gripper_cvae.sensor`),
+the dense checkpoint's (else the first one's) answers refined through FK
+(:mod:`gripper_cvae.refinement`), and :class:`~gripper_cvae.fitting.ChamferFit` from
+mid-range on its first clouds. Rows: the paper's, the best of K latent samples chosen by
+chamfer to the cloud (no ground truth) beside the paper's best of K chosen with it, and the
+inference time at batch 100 and batch 1 (one thread, as a controller would call it).
 
 Output: ``table.md``, ``table.csv``, ``table.json`` (the raw numbers, the dataset statistics
 and the settings), the figures as PNG, and the same in an offline W&B run.
@@ -21,17 +24,19 @@ import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Sequence
 
 import torch
 
 from .datamodule import EVALUATE
 from .errors import GripperError
-from .fitting import ChamferFit, HandCloud
+from .fitting import ChamferFit, HandCloud, select_by_chamfer
 from .gripper import Gripper
 from .joint_sets import load_joint_set
 from .model import GripperCVAE, load_model
 from .point_clouds import CloudSampler, SurfaceSamples
 from .sampling import PairSampler, seeded_generator
+from .sensor import Sensor
 from . import plotting
 
 ROWS = [
@@ -39,10 +44,12 @@ ROWS = [
     ("Mean joint error (% of range)", "joint", "pct"),
     ("Mean of lowest joint error over K samples (rad)", "joint_best", "rad"),
     ("Mean of lowest joint error over K samples (%)", "joint_best", "pct"),
+    ("Mean joint error, best of K samples chosen without ground truth (rad)", "joint_select", "rad"),
     ("Mean Cartesian error (mm)", "cartesian", "mm"),
     ("Mean Cartesian error (% of largest displacement)", "cartesian", "pct"),
     ("Mean of lowest Cartesian error over K samples (mm)", "cartesian_best", "mm"),
     ("Mean of lowest Cartesian error over K samples (%)", "cartesian_best", "pct"),
+    ("Mean Cartesian error, best of K samples chosen without ground truth (mm)", "cartesian_select", "mm"),
     ("Time, batch of 100 (ms)", "time", "batch100"),
     ("Time, batch of 1 (ms)", "time", "batch1"),
 ]
@@ -110,9 +117,11 @@ def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0) -> torch.
 def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_of: int,
           predictions: torch.Tensor | None = None, batch_size: int = 500, seed: int = 0) -> dict[str, dict[str, float]]:
     """Metrics of ``predictions`` ``(M, J)`` radians (default: the model's answers at z = 0) and,
-    for the model, of its best of ``best_of`` latent samples; per finger group:
-    ``{"": {"joint/rad": ...}, "thumb": {...}}``."""
-    metrics = model.make_metrics(best_of=best_of > 1 and predictions is None)
+    for the model, of ``best_of`` latent samples: the lowest error (``*_best``, with the ground
+    truth) and the sample chosen by chamfer to the cloud (``*_select``, without); per finger
+    group: ``{"": {"joint/rad": ...}, "thumb": {...}}``."""
+    sampled = best_of > 1 and predictions is None
+    metrics = model.make_metrics(best_of=sampled, select=sampled)
     with torch.inference_mode():
         for i, (p, q) in enumerate(zip(points.split(batch_size), joints.split(batch_size))):
             pred = model.predict(p) if predictions is None else predictions[i * batch_size:i * batch_size + len(q)]
@@ -122,6 +131,9 @@ def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_o
                 samples = model.predict(p, best_of, generator=seeded_generator(seed, EVALUATE, 2, i))
                 metrics["joint_best"].update(samples, q)
                 metrics["cartesian_best"].update(samples, q)
+                chosen = select_by_chamfer(model.hand_cloud(), p, samples)
+                metrics["joint_select"].update(chosen, q)
+                metrics["cartesian_select"].update(chosen, q)
     groups: dict[str, dict[str, float]] = {"": {}, **{g: {} for g in model.gripper.finger_groups}}
     for name, metric in metrics.items():
         for key, value in metric.compute().items():
@@ -130,18 +142,18 @@ def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_o
     return groups
 
 
-def inference_ms(model: GripperCVAE, points: torch.Tensor, batch: int, repeats: int) -> float:
-    """Median wall time of ``model(points[:batch])`` on one thread, in milliseconds."""
+def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tensor, batch: int, repeats: int) -> float:
+    """Median wall time of ``run(points[:batch])`` on one thread, in milliseconds."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         x = points[:batch]
         times = []
         with torch.inference_mode():
-            model(x)
+            run(x)
             for _ in range(repeats):
                 start = time.perf_counter()
-                model(x)
+                run(x)
                 times.append(time.perf_counter() - start)
     finally:
         torch.set_num_threads(threads)
@@ -149,9 +161,15 @@ def inference_ms(model: GripperCVAE, points: torch.Tensor, batch: int, repeats: 
 
 
 def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,
-             best_of: int = 8, baseline_clouds: int = 100, baseline_steps: int = 100, seed: int = 0,
+             best_of: int = 16, baseline_clouds: int = 100, baseline_steps: int = 100, refine_steps: int = 8,
+             refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
              output: str | Path = "outputs/evaluate", robot_name: str | None = None, log=print) -> Table:
-    """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it."""
+    """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
+
+    ``refine_steps`` > 0 adds a column for the first model's answers refined by that many
+    Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of ``sensors`` adds a
+    column per model, scored on the same clouds corrupted by that sensor.
+    """
     if not checkpoints:
         raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
     models = {}
@@ -191,9 +209,25 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
                  "time/batch1": inference_ms(model, points, 1, 200)}
         for group, numbers in results.items():
             table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
+        for i, sensor in enumerate(sensors):
+            seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j))
+                              for j, p in enumerate(points.split(4096))])
+            table.columns[f"{name}, {sensor.label}"] = {**score(model, seen, joints, best_of, seed=seed)[""], **times}
         log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    extra["sensors"] = [sensor.to_dict() for sensor in sensors]
     # the baseline on dense clouds where there are some: its chamfer assumes the whole hand is seen
     base = "dense" if "dense" in models else next(iter(models))
+    if refine_steps and refine_clouds:
+        model, subset = models[base], clouds[base][:refine_clouds]
+        start = time.perf_counter()
+        refined = torch.cat([model.predict(p, refine=refine_steps) for p in subset.split(500)])
+        log(f"gripper-cvae: refined {len(subset)} {base} answers in {time.perf_counter() - start:.1f} s")
+        def run(x: torch.Tensor) -> torch.Tensor:
+            return model.predict(x, refine=refine_steps)
+        table.columns[f"{base} + refinement ({refine_steps} steps, {len(subset)} clouds)"] = {
+            **score(model, subset, joints[:len(subset)], 1, predictions=refined)[""],
+            "time/batch100": inference_ms(run, subset, 100, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
+        extra["refinement"] = {"steps": refine_steps, "clouds": len(subset)}
     if baseline_clouds:
         fit = ChamferFit(HandCloud(gripper, cloud_sampler(models[base], seed)), steps=baseline_steps)
         subset = clouds[base][:baseline_clouds]

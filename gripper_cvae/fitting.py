@@ -43,6 +43,11 @@ class HandCloud:
         self.local = clouds.sample_local(1, seeded_generator(seed, 7))[0, slots]  # (P, 3) link-frame points
         self.link = clouds.slot_link[slots]  # (P,) cloud-link index of each point
 
+    def to(self, device: torch.device | str) -> HandCloud:
+        """Move the points to ``device`` (the gripper's kinematics moves with its model); returns self."""
+        self.local, self.link = self.local.to(device), self.link.to(device)
+        return self
+
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, P, 3)`` metres in the root frame."""
         # a gather of each point's link frame: fine for a few hundred points, and differentiable

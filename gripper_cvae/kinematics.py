@@ -111,6 +111,17 @@ class Kinematics(torch.nn.Module):
         bounds = np.flatnonzero(np.diff(depth)) + 1
         self._levels = [(int(a), int(b)) for a, b in zip(np.r_[0, bounds], np.r_[bounds, n_links])]
         self.register_buffer("_parent", torch.tensor(parent))
+        # for derivatives: each joint's axis in its child link's frame, and which joints move
+        # which link: ancestry (L, L) times the joint expansion (L, J)
+        ancestry = np.eye(n_links)
+        for i in range(1, n_links):
+            ancestry[i] += ancestry[parent[i]]
+        # not persistent: they are derived from the URDF, and checkpoints written before they
+        # existed still load
+        self.register_buffer("_rot_axis", torch.tensor(rot_axis, **f32), persistent=False)
+        self.register_buffer("_trans_axis", torch.tensor(trans_axis, **f32), persistent=False)
+        self.register_buffer("_moved_by", torch.tensor(np.einsum("la,aj->laj", ancestry, expand), **f32),
+                             persistent=False)
 
     @property
     def num_joints(self) -> int:
@@ -171,6 +182,37 @@ class Kinematics(torch.nn.Module):
         if links is not None:
             out = out[:, :, links.to(out.device)]
         return out.permute(3, 2, 0, 1)
+
+    def frame_derivatives(self, q: torch.Tensor, links: torch.Tensor | None = None
+                          ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Frames and their exact derivatives in the actuated joints (mimic joints included).
+
+        A revolute joint with world axis ``w`` at ``o`` turns every link below it:
+        ``dR = [w]x R`` and ``dt = w x (t - o)``; a prismatic one with world axis ``v``
+        moves them by ``dt = v``. Summed over the link's ancestors, weighted by how each
+        joint follows the actuated ones.
+
+        Args:
+            q: ``(B, J)`` actuated joints.
+            links: optional ``(L',)`` link indices (:meth:`link_index`).
+
+        Returns:
+            ``(B, L', 3, 4)`` frames ``[R | t]`` (metres) and ``(B, L', J, 3, 4)``
+            their derivatives (per radian, or per metre for prismatic joints).
+        """
+        frames = self.frames(q).contiguous()
+        rot, pos = frames[..., :3], frames[..., 3]
+        w = rot @ self._rot_axis[:, :, None]  # (B, L, 3, 1) world axes of the joints above each link
+        v = (rot @ self._trans_axis[:, :, None]).squeeze(-1)
+        w = w.squeeze(-1)
+        moved_by = self._moved_by if links is None else self._moved_by[links.to(q.device)]  # (L', L, J)
+        omega = torch.einsum("laj,bax->bljx", moved_by, w)  # (B, L', J, 3)
+        shift = torch.einsum("laj,bax->bljx", moved_by, v - torch.linalg.cross(w, pos))
+        if links is not None:
+            frames = frames[:, links.to(q.device)]
+        d_rot = torch.linalg.cross(omega[..., None, :], frames[:, :, None, :, :3].transpose(-1, -2)).transpose(-1, -2)
+        d_pos = torch.linalg.cross(omega, frames[:, :, None, :, 3].expand_as(omega)) + shift
+        return frames, torch.cat([d_rot, d_pos[..., None]], dim=-1)
 
     def normalise(self, q: torch.Tensor) -> torch.Tensor:
         """Radians to the paper's ``[0, 1]`` per joint range: ``(B, J) -> (B, J)``."""

@@ -13,15 +13,21 @@ gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Literal
 
 import lightning as L
 import torch
+from lightning.pytorch.callbacks import Timer
 from torch import nn
 
 from .errors import GripperError
+from .fitting import HandCloud, select_by_chamfer
 from .gripper import Gripper, load_gripper
 from .metrics import CartesianError, JointError, largest_displacement
+from .point_clouds import CloudSampler, SurfaceSamples
+from .refinement import Refiner
 
 
 def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
@@ -93,6 +99,26 @@ class _PointBatchNorm(nn.BatchNorm1d):
         return super().forward(x.reshape(-1, x.shape[-1])).view_as(x)
 
 
+def budget_fraction(trainer: L.Trainer) -> float:
+    """How much of the training budget is spent, in [0, 1]: the largest of
+    ``global_step / max_steps``, epochs over ``max_epochs`` and elapsed over ``max_time``.
+
+    Every part is restored on resume (the step counter and Lightning's ``Timer`` state), so
+    a schedule built on it continues where it stopped.
+    """
+    fractions = []
+    if math.isfinite(trainer.estimated_stepping_batches):
+        fractions.append(trainer.global_step / max(trainer.estimated_stepping_batches, 1))
+    timer = next((c for c in trainer.callbacks if isinstance(c, Timer)), None)
+    if timer is not None and timer.time_remaining("train") is not None:
+        elapsed, left = timer.time_elapsed("train"), timer.time_remaining("train")
+        fractions.append(elapsed / max(elapsed + left, 1e-9))
+    if not fractions:
+        raise GripperError("lr_schedule cosine needs a training budget: set trainer.max_steps, "
+                           "trainer.max_epochs or trainer.max_time")
+    return min(max(fractions), 1.0)
+
+
 class GripperCVAE(L.LightningModule):
     """CVAE from point clouds to joint configurations.
 
@@ -105,20 +131,30 @@ class GripperCVAE(L.LightningModule):
         joint_widths: MLP widths on the normalised joints (encoder).
         decoder_widths: hidden widths of the decoder MLP.
         lr: Adam learning rate.
-        lr_patience: halve the learning rate when ``val/joint_rad`` has not improved for this
-            many validations (Lightning's ReduceLROnPlateau); 0 keeps it constant.
+        lr_schedule: ``constant``; ``plateau``: halve the learning rate when ``val/joint_rad`` has
+            not improved for ``lr_patience`` validations (ReduceLROnPlateau); ``cosine``: a cosine
+            from ``lr`` to 0 over the training budget (:func:`budget_fraction`: ``max_steps``,
+            ``max_epochs`` or ``max_time``, whichever ends training first).
+        lr_patience: validations without improvement before ``plateau`` halves the learning rate.
         beta: KL weight when no BetaSchedule callback drives it.
         best_of: K latent samples for the best-of-K validation metrics (0 disables them).
         shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
         compile: ``torch.compile`` the PointNets and MLPs (CPU and GPU; the first steps pay
             the compilation).
+        select_of: ``predict`` (the CLI's): decode this many latent samples and keep the one that
+            best matches the cloud (0 or 1: the prior mean).
+        refine_steps: ``predict`` (the CLI's): Gauss-Newton refinement steps after that (0: none).
     """
 
     def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
-                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3, lr_patience: int = 0,
-                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
+                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
+                 lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
+                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
+                 select_of: int = 0, refine_steps: int = 0):
         super().__init__()
+        if lr_schedule not in ("constant", "plateau", "cosine"):
+            raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
         gripper = str(gripper)
         self.save_hyperparameters()
         self.gripper: Gripper = load_gripper(gripper)
@@ -140,10 +176,13 @@ class GripperCVAE(L.LightningModule):
         self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.make_metrics()
         self.test_metrics = self.make_metrics()
+        self._hand: HandCloud | None = None
+        self._refiner: Refiner | None = None
 
-    def make_metrics(self, best_of: bool | None = None) -> nn.ModuleDict:
-        """Fresh ``joint`` and ``cartesian`` metrics by finger group, and ``*_best`` ones for best-of-K
-        when ``best_of`` (default: when the ``best_of`` hyperparameter is set)."""
+    def make_metrics(self, best_of: bool | None = None, select: bool = False) -> nn.ModuleDict:
+        """Fresh ``joint`` and ``cartesian`` metrics by finger group, ``*_best`` ones for best-of-K
+        when ``best_of`` (default: when the ``best_of`` hyperparameter is set), and ``*_select``
+        ones for the self-selected sample when ``select``."""
         k = self.kinematics
         groups = {g: sorted({j for f in fs for j in self.gripper.finger_joints[f]})
                   for g, fs in self.gripper.finger_groups.items()}
@@ -151,9 +190,11 @@ class GripperCVAE(L.LightningModule):
                      for g, fs in self.gripper.finger_groups.items()}
         metrics = {"joint": JointError(k.lower, k.upper, groups),
                    "cartesian": CartesianError(self.gripper, kp_groups, self._extent)}
-        if self.hparams.best_of if best_of is None else best_of:
-            metrics["joint_best"] = JointError(k.lower, k.upper, groups)
-            metrics["cartesian_best"] = CartesianError(self.gripper, kp_groups, self._extent)
+        suffixes = (["_best"] if (self.hparams.best_of if best_of is None else best_of) else []) \
+            + (["_select"] if select else [])
+        for suffix in suffixes:
+            metrics["joint" + suffix] = JointError(k.lower, k.upper, groups)
+            metrics["cartesian" + suffix] = CartesianError(self.gripper, kp_groups, self._extent)
         return nn.ModuleDict(metrics)
 
     # ---- the network -------------------------------------------------------------------
@@ -196,15 +237,48 @@ class GripperCVAE(L.LightningModule):
         return self._joints(self.decoder_points(self._normalise_points(points)))
 
     @torch.no_grad()
-    def predict(self, points: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None
-                ) -> torch.Tensor:
+    def predict(self, points: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None,
+                select: bool = False, refine: int = 0) -> torch.Tensor:
         """Joint configurations for ``(B, N, 3)`` clouds (metres), in radians.
 
-        ``num_samples=1`` decodes the prior mean and returns ``(B, J)``; ``K > 1`` decodes K
-        prior samples and returns ``(B, K, J)``.
+        Args:
+            points: ``(B, N, 3)`` clouds in the gripper's root frame.
+            num_samples: 1 decodes the prior mean (z = 0) and returns ``(B, J)``; ``K > 1``
+                decodes K prior samples and returns ``(B, K, J)``, or ``(B, J)`` with ``select``.
+            generator: random stream of the latent samples.
+            select: of the K samples, keep the one whose cloud (through FK) best matches the input
+                (chamfer; no ground truth needed): :func:`~gripper_cvae.fitting.select_by_chamfer`.
+            refine: Gauss-Newton steps of :class:`~gripper_cvae.refinement.Refiner` from the answer
+                (0: none); needs a ``(B, J)`` answer.
         """
         points = self._check_points(points)
-        return self._joints(self.decoder_points(self._normalise_points(points)), num_samples, generator)
+        q = self._joints(self.decoder_points(self._normalise_points(points)), num_samples, generator)
+        if select and num_samples > 1:
+            q = select_by_chamfer(self.hand_cloud(), points, q)
+        if refine:
+            if q.dim() != 2:
+                raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
+                                   f"(got num_samples={num_samples})")
+            q = self.refiner()(points, q, iterations=refine)
+        return q
+
+    def hand_cloud(self) -> HandCloud:
+        """The gripper's own cloud of the model's kind, for :meth:`predict`'s selection (built once).
+
+        Its surface sample (seed 1) is not the one the training clouds came from (seed 0), as
+        with a real sensor's points.
+        """
+        if self._hand is None:
+            g = self.gripper
+            sampler = CloudSampler(g, SurfaceSamples(g, 1), self.hparams.cloud, self.hparams.num_points, seed=1)
+            self._hand = HandCloud(g, sampler).to(self.device)
+        return self._hand
+
+    def refiner(self) -> Refiner:
+        """The :class:`~gripper_cvae.refinement.Refiner` of :meth:`predict` (built once)."""
+        if self._refiner is None:
+            self._refiner = Refiner(self.gripper).to(self.device)
+        return self._refiner
 
     def _check_points(self, points) -> torch.Tensor:
         points = torch.as_tensor(points, dtype=torch.float32, device=self.device)
@@ -275,11 +349,21 @@ class GripperCVAE(L.LightningModule):
         self._log_metrics(self.test_metrics, "test")
 
     def predict_step(self, batch, batch_idx):
-        return self.predict(batch["points"])
+        k = self.hparams.select_of
+        # batch i's latent samples come from seed i: the same command gives the same joints
+        generator = torch.Generator(device=self.device).manual_seed(batch_idx) if k > 1 else None
+        return self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
+                            refine=self.hparams.refine_steps)
+
+    def on_train_batch_start(self, batch, batch_idx) -> None:
+        if self.hparams.lr_schedule == "cosine":
+            lr = self.hparams.lr * 0.5 * (1 + math.cos(math.pi * budget_fraction(self.trainer)))
+            for group in self.trainer.optimizers[0].param_groups:
+                group["lr"] = lr
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
-        if not self.hparams.lr_patience:
+        if self.hparams.lr_schedule != "plateau":
             return optimizer
         plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": plateau, "monitor": "val/joint_rad"}}

@@ -14,6 +14,7 @@ from .collision import SelfCollision
 from .errors import GripperError
 from .gripper import Gripper
 from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
+from .sensor import Sensor
 
 
 def seeded_generator(*key: int) -> torch.Generator:
@@ -31,12 +32,15 @@ class PairSampler(torch.nn.Module):
         num_points: points per cloud ``N``.
         delta: self-collision threshold in metres (default: the manifest's ``collision.delta``).
         surface_seed: seed of the once-per-gripper surface sampling and cells.
+        sensor: corruptions applied to every cloud drawn (:mod:`gripper_cvae.sensor`), e.g. noise
+            or single views; default: perfect clouds.
     """
 
     def __init__(self, gripper: Gripper, kind: CloudKind | str = CloudKind.DENSE, num_points: int = 512,
-                 delta: float | None = None, surface_seed: int = 0):
+                 delta: float | None = None, surface_seed: int = 0, sensor: Sensor | None = None):
         super().__init__()
         self.gripper = gripper
+        self.sensor = sensor or Sensor()
         self.kinematics = gripper.kinematics
         self.collision = SelfCollision(gripper, delta)
         self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, num_points, surface_seed)
@@ -72,7 +76,7 @@ class PairSampler(torch.nn.Module):
             qs.append(q[keep])
             have += len(keep)
         frames, q = (torch.cat(x) if len(x) > 1 else x[0] for x in (frames, qs))
-        return {"points": self.clouds(frames, generator), "joints": q}
+        return {"points": self.sensor(self.clouds(frames, generator), generator), "joints": q}
 
     def acceptance_rate(self, n: int = 10_000, seed: int = 0) -> float:
         """Share of ``n`` uniform configurations that pass the self-collision filter."""

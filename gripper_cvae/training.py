@@ -32,6 +32,10 @@ TRAINER_DEFAULTS = {
 }
 
 
+INFERENCE_OPTIONS = ("select_of", "refine_steps")
+"""Model arguments that ``predict`` and ``test`` take from the command line even with a checkpoint."""
+
+
 class GripperCLI(LightningCLI):
     def add_arguments_to_parser(self, parser) -> None:
         parser.add_argument("--gripper", type=str, default="allegro",
@@ -56,7 +60,12 @@ class GripperCLI(LightningCLI):
         if sub == "predict" and not self.config[sub].get("ckpt_path"):
             config = self.config[sub]
             config.ckpt_path = str(pretrained_checkpoint(config.gripper, config.data.cloud))
+        # Lightning lays the checkpoint's hyperparameters over the command line; the inference
+        # options are the user's choice for this call, not a property of the trained model
+        options = {k: self.config[sub].model.get(k) for k in INFERENCE_OPTIONS} if sub else {}
         super()._parse_ckpt_path()
+        for key, value in options.items():
+            self.config[sub].model[key] = value
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
         # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only

@@ -91,6 +91,13 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     assert joints.shape == (10, 3)
     rows = list(csv.reader((tmp_path / "clouds.joints.csv").open()))
     assert rows[0] == ["left_base", "left_tip", "right_base"] and len(rows) == 11
+    # self-selected best of 4 latent samples, then 2 refinement steps: the Python API's answer
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy",
+                 "--model.select_of", "4", "--model.refine_steps", "2"]) == 0
+    from gripper_cvae.model import load_model
+    expected = load_model(ckpt).predict(np.load(tmp_path / "clouds.npy"), 4, torch.Generator().manual_seed(0),
+                                        select=True, refine=2)
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected.numpy(), atol=1e-5)
     capsys.readouterr()
     np.save(tmp_path / "bad.npy", np.full((2, 64, 3), np.nan, dtype=np.float32))
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "bad.npy"]) == 2

@@ -16,6 +16,7 @@ from gripper_cvae.datamodule import GripperDataModule
 from gripper_cvae.evaluation import ROWS, beta_over_training, clouds_of, evaluate, held_out_joints
 from gripper_cvae.model import GripperCVAE, load_model
 from gripper_cvae.point_clouds import CloudSampler, SurfaceSamples
+from gripper_cvae.sensor import Sensor
 
 TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
@@ -69,11 +70,13 @@ def test_select_by_chamfer_picks_the_true_configuration_among_decoys(pincer):
 def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
     dense, cluster = train_checkpoint(pincer, tmp_path, "dense"), train_checkpoint(pincer, tmp_path, "cluster")
     out = tmp_path / "eval"
-    table = evaluate([dense, cluster], num_samples=60, best_of=4, baseline_clouds=6, baseline_steps=10, output=out,
-                     log=lambda *_: None)
+    settings = dict(num_samples=60, best_of=4, baseline_clouds=6, baseline_steps=10, refine_steps=3,
+                    refine_clouds=20, sensors=[Sensor(noise_mm=2.0)], log=lambda *_: None)
+    table = evaluate([dense, cluster], output=out, **settings)
     groups = list(load_gripper(pincer, log=lambda *_: None).finger_groups)
-    expected = ["dense", *(f"dense: {g}" for g in groups), "cluster", *(f"cluster: {g}" for g in groups),
-                "chamfer fit (dense, 6 clouds)"]
+    expected = ["dense", *(f"dense: {g}" for g in groups), "dense, noise 2 mm",
+                "cluster", *(f"cluster: {g}" for g in groups), "cluster, noise 2 mm",
+                "dense + refinement (3 steps, 20 clouds)", "chamfer fit (dense, 6 clouds)"]
     assert list(table.columns) == expected
     # the dense column is the plain mean absolute error of the model's z = 0 answers
     model = load_model(dense)
@@ -83,6 +86,13 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
     assert table.columns["dense"]["joint/rad"] == pytest.approx((pred - joints).abs().mean().item(), rel=1e-4)
     best, plain = table.columns["dense"]["joint_best/rad"], table.columns["dense"]["joint/rad"]
     assert 0 < best <= plain * 1.2  # best of 4 samples, picked with the truth
+    chosen = table.columns["dense"]["joint_select/rad"]  # of the same 4 samples, picked without it
+    assert best <= chosen
+    refined = table.columns["dense + refinement (3 steps, 20 clouds)"]
+    with torch.inference_mode():
+        start = (model.predict(clouds_of(model, joints)[:20]) - joints[:20]).abs().mean().item()
+    assert refined["joint/rad"] < start  # the refinement improves the same model's answers
+    assert table.columns["dense, noise 2 mm"]["joint/rad"] != plain
     assert table.columns["dense"]["time/batch1"] > 0 and table.columns["dense"]["time/batch100"] > 0
     assert "joint_best/rad" not in table.columns["chamfer fit (dense, 6 clouds)"]
 
@@ -98,8 +108,7 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
     runs = list((out / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(runs) == 1 and b"table_1" in runs[0].read_bytes()
     # seeded end to end: a second run gives the same errors (only the times differ)
-    again = evaluate([dense, cluster], num_samples=60, best_of=4, baseline_clouds=6, baseline_steps=10,
-                     output=tmp_path / "again", log=lambda *_: None)
+    again = evaluate([dense, cluster], output=tmp_path / "again", **settings)
     for column, numbers in table.columns.items():
         assert {k: v for k, v in again.columns[column].items() if not k.startswith("time/")} == \
                {k: v for k, v in numbers.items() if not k.startswith("time/")}

@@ -79,3 +79,36 @@ def test_keypoints_shape_and_units(gripper):
     kp = gripper.keypoints_of(q)
     assert kp.shape == (3, len(gripper.cloud_links), 3)
     assert kp.abs().max() < 1.0  # metres: a hand is well under a metre from its root
+
+
+def _central_difference(k, q, links, h=1e-6):
+    """``(B, L', J, 3, 4)`` numerical derivatives of the frames, in float64."""
+    k64 = k.double()
+    cols = []
+    for j in range(q.shape[1]):
+        e = torch.zeros_like(q)
+        e[:, j] = h
+        cols.append((k64.frames(q + e, links) - k64.frames(q - e, links)) / (2 * h))
+    k.float()
+    return torch.stack(cols, dim=2)
+
+
+def test_frame_derivatives_match_finite_differences(gripper):
+    k = gripper.kinematics
+    q = k.denormalise(torch.rand(4, k.num_joints, generator=torch.Generator().manual_seed(0)))
+    links = gripper.cloud_link_index
+    frames, d = k.frame_derivatives(q, links)
+    assert d.shape == (4, len(links), k.num_joints, 3, 4)
+    assert torch.allclose(frames, k.frames(q, links), atol=1e-6)
+    assert torch.allclose(d.double(), _central_difference(k, q.double(), links), atol=1e-4)
+
+
+def test_frame_derivatives_with_mimic_and_prismatic_joints(tmp_path):
+    from conftest import pincer_urdf, write_gripper  # a prismatic right base, a mimicking right tip
+    urdf = pincer_urdf().replace('name="right_base" type="revolute"', 'name="right_base" type="prismatic"')
+    k = load_gripper(write_gripper(tmp_path / "slider", urdf=urdf)).kinematics
+    q = torch.tensor([[0.2, 0.8, 0.01], [-0.1, 0.3, 0.05]])
+    _, d = k.frame_derivatives(q)
+    numeric = _central_difference(k, q.double(), None)
+    assert numeric.abs().amax() > 0.1  # the joints move the links: a real comparison
+    assert torch.allclose(d.double(), numeric, atol=1e-4)

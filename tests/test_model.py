@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
 import lightning as L
 import pytest
 import torch
+from lightning.pytorch.callbacks import Timer
 
 from gripper_cvae import GripperError
 from gripper_cvae.datamodule import GripperDataModule
-from gripper_cvae.model import GripperCVAE, PointNet, load_model
+from gripper_cvae.model import GripperCVAE, PointNet, budget_fraction, load_model
 
 TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
@@ -145,11 +148,43 @@ def test_inference_folds_batchnorm_and_refreshes_after_updates():
         assert torch.allclose(net(points), fresh, atol=1e-5)
 
 
-def test_lr_patience_halves_the_learning_rate_on_a_validation_plateau(pincer):
+def test_plateau_schedule_halves_the_learning_rate_on_a_validation_plateau(pincer):
     assert isinstance(GripperCVAE(str(pincer), **TINY).configure_optimizers(), torch.optim.Adam)
-    config = GripperCVAE(str(pincer), lr=1e-3, lr_patience=1, **TINY).configure_optimizers()
+    config = GripperCVAE(str(pincer), lr=1e-3, lr_schedule="plateau", lr_patience=1, **TINY).configure_optimizers()
     assert config["lr_scheduler"]["monitor"] == "val/joint_rad"
     plateau, optimizer = config["lr_scheduler"]["scheduler"], config["optimizer"]
     for error in (0.3, 0.3, 0.3):  # no improvement for more than one validation
         plateau.step(error)
     assert optimizer.param_groups[0]["lr"] == pytest.approx(5e-4)
+
+
+class RecordLR(L.Callback):
+    def __init__(self):
+        self.lrs = []
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        self.lrs.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+
+def test_cosine_schedule_follows_the_step_budget(pincer, tmp_path):
+    model = GripperCVAE(str(pincer), lr=1e-3, lr_schedule="cosine", **TINY)
+    record = RecordLR()
+    trainer = L.Trainer(max_steps=8, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu", limit_val_batches=0, callbacks=[record],
+                        enable_checkpointing=False)
+    trainer.fit(model, GripperDataModule(model.hparams.gripper, num_points=64, batch_size=8, batches_per_epoch=4,
+                                         val_size=8, test_size=8))
+    expected = [1e-3 * 0.5 * (1 + math.cos(math.pi * step / 8)) for step in range(8)]
+    assert record.lrs == pytest.approx(expected)
+
+
+def test_budget_fraction_uses_the_time_budget_and_needs_one(pincer, tmp_path):
+    timed = L.Trainer(max_time="00:00:10:00", logger=False, accelerator="cpu", default_root_dir=tmp_path)
+    timer = next(c for c in timed.callbacks if isinstance(c, Timer))
+    timer.load_state_dict({"time_elapsed": {"train": 150.0}})  # resumed 2.5 minutes into training
+    assert budget_fraction(timed) == pytest.approx(0.25, abs=0.01)
+    endless = L.Trainer(max_epochs=-1, logger=False, accelerator="cpu", default_root_dir=tmp_path)
+    with pytest.raises(GripperError, match="needs a training budget"):
+        budget_fraction(endless)
+    with pytest.raises(GripperError, match="lr_schedule must be constant, plateau or cosine"):
+        GripperCVAE(str(pincer), lr_schedule="linear", **TINY)
