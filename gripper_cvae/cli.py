@@ -6,6 +6,7 @@
 ``gripper-cvae grippers check NAME|PATH`` load a gripper, print its facts and problems
 ``gripper-cvae grippers show NAME|PATH``  PNG of the hand at a few configurations
 ``gripper-cvae evaluate [--ckpt PATH ...]`` the paper's Table I (Markdown, CSV, JSON, figures, W&B)
+``gripper-cvae export [--ckpt_path PATH] --format onnx|torch-export`` the inference path for controllers
 
 A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
 traceback and exits with status 2.
@@ -75,6 +76,19 @@ def _cmd_evaluate(args) -> int:
                      refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,
                      seed=args.seed, output=args.output, robot_name=args.robot_name)
     print(table.markdown())
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from .export import FORMATS, export
+    from .model import load_model
+    from .pretrained import pretrained_checkpoint
+
+    ckpt = args.ckpt_path or pretrained_checkpoint(args.gripper, args.cloud)
+    output = Path(args.output or Path("outputs/export") / (Path(ckpt).stem + FORMATS[args.format]))
+    path = export(load_model(ckpt), output, args.format, latent=args.latent)
+    inputs = "points (B, N, 3) metres" + (" and z (B, Z)" if args.latent else "")
+    print(f"gripper-cvae: wrote {path} ({args.format}): {inputs} -> joints (B, J) radians")
     return 0
 
 
@@ -149,12 +163,21 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("-o", "--output", default="outputs/evaluate", help="folder for the table, figures and W&B run")
     ev.set_defaults(fn=_cmd_evaluate)
+
+    ex = sub.add_parser("export", help="export the inference path (cloud [, z] -> joints) for controllers")
+    ex.add_argument("--ckpt_path", help="checkpoint to export; default: the gripper's shipped model of --cloud")
+    ex.add_argument("--gripper", default="allegro", help="whose shipped model to export without --ckpt_path")
+    ex.add_argument("--cloud", default="dense", help="which shipped model (dense, handprint, cluster)")
+    ex.add_argument("--format", choices=["onnx", "torch-export"], default="onnx")
+    ex.add_argument("--latent", action="store_true", help="take z (B, Z) as a second input (default: z = 0)")
+    ex.add_argument("-o", "--output", help="output file (default: outputs/export/<checkpoint name>.onnx or .pt2)")
+    ex.set_defaults(fn=_cmd_export)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if not {"grippers", "evaluate"} & set(argv[:3]):
+    if not {"grippers", "evaluate", "export"} & set(argv[:3]):
         from .training import run_lightning_cli
 
         try:

@@ -142,14 +142,16 @@ def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_o
     return groups
 
 
-def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tensor, batch: int, repeats: int) -> float:
-    """Median wall time of ``run(points[:batch])`` on one thread, in milliseconds."""
+def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tensor, batch: int, repeats: int,
+                 autograd: bool = False) -> float:
+    """Median wall time of ``run(points[:batch])`` on one thread, in milliseconds (in inference
+    mode unless ``autograd``, for methods that differentiate)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         x = points[:batch]
         times = []
-        with torch.inference_mode():
+        with torch.inference_mode(not autograd):
             run(x)
             for _ in range(repeats):
                 start = time.perf_counter()

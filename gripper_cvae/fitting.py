@@ -83,17 +83,21 @@ class ChamferFit:
         return k.denormalise(u.detach())
 
 
-def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor) -> torch.Tensor:
+def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,
+                      observed_points: int = 128) -> torch.Tensor:
     """For each cloud, the candidate whose hand cloud is nearest (chamfer) to it.
 
     Args:
+        hand: the gripper's differentiable cloud; a few dozen points rank candidates well.
         points: ``(B, N, 3)`` observed clouds, metres.
         candidates: ``(B, K, J)`` radians, e.g. K latent samples of the CVAE.
+        observed_points: at most this many observed points (an even stride) enter the chamfer.
 
     Returns:
         ``(B, J)`` radians.
     """
     b, k, j = candidates.shape
+    points = points[:, ::max(1, -(-points.shape[1] // observed_points))]
     with torch.no_grad():
         model = hand(candidates.reshape(b * k, j))
         observed = points[:, None].expand(-1, k, -1, -1).reshape(b * k, *points.shape[1:])

@@ -271,7 +271,9 @@ class GripperCVAE(L.LightningModule):
         if self._hand is None:
             g = self.gripper
             sampler = CloudSampler(g, SurfaceSamples(g, 1), self.hparams.cloud, self.hparams.num_points, seed=1)
-            self._hand = HandCloud(g, sampler).to(self.device)
+            # 64 points x 128 observed ones rank 16 samples about as well as 256 x 512 (within 1%)
+            # at a sixteenth of the cost (measured in docs/inference.md)
+            self._hand = HandCloud(g, sampler, points=64).to(self.device)
         return self._hand
 
     def refiner(self) -> Refiner:

@@ -1,0 +1,74 @@
+"""Refinement through FK: accuracy and time against the CVAE alone and fitting from mid-range.
+
+Usage: python benchmarks/refinement.py [--ckpt PATH] [--clouds 100] [--seed 0]
+
+On ``--clouds`` held-out clouds of the checkpoint's kind (default: the shipped Allegro dense
+model) it prints, for each method, the mean joint error (rad), the mean Cartesian keypoint
+error (mm) and the time per cloud in a batch of 100 and for a single cloud (one thread,
+medians), with the ratio to the CVAE's own time:
+
+* the CVAE at z = 0 (``model.predict``), and its self-selected best of 16 latent samples;
+* the CVAE followed by 2-16 Gauss-Newton steps (:class:`gripper_cvae.refinement.Refiner`);
+* the same Gauss-Newton steps from mid-range, and the Table I baseline (Adam on the chamfer
+  distance from mid-range, :class:`gripper_cvae.fitting.ChamferFit`), at several step counts:
+  what the refinement replaces when there is no CVAE to start from.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from gripper_cvae.allocator import keep_freed_memory
+from gripper_cvae.evaluation import cloud_sampler, clouds_of, held_out_joints, inference_ms
+from gripper_cvae.fitting import ChamferFit, HandCloud
+from gripper_cvae.model import load_model
+from gripper_cvae.pretrained import pretrained_checkpoint
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
+    parser.add_argument("--clouds", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    keep_freed_memory()
+    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
+    g, k = model.gripper, model.gripper.kinematics
+    joints = held_out_joints(g, args.clouds, args.seed)
+    points = clouds_of(model, joints, args.seed)
+    mid = (k.lower + k.upper)[None].expand(args.clouds, -1) / 2
+    refiner = model.refiner()
+    chamfer = HandCloud(g, cloud_sampler(model, args.seed))
+
+    def sixteen(x):
+        return model.predict(x, 16, torch.Generator().manual_seed(0), select=True)
+
+    methods = {"CVAE (z = 0)": model.predict, "CVAE, self-selected best of 16": sixteen}
+    for steps in (2, 4, 8, 16):
+        methods[f"CVAE + {steps} Gauss-Newton steps"] = lambda x, s=steps: model.predict(x, refine=s)
+    for steps in (8, 16, 32):
+        methods[f"{steps} Gauss-Newton steps from mid-range"] = \
+            lambda x, s=steps: refiner(x, mid[:len(x)], iterations=s)
+    for steps in (100, 300):
+        methods[f"chamfer fit, {steps} Adam steps from mid-range"] = \
+            lambda x, s=steps: ChamferFit(chamfer, steps=s)(x)
+
+    print(f"{g.name}, {model.hparams.cloud} clouds, {args.clouds} held-out configurations, one thread")
+    print(f"{'method':46s} {'joint rad':>10s} {'mm':>7s} {'ms/cloud (100)':>15s} {'ms (1 cloud)':>13s} {'x CVAE':>8s}")
+    base = None
+    for name, run in methods.items():
+        fit = "chamfer" in name  # Adam needs autograd, and is slow: fewer repeats
+        batch_ms = inference_ms(run, points, 100, 1 if fit else 3, autograd=fit) / min(100, len(points))
+        single_ms = inference_ms(run, points, 1, 3 if fit else 20, autograd=fit)
+        with torch.inference_mode(not fit):
+            q = run(points)
+        joint = (q - joints).abs().mean().item()
+        mm = 1e3 * (g.keypoints_of(q) - g.keypoints_of(joints)).norm(dim=-1).mean().item()
+        base = base or batch_ms
+        print(f"{name:46s} {joint:10.4f} {mm:7.2f} {batch_ms:15.3f} {single_ms:13.2f} {batch_ms / base:8.1f}")
+
+
+if __name__ == "__main__":
+    main()
