@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.evaluation import clouds_of, held_out_joints, inference_ms

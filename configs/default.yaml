@@ -13,7 +13,8 @@ model:
   decoder_widths: [256, 256]
   latent_dim: 16
   lr: 2.0e-3
-  lr_schedule: cosine          # from lr to 0 over the 15 minutes (measured in docs/training.md)
+  lr_schedule: plateau         # halve the lr after lr_patience validations without a better val/joint_rad
+  lr_patience: 3               # (cosine over the budget measured no better: docs/training.md)
   best_of: 8
 data:
   cloud: dense

@@ -5,6 +5,7 @@
 ``gripper-cvae grippers list``            name, actuated joints, asset source, cached?
 ``gripper-cvae grippers check NAME|PATH`` load a gripper, print its facts and problems
 ``gripper-cvae grippers show NAME|PATH``  PNG of the hand at a few configurations
+``gripper-cvae grippers new PATH --urdf FILE`` a starter folder with every default derived from the URDF
 ``gripper-cvae evaluate [--ckpt PATH ...]`` the paper's Table I (Markdown, CSV, JSON, figures, W&B)
 ``gripper-cvae export [--ckpt_path PATH] --format onnx|torch-export`` the inference path for controllers
 
@@ -50,6 +51,13 @@ def _cmd_check(args) -> int:
 
     problems = check_gripper(args.gripper, num_points=args.num_points, configs=args.configs)
     return 1 if problems else 0
+
+
+def _cmd_new(args) -> int:
+    from .onboarding import new_gripper
+
+    new_gripper(args.path, args.urdf, force=args.force)
+    return 0
 
 
 def _cmd_show(args) -> int:
@@ -141,6 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--configs", type=int, default=3, help="random configurations shown")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(fn=_cmd_show)
+    new = gsub.add_parser("new", help="write a starter gripper folder with every default derived from a URDF")
+    new.add_argument("path", help="the folder to create")
+    new.add_argument("--urdf", required=True, help="the gripper's URDF (it stays where it is; meshes resolve from it)")
+    new.add_argument("--force", action="store_true", help="overwrite an existing gripper.yaml")
+    new.set_defaults(fn=_cmd_new)
     ev = sub.add_parser("evaluate", help="the paper's Table I for trained checkpoints, beside a fitting baseline")
     ev.add_argument("--ckpt", action="append", metavar="PATH",
                     help="a checkpoint (repeat, one per cloud kind); default: the gripper's pretrained models")

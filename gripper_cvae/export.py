@@ -48,7 +48,8 @@ class InferenceGraph(nn.Module):
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:
         """Inputs of the right shapes: random clouds around the hand [and zero latents]."""
         m = self.model
-        points = m._centre + 0.05 * torch.randn(batch, m.hparams.num_points, 3, generator=torch.Generator().manual_seed(0))
+        noise = torch.randn(batch, m.hparams.num_points, 3, generator=torch.Generator().manual_seed(0))
+        points = m._centre + 0.05 * noise
         return (points, torch.zeros(batch, m.hparams.latent_dim)) if self.latent else (points,)
 
 

@@ -8,17 +8,17 @@ surface (moved by differentiable FK) with outward normals ``n_i(q)``::
          + collision_weight * sum_pairs max(delta - |k_a(q) - k_b(q)|, 0)^2
 
 the last term being the self-collision cost of the data's filter (:mod:`gripper_cvae.collision`)
-on the keypoints. Point-to-plane lets a point slide along the surface, so the matches can be
-kept for a few steps and the steps converge in a handful of iterations from a good start
-(articulated ICP). ``w_i`` drops matches farther than ``max_distance`` (outliers, points of
+on the keypoints (an articulated ICP: point-to-plane lets a point slide along the surface,
+so a step is not held back by matches that are a few millimetres off). ``w_i`` drops matches farther than ``max_distance`` (outliers, points of
 other objects). Matches are found coarse to fine: the nearest of ``model_points`` evenly
 spread surface points, then the nearest of that point's ``neighbours`` on a fine surface
 sample. The model's surface is its own sample (seed 1), independent of the clouds' (seed 0),
 as a real sensor's points are.
 
 The Jacobian comes from the exact frame derivatives of the FK
-(:meth:`~gripper_cvae.kinematics.Kinematics.frame_derivatives`) and the per-link sums ``sum_i a_i a_i^T`` of the point terms, so a step costs
-``O(B N)`` point work plus small ``(B, C, 12, J)`` products, with no per-point Jacobians.
+(:meth:`~gripper_cvae.kinematics.Kinematics.frame_derivatives`) and the per-link sums
+``sum_i a_i a_i^T`` of the point terms, so a step costs ``O(B N)`` point work plus small
+``(B, C, 12, J)`` products, with no per-point Jacobians.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class Refiner:
         surface_seed: seed of the model's own surface sample.
     """
 
-    def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 2, model_points: int = 1024,
+    def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
                  neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
                  limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
                  surface_seed: int = 1):

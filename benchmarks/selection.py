@@ -1,0 +1,57 @@
+"""Self-selected best of K: how many points the chamfer ranking needs, and what it costs.
+
+Usage: python benchmarks/selection.py [--ckpt PATH] [--clouds 500] [--k 16]
+
+On ``--clouds`` held-out clouds of the checkpoint's kind (default: the shipped Allegro dense
+model), decodes K latent samples per cloud once, then picks one per cloud with
+:func:`gripper_cvae.fitting.select_by_chamfer` for several sizes of the hand cloud and of the
+observed cloud, printing the chosen samples' mean joint error and the selection's time per
+cloud on one thread; beside them the z = 0 answer and the oracle best of the same K.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from gripper_cvae.allocator import keep_freed_memory
+from gripper_cvae.evaluation import clouds_of, held_out_joints
+from gripper_cvae.fitting import HandCloud, select_by_chamfer
+from gripper_cvae.model import load_model
+from gripper_cvae.point_clouds import CloudSampler, SurfaceSamples
+from gripper_cvae.pretrained import pretrained_checkpoint
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
+    parser.add_argument("--clouds", type=int, default=500)
+    parser.add_argument("--k", type=int, default=16)
+    args = parser.parse_args()
+    keep_freed_memory()
+    torch.set_num_threads(1)
+    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
+    g = model.gripper
+    joints = held_out_joints(g, args.clouds)
+    points = clouds_of(model, joints)
+    candidates = model.predict(points, args.k, torch.Generator().manual_seed(0))
+    oracle = (candidates - joints[:, None]).abs().mean(-1).min(1).values.mean().item()
+    print(f"{g.name} {model.hparams.cloud}, {args.clouds} clouds, K = {args.k}: z = 0 "
+          f"{(model.predict(points) - joints).abs().mean().item():.4f} rad, oracle best of K {oracle:.4f} rad")
+    # the sampler predict(select=True) uses: a surface sample independent of the clouds'
+    sampler = CloudSampler(g, SurfaceSamples(g, 1), model.hparams.cloud, model.hparams.num_points, seed=1)
+    for hand_points, observed in ((256, 512), (128, 256), (128, 128), (64, 128)):
+        hand = HandCloud(g, sampler, points=hand_points)
+        chosen = []
+        start = time.perf_counter()
+        for p, c in zip(points.split(100), candidates.split(100)):  # bounded memory: B K P N distances
+            chosen.append(select_by_chamfer(hand, p, c, observed_points=observed))
+        ms = 1e3 * (time.perf_counter() - start) / args.clouds
+        error = (torch.cat(chosen) - joints).abs().mean().item()
+        print(f"hand {hand_points:3d} x observed {observed:3d} points: chosen {error:.4f} rad, {ms:6.2f} ms per cloud")
+
+
+if __name__ == "__main__":
+    main()
