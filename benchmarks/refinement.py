@@ -9,6 +9,8 @@ medians), with the ratio to the CVAE's own time:
 
 * the CVAE at z = 0 (``model.predict``), and its self-selected best of 16 latent samples;
 * the CVAE followed by 2-16 Gauss-Newton steps (:class:`gripper_cvae.refinement.Refiner`);
+* the Gauss-Newton steps from the true joints (the floor of their cost, with the default
+  256 and with all 512 observed points);
 * the same Gauss-Newton steps from mid-range, and the Table I baseline (Adam on the chamfer
   distance from mid-range, :class:`gripper_cvae.fitting.ChamferFit`), at several step counts:
   what the refinement replaces when there is no CVAE to start from.
@@ -25,6 +27,7 @@ from gripper_cvae.evaluation import cloud_sampler, clouds_of, held_out_joints, i
 from gripper_cvae.fitting import ChamferFit, HandCloud
 from gripper_cvae.model import load_model
 from gripper_cvae.pretrained import pretrained_checkpoint
+from gripper_cvae.refinement import Refiner
 
 
 def main() -> None:
@@ -48,6 +51,10 @@ def main() -> None:
     methods = {"CVAE (z = 0)": model.predict, "CVAE, self-selected best of 16": sixteen}
     for steps in (2, 4, 8, 16):
         methods[f"CVAE + {steps} Gauss-Newton steps"] = lambda x, s=steps: model.predict(x, refine=s)
+    # the floor of the cost: where the steps go when they start at the answer
+    methods["16 Gauss-Newton steps from the true joints"] = lambda x: refiner(x, joints[:len(x)], iterations=16)
+    dense_refiner = Refiner(g, observed_points=512)
+    methods["the same with all 512 observed points"] = lambda x: dense_refiner(x, joints[:len(x)], iterations=16)
     for steps in (8, 16, 32):
         methods[f"{steps} Gauss-Newton steps from mid-range"] = \
             lambda x, s=steps: refiner(x, mid[:len(x)], iterations=s)

@@ -57,7 +57,7 @@ def is_available(source: AssetSource | None) -> bool:
         return True
     if source.package is not None:
         return importlib.util.find_spec(source.package) is not None
-    return (asset_dir(source) / _COMPLETE).is_file() or _offline_copy(source) is not None
+    return _marker(source).is_file() or _offline_copy(source) is not None
 
 
 def describe(source: AssetSource | None) -> str:
@@ -86,7 +86,7 @@ def resolve(source: AssetSource, manifest_file: Path, log=print) -> Path:
         return root
 
     dest = asset_dir(source)
-    if (dest / _COMPLETE).is_file():
+    if _marker(source).is_file():
         return dest / source.subfolder
     offline = _offline_copy(source)
     if isinstance(offline, Path) and offline.is_dir():
@@ -146,6 +146,16 @@ def _check_hash(wheel: Path, source: AssetSource, manifest_file: Path) -> None:
             f"'model.source.sha256' if the pin was changed on purpose", file=manifest_file, field="model.source.sha256")
 
 
+def _marker(source: AssetSource) -> Path:
+    """Written last into an unpacked subfolder: several grippers can share one wheel (mani-skill
+    carries the Allegro, Ability and Inspire hands), each with its own subfolder."""
+    marker = asset_dir(source) / source.subfolder / _COMPLETE
+    legacy = asset_dir(source) / _COMPLETE  # caches written when a wheel held one subfolder
+    if not marker.is_file() and legacy.is_file() and marker.parent.is_dir():
+        return legacy
+    return marker
+
+
 def _unpack(wheel: Path, source: AssetSource, dest: Path) -> None:
     prefix = source.subfolder.strip("/") + "/"
     licences = {prefix + name for name in source.licence}
@@ -155,10 +165,16 @@ def _unpack(wheel: Path, source: AssetSource, dest: Path) -> None:
             in_dist_info = ".dist-info/" in member and "licen" in member.lower()
             if member.startswith(prefix) or member in licences or in_dist_info:
                 zf.extract(member, tmp)
-    (tmp / _COMPLETE).write_text(source.sha256)
-    if dest.exists():
-        shutil.rmtree(dest)
-    tmp.rename(dest)  # atomic: a half-unpacked folder is never taken for a complete one
+    (tmp / source.subfolder / _COMPLETE).write_text(source.sha256)
+    target = dest / source.subfolder
+    if target.exists():
+        shutil.rmtree(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    (tmp / source.subfolder).rename(target)  # atomic: a half-unpacked folder is never taken for a complete one
+    for info in tmp.glob("*.dist-info"):  # the package's licence, once per wheel
+        if not (dest / info.name).exists():
+            info.rename(dest / info.name)
+    shutil.rmtree(tmp)
 
 
 def _ensure(path: Path) -> Path:

@@ -149,6 +149,11 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
         _check_links(names, urdf, mfile, fname)
     included = [ln for ln in kin.link_names if ln not in links.exclude]
     meshes = link_meshes(urdf, urdf_path, included)
+    children = {}
+    for j in urdf.robot.joints:
+        children.setdefault(j.parent, []).append(j.child)
+    if links.merge_fixed:
+        meshes, children = _merge_fixed(urdf, kin, meshes)
     cloud_links = [ln for ln in included if ln in meshes]
     if not cloud_links:
         raise GripperError("no link has visual geometry, so there is nothing to sample clouds from; "
@@ -164,10 +169,6 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
     _check_links([palm], urdf, mfile, "palm.link")
     if palm not in cloud_links:
         raise GripperError(f"the palm link '{palm}' has no geometry or is excluded", file=mfile, field="palm.link")
-
-    children = {}
-    for j in urdf.robot.joints:
-        children.setdefault(j.parent, []).append(j.child)
 
     def subtree(link):
         out, todo = [], [link]
@@ -211,6 +212,33 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
         g.palm_normal if d is None else _unit(torch.tensor(d, dtype=torch.float32), mfile, f"handprint.directions.{ln}")
         for d, ln in zip(dirs, cloud_links)])
     return g
+
+
+def _merge_fixed(urdf, kin: Kinematics, meshes: dict[str, trimesh.Trimesh]
+                 ) -> tuple[dict[str, trimesh.Trimesh], dict[str, list[str]]]:
+    """``links.merge_fixed``: each link's mesh moved into the frame of its rigid body (the
+    nearest ancestor reached through a movable joint, or the root) and joined there; and the
+    tree of those bodies, ``{body: [child bodies]}``."""
+    joint_of = {j.child: j for j in urdf.robot.joints}
+
+    def body(link: str) -> str:
+        while link in joint_of and joint_of[link].type not in MOVABLE:
+            link = joint_of[link].parent
+        return link
+
+    index = {name: i for i, name in enumerate(kin.link_names)}
+    poses = kin(torch.zeros(1, kin.num_joints))[0].double().numpy()  # fixed offsets do not depend on q
+    parts: dict[str, list[trimesh.Trimesh]] = {}
+    for link, mesh in meshes.items():
+        b = body(link)
+        offset = np.linalg.inv(poses[index[b]]) @ poses[index[link]]
+        parts.setdefault(b, []).append(mesh if b == link else mesh.copy().apply_transform(offset))
+    merged = {b: trimesh.util.concatenate(p) if len(p) > 1 else p[0] for b, p in parts.items()}
+    children: dict[str, list[str]] = {}
+    for j in urdf.robot.joints:
+        if j.type in MOVABLE:
+            children.setdefault(body(j.parent), []).append(j.child)
+    return merged, children
 
 
 def _unit(v: torch.Tensor, file, field_name) -> torch.Tensor:

@@ -108,6 +108,9 @@ class LinkSpec:
     Default: half the median extent of the link's bounding box."""
     keypoints: dict[str, list[float]] = field(default_factory=dict)
     """Per-link keypoint (link frame, metres). Default: centre of the link mesh's bounding box."""
+    merge_fixed: bool = False
+    """Merge every link hung on a fixed joint into its parent's rigid body, so each body that
+    moves is one cloud link with one keypoint (CAD exports make every screw and cover a link)."""
 
 
 @dataclass

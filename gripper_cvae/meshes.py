@@ -10,6 +10,9 @@ Mesh paths in URDFs come in three styles, all resolved here:
 
 from __future__ import annotations
 
+import functools
+import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -43,16 +46,34 @@ def parse_urdf(urdf_path: Path) -> yourdfpy.URDF:
     """Parse the URDF's kinematics (meshes are loaded separately by :func:`link_meshes`)."""
     if not urdf_path.is_file():
         raise GripperError("URDF file not found; check 'model.urdf' in gripper.yaml", file=urdf_path)
+    text = _declare_prefixes(urdf_path.read_bytes())
     try:  # yourdfpy silently "recovers" from broken XML, so check well-formedness first
-        etree.parse(str(urdf_path))
+        etree.parse(io.BytesIO(text))
     except etree.XMLSyntaxError as exc:
         raise GripperError(f"is not a valid URDF: the XML does not parse ({exc})", file=urdf_path) from None
     try:
-        return yourdfpy.URDF.load(str(urdf_path), build_scene_graph=False, load_meshes=False,
+        return yourdfpy.URDF.load(io.BytesIO(text), build_scene_graph=False, load_meshes=False,
                                   load_collision_meshes=False)
     except Exception as exc:  # yourdfpy raises lxml/ValueError/KeyError/...: all mean the same to a user
         raise GripperError(f"is not a valid URDF ({type(exc).__name__}: {exc}); fix the XML or point "
                            f"'model.urdf' at another file", file=urdf_path) from None
+
+
+def _declare_prefixes(xml: bytes) -> bytes:
+    """Declare namespace prefixes that a URDF uses without declaring them.
+
+    Simulator extensions such as Drake's ``<drake:collision_filter_group>`` appear in
+    published URDFs without their ``xmlns:drake``, which strict XML rejects; URDF readers
+    ignore those elements anyway, so a placeholder namespace makes the file parse.
+    """
+    used = set(re.findall(rb"</?([A-Za-z_][\w.-]*):[A-Za-z_]", xml))
+    used |= set(re.findall(rb"\s([A-Za-z_][\w.-]*):[\w.-]+=", xml))
+    declared = set(re.findall(rb"xmlns:([A-Za-z_][\w.-]*)=", xml)) | {b"xml", b"xmlns"}
+    missing = sorted(used - declared)
+    if not missing:
+        return xml
+    names = b" ".join(b'xmlns:%s="urn:gripper-cvae:undeclared:%s"' % (p, p) for p in missing)
+    return re.sub(rb"<robot\b", b"<robot " + names, xml, count=1)
 
 
 def link_meshes(urdf: yourdfpy.URDF, urdf_path: Path, links: list[str]) -> dict[str, trimesh.Trimesh]:
@@ -77,6 +98,20 @@ def link_meshes(urdf: yourdfpy.URDF, urdf_path: Path, links: list[str]) -> dict[
     return out
 
 
+@functools.lru_cache(maxsize=256)
+def _read_mesh(path: Path, link: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of a mesh file, read once per process: CAD exports name the same
+    part file for many links (a LEAP-type hand's 103 visuals use 25 files)."""
+    try:
+        mesh = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:
+        raise GripperError(f"could not read mesh of link '{link}' ({exc})", file=path) from None
+    vertices, faces = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces)
+    vertices.setflags(write=False)
+    faces.setflags(write=False)
+    return vertices, faces
+
+
 def _geometry(geom: yourdfpy.Geometry, urdf_path: Path, link: str) -> trimesh.Trimesh | None:
     if geom.box is not None:
         return trimesh.creation.box(extents=geom.box.size)
@@ -91,11 +126,8 @@ def _geometry(geom: yourdfpy.Geometry, urdf_path: Path, link: str) -> trimesh.Tr
         raise GripperError(f"link '{link}' uses mesh '{geom.mesh.filename}', which does not exist "
                            f"(looked relative to {urdf_path.parent} and, for package://, its parents); "
                            f"copy the mesh there or fix the filename", file=urdf_path)
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:
-        raise GripperError(f"could not read mesh of link '{link}' ({exc})", file=path) from None
-    mesh = trimesh.Trimesh(vertices=np.asarray(mesh.vertices, dtype=float), faces=np.asarray(mesh.faces))
+    vertices, faces = _read_mesh(path, link)
+    mesh = trimesh.Trimesh(vertices=vertices.copy(), faces=faces.copy(), process=False)
     if geom.mesh.scale is not None:
         mesh.apply_scale(geom.mesh.scale)
     return mesh

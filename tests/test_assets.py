@@ -23,6 +23,10 @@ def make_wheel(folder, name="toyhands", version="1.0"):
         zf.writestr("toyhands/models/pincer/pincer.urdf", pincer_urdf())
         zf.writestr("toyhands/models/pincer/LICENSE", "BSD")
         zf.writestr("toyhands/other/big.bin", "x" * 1000)
+        # a second hand in the same wheel, as mani-skill carries several; its URDF has a
+        # simulator extension with an undeclared namespace prefix, as published URDFs do
+        drake = '<drake:collision_filter_group name="g"><drake:member link="palm"/></drake:collision_filter_group>'
+        zf.writestr("toyhands/models/twin/pincer.urdf", pincer_urdf().replace("</robot>", drake + "\n</robot>"))
         zf.writestr(f"{name}-{version}.dist-info/licenses/LICENSE.txt", "MIT")
     return wheel, hashlib.sha256(wheel.read_bytes()).hexdigest()
 
@@ -66,6 +70,20 @@ def test_offline_wheel_is_checked_unpacked_and_reused(tmp_path, cache, monkeypat
     wheel.unlink()  # the cache alone serves the second load
     assert load_gripper(folder).urdf_path == g.urdf_path
     assert "unpacking" not in capsys.readouterr().out
+
+
+def test_two_grippers_from_one_wheel_keep_both_subfolders(tmp_path, cache, monkeypatch, capsys):
+    _, sha = make_wheel(tmp_path / "offline")
+    monkeypatch.setenv("GRIPPER_CVAE_ASSETS", str(tmp_path / "offline"))
+    for name, sub in (("hand", "pincer"), ("twin", "twin")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "gripper.yaml").write_text(wheel_manifest(sha).replace("models/pincer", f"models/{sub}"))
+    first = load_gripper(tmp_path / "hand").urdf_path
+    second = load_gripper(tmp_path / "twin")  # parses despite <drake:...> without xmlns:drake
+    assert second.num_joints == 3 and first.is_file()  # unpacking the twin kept the first hand
+    capsys.readouterr()
+    assert load_gripper(tmp_path / "hand").urdf_path == first
+    assert "unpacking" not in capsys.readouterr().out  # both stay cached
 
 
 def test_unpacked_offline_copy_is_used_in_place(tmp_path, cache, monkeypatch):

@@ -9,6 +9,7 @@ import torch
 import yourdfpy
 
 from gripper_cvae import load_gripper
+from gripper_cvae.meshes import _declare_prefixes
 from gripper_cvae.registry import discover
 
 
@@ -37,7 +38,8 @@ def test_fk_matches_yourdfpy(gripper):
 
 def test_fk_matches_pytorch_kinematics_on_the_full_joint_vector(gripper):
     k = gripper.kinematics
-    chain = pk.build_chain_from_urdf(gripper.urdf_path.read_bytes())
+    # with the placeholder namespaces our loader adds (the 2F-85's <drake:...> elements)
+    chain = pk.build_chain_from_urdf(_declare_prefixes(gripper.urdf_path.read_bytes()))
     q = k.denormalise(torch.rand(16, k.num_joints, generator=torch.Generator().manual_seed(2)))
     # pytorch-kinematics ignores <mimic>: give it our expansion of every movable joint
     full = k.link_joint_values(q)  # (B, L) one value per link's joint

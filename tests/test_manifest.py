@@ -97,3 +97,20 @@ def test_cli_reports_error_without_traceback(tmp_path, capsys):
     assert main(["grippers", "check", str(folder)]) == 1
     out = capsys.readouterr()
     assert "PROBLEM" in out.out and "unknown field(s) ['extra']" in out.out and "Traceback" not in out.err
+
+
+def test_merge_fixed_joins_fixed_links_into_their_moving_body(tmp_path):
+    pad = ('\n  <link name="left_pad"><visual><origin xyz="0 0 0.01"/><geometry><box size="0.01 0.01 0.02"/>'
+           '</geometry></visual></link>\n  <joint name="pad_mount" type="fixed"><parent link="left_dist"/>'
+           '<child link="left_pad"/><origin xyz="0 0 0.03"/></joint>\n</robot>')
+    urdf = pincer_urdf().replace("</robot>", pad)
+    separate = load_gripper(write_gripper(tmp_path / "a", urdf=urdf), log=lambda *_: None)
+    merged = load_gripper(write_gripper(tmp_path / "b", MANIFEST + "links:\n  merge_fixed: true\n", urdf=urdf),
+                          log=lambda *_: None)
+    assert "left_pad" in separate.cloud_links and "left_pad" not in merged.cloud_links
+    assert len(merged.cloud_links) == len(separate.cloud_links) - 1
+    # the pad's box now lies in left_dist's frame, 3 to 5 cm up its axis
+    assert merged.meshes["left_dist"].bounds[1, 2] == pytest.approx(0.05, abs=1e-6)
+    assert merged.meshes["left_dist"].area == pytest.approx(
+        separate.meshes["left_dist"].area + separate.meshes["left_pad"].area)
+    assert set(merged.fingers) == set(separate.fingers)  # the body tree keeps one finger per branch

@@ -16,7 +16,8 @@ from conftest import write_gripper
 
 def test_builtins_are_found_by_name():
     found = discover()
-    assert {"allegro", "shadow", "barrett"} <= set(found)
+    assert {"allegro", "shadow", "barrett", "ability", "inspire", "leap", "robotiq_2f85", "robotiq_3f",
+            "ezgripper"} <= set(found)
     assert find("barrett") == found["barrett"]
 
 
