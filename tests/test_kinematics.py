@@ -25,14 +25,30 @@ def test_fk_matches_yourdfpy(gripper):
     poses = k(q)
     assert poses.shape == (8, len(k.link_names), 4, 4)
     root = k.link_names[0]
+    # yourdfpy applies <mimic> itself but not a mimic of a mimic (it takes 0 + offset; the
+    # Inspire's thumb IP follows its MCP, which follows CMC pitch): links below such a joint
+    # are checked against pytorch-kinematics only (the next test)
+    joints = {j.child: j for j in ref.robot.joints}
+    chained = {j.child for j in ref.robot.joints
+               if j.mimic is not None and ref.joint_map[j.mimic.joint].mimic is not None}
+
+    def below_chained(link):
+        while link in joints:
+            if link in chained:
+                return True
+            link = joints[link].parent
+        return False
+
+    compared = [i for i, link in enumerate(k.link_names) if not below_chained(link)]
+    assert len(compared) > len(k.link_names) // 2
     worst = 0.0
     for b in range(len(q)):
         cfg = {name: 0.0 for name in ref.actuated_joint_names}
         cfg.update(gripper.manifest.joints.fixed)
         cfg.update(dict(zip(k.joint_names, q[b].tolist())))
-        ref.update_cfg(cfg)  # yourdfpy applies the URDF's <mimic> itself
-        for i, link in enumerate(k.link_names):
-            worst = max(worst, np.abs(ref.get_transform(link, root) - poses[b, i].double().numpy()).max())
+        ref.update_cfg(cfg)
+        for i in compared:
+            worst = max(worst, np.abs(ref.get_transform(k.link_names[i], root) - poses[b, i].double().numpy()).max())
     assert worst < 1e-5
 
 
