@@ -99,6 +99,10 @@ class _PointBatchNorm(nn.BatchNorm1d):
         return super().forward(x.reshape(-1, x.shape[-1])).view_as(x)
 
 
+RMSE_EPS = 1e-10
+"""Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
+
+
 def budget_fraction(trainer: L.Trainer) -> float:
     """How much of the training budget is spent, in [0, 1]: the largest of
     ``global_step / max_steps``, epochs over ``max_epochs`` and elapsed over ``max_time``.
@@ -307,7 +311,9 @@ class GripperCVAE(L.LightningModule):
         mu, logvar = self.encode(enc, target)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
         pred = self.decode(dec, z)
-        rmse = ((pred - target) ** 2).mean(-1).sqrt().mean()
+        # the epsilon keeps the root's gradient finite where a prediction is exact, which
+        # bf16 reaches for a one-joint gripper (the 2F-85 trained into NaN without it)
+        rmse = (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt().mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
         return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}
 

@@ -51,6 +51,18 @@ def test_loss_is_rmse_plus_beta_kl(model):
     assert a["rmse"].item() == pytest.approx(b["rmse"].item(), rel=1e-5)
 
 
+def test_an_exact_prediction_keeps_the_gradient_finite(model):
+    batch = clouds(model)
+    with torch.no_grad():
+        exact = model.kinematics.normalise(batch["joints"])
+    model.decode = lambda features, z: exact + 0 * features.sum(-1, keepdim=True)  # every answer right
+    out = model.losses(batch)
+    out["loss"].backward()
+    grads = [p.grad for p in model.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)
+    assert out["rmse"].item() == pytest.approx(0.0, abs=1e-4)
+
+
 @pytest.mark.parametrize("bad, message", [
     (torch.zeros(2, 64, 2), "shape"),
     (torch.zeros(2, 32, 3), "64-point clouds"),
