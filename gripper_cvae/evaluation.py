@@ -168,9 +168,9 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
              output: str | Path = "outputs/evaluate", robot_name: str | None = None, log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
 
-    ``refine_steps`` > 0 adds a column for the first model's answers refined by that many
-    Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of ``sensors`` adds a
-    column per model, scored on the same clouds corrupted by that sensor.
+    ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
+    refined by that many Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of
+    ``sensors`` adds a column per model, scored on the same clouds corrupted by that sensor.
     """
     if not checkpoints:
         raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
@@ -224,6 +224,7 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
         start = time.perf_counter()
         refined = torch.cat([model.predict(p, refine=refine_steps) for p in subset.split(500)])
         log(f"gripper-cvae: refined {len(subset)} {base} answers in {time.perf_counter() - start:.1f} s")
+
         def run(x: torch.Tensor) -> torch.Tensor:
             return model.predict(x, refine=refine_steps)
         table.columns[f"{base} + refinement ({refine_steps} steps, {len(subset)} clouds)"] = {
