@@ -1,14 +1,18 @@
 """Every built-in gripper, trained briefly with the same budget: one table.
 
 Usage: python benchmarks/all_grippers.py [--minutes 2] [--config configs/default.yaml]
-       [--grippers allegro shadow ...] [--held-out 1000]
+       [--grippers allegro shadow ...] [--held-out 1000] [--per-joint]
 
 For each gripper (default: every one ``gripper-cvae grippers list`` shows) it prints the
 actuated joints, the share of uniform configurations passing the self-collision filter, the
-cloud kinds that can be built, then trains the config's model on dense on-the-fly clouds for
-``--minutes`` (Lightning, no logger) and scores it on ``--held-out`` held-out configurations:
-mean joint error (rad; beside it the mid-range guess), mean Cartesian keypoint error (mm),
-training steps, and batch-1 inference time on one thread.
+cloud kinds that can be built, then trains it for ``--minutes`` exactly as
+``gripper-cvae fit --config CONFIG --gripper NAME --data.cloud dense`` does (the same CLI, its
+callbacks and beta schedule included; no logger, checkpoints under
+``outputs/all_grippers/NAME``) and scores the best checkpoint on ``--held-out`` held-out
+configurations: mean joint error (rad; beside it the mid-range guess), mean Cartesian
+keypoint error (mm), training steps, and batch-1 inference time on one thread.
+``--per-joint`` also prints each joint's error beside its mid-range guess: which joints the
+clouds reveal and which they leave ambiguous.
 """
 
 from __future__ import annotations
@@ -17,11 +21,8 @@ import argparse
 import time
 from pathlib import Path
 
-import lightning as L
-from omegaconf import OmegaConf
+import torch
 
-from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.datamodule import GripperDataModule
 from gripper_cvae.errors import GripperError
 from gripper_cvae.evaluation import clouds_of, held_out_joints, inference_ms, score
 from gripper_cvae.gripper import load_gripper
@@ -29,6 +30,7 @@ from gripper_cvae.model import GripperCVAE
 from gripper_cvae.point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from gripper_cvae.registry import discover
 from gripper_cvae.sampling import PairSampler
+from gripper_cvae.training import run_lightning_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,39 +41,43 @@ def main() -> None:
     parser.add_argument("--config", default="configs/default.yaml")
     parser.add_argument("--grippers", nargs="*", help="default: every discovered gripper")
     parser.add_argument("--held-out", type=int, default=1000)
+    parser.add_argument("--per-joint", action="store_true", help="print every joint's error and mid-range guess")
     args = parser.parse_args()
-    keep_freed_memory()
     config = Path(args.config) if Path(args.config).exists() else ROOT / args.config
-    cfg = OmegaConf.to_container(OmegaConf.load(config), resolve=True)
-    model_args, data_args = dict(cfg.get("model") or {}), dict(cfg.get("data") or {})
-    precision = (cfg.get("trainer") or {}).get("precision", "32-true")
     rows = []
     for name in args.grippers or sorted(discover()):
         g = load_gripper(name, log=lambda *_: None)
-        surface = SurfaceSamples(g)
-        kinds = []
+        acceptance = PairSampler(g).acceptance_rate(10_000)
+        budget_min, budget_s = divmod(round(args.minutes * 60), 60)
+        duration = f"00:{budget_min // 60:02d}:{budget_min % 60:02d}:{budget_s:02d}"  # Lightning's DD:HH:MM:SS
+        start = time.perf_counter()
+        # the user's own command: the config's trainer, model, data and beta schedule
+        trainer = run_lightning_cli([
+            "fit", "--config", str(config), "--gripper", name, "--data.cloud", "dense",
+            "--trainer.max_time", duration, "--trainer.logger", "false",
+            "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
+            "--trainer.default_root_dir", f"outputs/all_grippers/{name}"]).trainer
+        minutes = (time.perf_counter() - start) / 60
+        model = GripperCVAE.load_from_checkpoint(trainer.checkpoint_callback.best_model_path, map_location="cpu")
+        model.eval()
+        surface, kinds = SurfaceSamples(g), []
         for kind in CloudKind:
             try:
-                CloudSampler(g, surface, kind, data_args.get("num_points", 512))
+                CloudSampler(g, surface, kind, model.hparams.num_points)
                 kinds.append(kind.value)
             except GripperError:
                 pass
-        acceptance = PairSampler(g).acceptance_rate(10_000)
-        model = GripperCVAE(gripper=name, cloud="dense", num_points=data_args.get("num_points", 512), **model_args)
-        data = GripperDataModule(name, cloud="dense", **{k: v for k, v in data_args.items() if k != "cloud"})
-        trainer = L.Trainer(max_time={"minutes": args.minutes}, logger=False, enable_checkpointing=False,
-                            enable_progress_bar=False, enable_model_summary=False, precision=precision,
-                            accelerator="cpu", default_root_dir="outputs/all_grippers",
-                            val_check_interval=cfg.get("trainer", {}).get("val_check_interval", 1.0))
-        start = time.perf_counter()
-        trainer.fit(model, data)
-        minutes = (time.perf_counter() - start) / 60
-        model.eval()
         joints = held_out_joints(g, args.held_out)
         points = clouds_of(model, joints)
         numbers = score(model, points, joints, best_of=1)[""]
         k = g.kinematics
         mid = ((k.lower + k.upper) / 2 - joints).abs().mean().item()
+        if args.per_joint:
+            with torch.inference_mode():
+                pred = torch.cat([model.predict(p) for p in points.split(500)])
+            err, guess = (pred - joints).abs().mean(0), ((k.lower + k.upper) / 2 - joints).abs().mean(0)
+            print(f"{name} per joint, error / mid-range guess (rad): "
+                  + ", ".join(f"{n} {e:.3f}/{m:.3f}" for n, e, m in zip(k.joint_names, err, guess)), flush=True)
         rows.append((name, k.num_joints, acceptance, "/".join(kinds), numbers["joint/rad"], mid,
                      numbers["cartesian/mm"], trainer.global_step, minutes, inference_ms(model, points, 1, 200)))
         print(f"{name}: done ({trainer.global_step} steps)", flush=True)

@@ -61,9 +61,13 @@ class SelfCollision(torch.nn.Module):
         x, y, z = diff.view(-1, 3, batch).unbind(1)
         return (x * x).addcmul_(y, y).addcmul_(z, z).T  # (B, P)
 
+    def distances(self, keypoints: torch.Tensor) -> torch.Tensor:
+        """Distance of every tested pair: ``(B, K, 3)`` metres -> ``(B, P)`` metres."""
+        return self._squared_distances(keypoints).sqrt()
+
     def forward(self, keypoints: torch.Tensor) -> torch.Tensor:
         """Collision cost f: ``(B, K, 3)`` metres -> ``(B,)`` metres (0 = free)."""
-        return torch.relu(self.delta - self._squared_distances(keypoints).sqrt()).sum(dim=-1)
+        return torch.relu(self.delta - self.distances(keypoints)).sum(dim=-1)
 
     def free(self, keypoints: torch.Tensor) -> torch.Tensor:
         """``(B, K, 3)`` -> ``(B,)`` bool, True where the configuration is collision-free (f = 0)."""

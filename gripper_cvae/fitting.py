@@ -20,9 +20,10 @@ from .sampling import seeded_generator
 
 def chamfer(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Symmetric chamfer distance: ``(B, N, 3)`` and ``(B, M, 3)`` metres -> ``(B,)`` mean squared metres."""
-    # |a|^2 + |b|^2 - 2 a.b as one batched GEMM instead of an (B, N, M, 3) difference tensor
-    d = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :] - 2 * a @ b.transpose(1, 2)
-    d = d.clamp_min(0)
+    # |a|^2 + |b|^2 - 2 a.b with the product fused into one batched GEMM, instead of an
+    # (B, N, M, 3) difference tensor
+    squares = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :]
+    d = torch.baddbmm(squares, a, b.transpose(1, 2), alpha=-2).clamp_min(0)
     return d.min(dim=2).values.mean(-1) + d.min(dim=1).values.mean(-1)
 
 

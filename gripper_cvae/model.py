@@ -180,6 +180,7 @@ class GripperCVAE(L.LightningModule):
         self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.make_metrics()
         self.test_metrics = self.make_metrics()
+        self._surface: SurfaceSamples | None = None  # the model's own (seed 1), read once for both below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
 
@@ -274,7 +275,7 @@ class GripperCVAE(L.LightningModule):
         """
         if self._hand is None:
             g = self.gripper
-            sampler = CloudSampler(g, SurfaceSamples(g, 1), self.hparams.cloud, self.hparams.num_points, seed=1)
+            sampler = CloudSampler(g, self._own_surface(), self.hparams.cloud, self.hparams.num_points, seed=1)
             # 64 points x 128 observed ones rank 16 samples about as well as 256 x 512 (within 1%)
             # at a sixteenth of the cost (measured in docs/inference.md)
             self._hand = HandCloud(g, sampler, points=64).to(self.device)
@@ -283,8 +284,13 @@ class GripperCVAE(L.LightningModule):
     def refiner(self) -> Refiner:
         """The :class:`~gripper_cvae.refinement.Refiner` of :meth:`predict` (built once)."""
         if self._refiner is None:
-            self._refiner = Refiner(self.gripper).to(self.device)
+            self._refiner = Refiner(self.gripper, surface=self._own_surface()).to(self.device)
         return self._refiner
+
+    def _own_surface(self) -> SurfaceSamples:
+        if self._surface is None:
+            self._surface = SurfaceSamples(self.gripper, 1)
+        return self._surface
 
     def _check_points(self, points) -> torch.Tensor:
         points = torch.as_tensor(points, dtype=torch.float32, device=self.device)

@@ -116,7 +116,7 @@ def _delta(g, configs: int) -> tuple[float, float]:
         return 0.0, 1.0
     k = g.kinematics
     q = k.denormalise(torch.rand(configs, k.num_joints, generator=torch.Generator().manual_seed(0)))
-    closest = collision._squared_distances(g.keypoints_of(q)).min(dim=1).values.sqrt()  # (configs,)
+    closest = collision.distances(g.keypoints_of(q)).min(dim=1).values  # (configs,)
     delta = max(round(float(torch.quantile(closest, 1 - TARGET_ACCEPTANCE)), 3), 0.001)
     return delta, float((closest >= delta).float().mean())
 

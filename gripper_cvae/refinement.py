@@ -46,18 +46,19 @@ class Refiner:
         limit_weight: weight of the joint-limit penalty (per squared radian).
         collision_weight: weight of the self-collision penalty (per squared metre).
         damping: Levenberg-Marquardt damping, relative to the diagonal of ``J^T J``.
-        surface_seed: seed of the model's own surface sample.
+        surface: the model's own surface sample (default: ``SurfaceSamples(gripper, 1)``, not
+            the training clouds' seed 0).
     """
 
     def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
                  neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
                  limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
-                 surface_seed: int = 1):
+                 surface: SurfaceSamples | None = None):
         self.gripper, self.iterations, self.match_every = gripper, int(iterations), max(int(match_every), 1)
         self.observed_points, self.max_distance = int(observed_points), float(max_distance)
         self.limit_weight, self.collision_weight, self.damping = limit_weight, collision_weight, damping
         self.collision = SelfCollision(gripper)
-        surface = SurfaceSamples(gripper, surface_seed)
+        surface = SurfaceSamples(gripper, 1) if surface is None else surface
         points = torch.from_numpy(surface.points)
         normals = torch.from_numpy(surface.normals)
         link = torch.from_numpy(surface.link).long()
