@@ -52,13 +52,14 @@ def main() -> None:
         duration = f"00:{budget_min // 60:02d}:{budget_min % 60:02d}:{budget_s:02d}"  # Lightning's DD:HH:MM:SS
         start = time.perf_counter()
         # the user's own command: the config's trainer, model, data and beta schedule
-        trainer = run_lightning_cli([
+        cli = run_lightning_cli([
             "fit", "--config", str(config), "--gripper", name, "--data.cloud", "dense",
             "--trainer.max_time", duration, "--trainer.logger", "false",
             "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
-            "--trainer.default_root_dir", f"outputs/all_grippers/{name}"]).trainer
-        minutes = (time.perf_counter() - start) / 60
-        model = GripperCVAE.load_from_checkpoint(trainer.checkpoint_callback.best_model_path, map_location="cpu")
+            "--trainer.default_root_dir", f"outputs/all_grippers/{name}"])
+        trainer, minutes = cli.trainer, (time.perf_counter() - start) / 60
+        best = trainer.checkpoint_callback.best_model_path  # empty if the budget ended before a validation
+        model = GripperCVAE.load_from_checkpoint(best, map_location="cpu") if best else cli.model
         model.eval()
         surface, kinds = SurfaceSamples(g), []
         for kind in CloudKind:
