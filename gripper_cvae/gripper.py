@@ -149,11 +149,12 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
         _check_links(names, urdf, mfile, fname)
     included = [ln for ln in kin.link_names if ln not in links.exclude]
     meshes = link_meshes(urdf, urdf_path, included)
-    children = {}
-    for j in urdf.robot.joints:
-        children.setdefault(j.parent, []).append(j.child)
     if links.merge_fixed:
         meshes, children = _merge_fixed(urdf, kin, meshes)
+    else:
+        children = {}
+        for j in urdf.robot.joints:
+            children.setdefault(j.parent, []).append(j.child)
     cloud_links = [ln for ln in included if ln in meshes]
     if not cloud_links:
         raise GripperError("no link has visual geometry, so there is nothing to sample clouds from; "

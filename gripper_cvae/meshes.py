@@ -99,13 +99,10 @@ def link_meshes(urdf: yourdfpy.URDF, urdf_path: Path, links: list[str]) -> dict[
 
 
 @functools.lru_cache(maxsize=256)
-def _read_mesh(path: Path, link: str) -> tuple[np.ndarray, np.ndarray]:
+def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces of a mesh file, read once per process: CAD exports name the same
     part file for many links (a LEAP-type hand's 103 visuals use 25 files)."""
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:
-        raise GripperError(f"could not read mesh of link '{link}' ({exc})", file=path) from None
+    mesh = trimesh.load(str(path), force="mesh", process=False)
     vertices, faces = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces)
     vertices.setflags(write=False)
     faces.setflags(write=False)
@@ -126,7 +123,10 @@ def _geometry(geom: yourdfpy.Geometry, urdf_path: Path, link: str) -> trimesh.Tr
         raise GripperError(f"link '{link}' uses mesh '{geom.mesh.filename}', which does not exist "
                            f"(looked relative to {urdf_path.parent} and, for package://, its parents); "
                            f"copy the mesh there or fix the filename", file=urdf_path)
-    vertices, faces = _read_mesh(path, link)
+    try:
+        vertices, faces = _read_mesh(path)
+    except Exception as exc:
+        raise GripperError(f"could not read mesh of link '{link}' ({exc})", file=path) from None
     mesh = trimesh.Trimesh(vertices=vertices.copy(), faces=faces.copy(), process=False)
     if geom.mesh.scale is not None:
         mesh.apply_scale(geom.mesh.scale)

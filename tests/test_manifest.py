@@ -114,3 +114,12 @@ def test_merge_fixed_joins_fixed_links_into_their_moving_body(tmp_path):
     assert merged.meshes["left_dist"].area == pytest.approx(
         separate.meshes["left_dist"].area + separate.meshes["left_pad"].area)
     assert set(merged.fingers) == set(separate.fingers)  # the body tree keeps one finger per branch
+
+
+def test_an_unreadable_mesh_names_its_link_and_file(tmp_path):
+    folder = write_gripper(tmp_path / "g", urdf=pincer_urdf('<mesh filename="palm.foo"/>'))
+    (folder / "palm.foo").write_text("garbage")  # a format trimesh cannot read
+    with pytest.raises(GripperError) as err:
+        load_gripper(folder, log=lambda *_: None)
+    msg = str(err.value)
+    assert "could not read mesh of link 'palm'" in msg and "palm.foo" in msg
