@@ -103,6 +103,8 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces of a mesh file, read once per process: CAD exports name the same
     part file for many links (a LEAP-type hand's 103 visuals use 25 files)."""
     mesh = trimesh.load(str(path), force="mesh", process=False)
+    if not len(mesh.faces):  # trimesh reads a truncated or corrupt STL as an empty mesh
+        raise ValueError("the file holds no triangles")
     vertices, faces = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces)
     vertices.setflags(write=False)
     faces.setflags(write=False)

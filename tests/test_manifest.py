@@ -116,10 +116,14 @@ def test_merge_fixed_joins_fixed_links_into_their_moving_body(tmp_path):
     assert set(merged.fingers) == set(separate.fingers)  # the body tree keeps one finger per branch
 
 
-def test_an_unreadable_mesh_names_its_link_and_file(tmp_path):
-    folder = write_gripper(tmp_path / "g", urdf=pincer_urdf('<mesh filename="palm.foo"/>'))
-    (folder / "palm.foo").write_text("garbage")  # a format trimesh cannot read
+@pytest.mark.parametrize("file, content, reason", [
+    ("palm.foo", b"garbage", "not supported"),                            # a format trimesh cannot read
+    ("palm.stl", b"solid broken\nfacet normal x y z\n", "no triangles"),  # read by trimesh as empty
+])
+def test_an_unreadable_mesh_names_its_link_and_file(tmp_path, file, content, reason):
+    folder = write_gripper(tmp_path / "g", urdf=pincer_urdf(f'<mesh filename="{file}"/>'))
+    (folder / file).write_bytes(content)
     with pytest.raises(GripperError) as err:
         load_gripper(folder, log=lambda *_: None)
     msg = str(err.value)
-    assert "could not read mesh of link 'palm'" in msg and "palm.foo" in msg
+    assert "could not read mesh of link 'palm'" in msg and file in msg and reason in msg
