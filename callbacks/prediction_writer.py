@@ -25,7 +25,8 @@ class PredictionWriter(BasePredictionWriter):
         self.written: list[Path] = []
 
     def write_on_epoch_end(self, trainer, pl_module, predictions, batch_indices) -> None:
-        joints = torch.cat([p.cpu() for p in predictions]).numpy()
+        joints = torch.cat([p["joints"].cpu() for p in predictions]).numpy()
+        clamped = sum(p["clamped"].cpu() for p in predictions)
         stem = Path(self.output) if self.output else Path(trainer.datamodule.path).with_suffix(".joints")
         stem.parent.mkdir(parents=True, exist_ok=True)
         npy, csv_path = stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")
@@ -36,3 +37,13 @@ class PredictionWriter(BasePredictionWriter):
             writer.writerows(joints.tolist())
         self.written = [npy, csv_path]
         print(f"gripper-cvae: wrote {len(joints)} joint configurations (radians) to {npy} and {csv_path}")
+        print(f"gripper-cvae: {clamping_report(clamped, pl_module.gripper.joint_names)}")
+
+
+def clamping_report(clamped: torch.Tensor, names: list[str]) -> str:
+    """One line: how many predicted values of each joint were clamped onto the URDF limits, ``(J,)`` counts."""
+    total = int(clamped.sum())
+    if not total:
+        return "no predicted value lay outside the URDF joint limits"
+    worst = ", ".join(f"{names[j]} {int(clamped[j])}" for j in clamped.argsort(descending=True)[:5] if clamped[j])
+    return f"clamped {total} predicted value(s) onto the URDF joint limits (most: {worst})"

@@ -82,7 +82,7 @@ def _cmd_evaluate(args) -> int:
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
                      baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps,
                      refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,
-                     seed=args.seed, output=args.output, robot_name=args.robot_name)
+                     seed=args.seed, output=args.output, robot_name=args.robot_name, joint_names=args.joint_names)
     print(table.markdown())
     return 0
 
@@ -98,6 +98,14 @@ def _cmd_export(args) -> int:
     inputs = "points (B, N, 3) metres" + (" and z (B, Z)" if args.latent else "")
     print(f"gripper-cvae: wrote {path} ({args.format}): {inputs} -> joints (B, J) radians")
     return 0
+
+
+def _names(text: str) -> list[str]:
+    """``--joint-names 'a,b,c'`` -> ``["a", "b", "c"]``."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated joint names, got {text!r}")
+    return names
 
 
 def _sensor(text: str):
@@ -161,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--joints", metavar="FILE",
                     help="evaluate on these configurations (MultiDex .pt, .csv, .npy) instead of held-out ones")
     ev.add_argument("--robot-name", help="MultiDex files with several robots: the records to keep")
+    ev.add_argument("--joint-names", type=_names, metavar="NAME,NAME,...",
+                    help="the order of an unnamed joint file's columns (MultiDex .pt, plain .npy); default: the "
+                         "URDF chain order (MultiDex) or the gripper's own order (.npy)")
     ev.add_argument("--num-samples", type=int, default=5000, help="held-out configurations (default 5000)")
     ev.add_argument("--best-of", type=int, default=16,
                     help="K latent samples for the best-of-K rows, with and without ground truth (default 16)")

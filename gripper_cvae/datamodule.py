@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Literal
 
 import lightning as L
 import torch
@@ -35,6 +35,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from .errors import GripperError
 from .gripper import Gripper, load_gripper
+from .input_checks import UNITS
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
 from .sensor import Sensor
@@ -134,7 +135,8 @@ class GripperDataModule(L.LightningDataModule):
         delta: self-collision threshold (metres); default: the manifest's ``collision.delta``.
         seed: the one seed every stream derives from.
         num_workers: dataloader worker processes (0 = generate in the main process).
-        path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in metres.
+        path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in ``units``.
+        units: ``predict`` only: ``m`` or ``mm``, the unit of the clouds in ``path``.
         sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
             ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.sensor.Sensor`).
     """
@@ -143,7 +145,7 @@ class GripperDataModule(L.LightningDataModule):
                  batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
-                 sensor: Sensor | None = None):
+                 units: Literal["m", "mm"] = "m", sensor: Sensor | None = None):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
@@ -156,6 +158,9 @@ class GripperDataModule(L.LightningDataModule):
         self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
         self.batches_per_epoch, self.val_size, self.test_size = batches_per_epoch, val_size, test_size
         self.delta, self.seed, self.num_workers, self.path = delta, seed, num_workers, path
+        if units not in UNITS:
+            raise GripperError(f"data.units must be one of {sorted(UNITS)}, got {units!r}")
+        self.units = units
         self.consumed = 0  # training batches this rank has consumed (checkpointed)
         self._sampler: PairSampler | None = None
         self._train: dict[str, torch.Tensor] | None = None  # fixed-size mode only
@@ -224,7 +229,8 @@ class GripperDataModule(L.LightningDataModule):
         if self.path is None:
             raise GripperError("predict needs clouds: pass --data.path FILE.npy holding (N, P, 3) points in metres")
         # the point count is checked by the model, against the one it was trained on
-        return DataLoader(FixedBatches({"points": load_clouds(self.path)}, self.batch_size), batch_size=None)
+        return DataLoader(FixedBatches({"points": load_clouds(self.path, units=self.units)}, self.batch_size),
+                          batch_size=None)
 
     def on_after_batch_transfer(self, batch, dataloader_idx: int):
         if self.trainer is not None and self.trainer.training:
@@ -238,8 +244,9 @@ class GripperDataModule(L.LightningDataModule):
         self.consumed = int(state["consumed"])
 
 
-def load_clouds(path: str | Path, num_points: int | None = None) -> torch.Tensor:
-    """Read ``(N, P, 3)`` clouds (metres) from a ``.npy`` file, checking shape, values and (if given) ``P``."""
+def load_clouds(path: str | Path, num_points: int | None = None, units: str = "m") -> torch.Tensor:
+    """Read ``(N, P, 3)`` clouds in ``units`` from a ``.npy`` file, checking shape, values and (if given)
+    ``P``; returns them in metres."""
     import numpy as np
 
     path = Path(path)
@@ -251,6 +258,8 @@ def load_clouds(path: str | Path, num_points: int | None = None) -> torch.Tensor
         raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
     if arr.ndim != 3 or arr.shape[-1] != 3:
         raise GripperError(f"expected clouds of shape (N, P, 3) in metres, got {arr.shape}", file=path)
+    if arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise GripperError(f"holds no clouds (shape {arr.shape}); expected (N, P, 3) with N, P >= 1", file=path)
     if num_points is not None and arr.shape[1] != num_points:
         raise GripperError(f"the model expects {num_points} points per cloud, the file has {arr.shape[1]}; "
                            f"resample the clouds or use a model trained on {arr.shape[1]} points", file=path)
@@ -258,7 +267,7 @@ def load_clouds(path: str | Path, num_points: int | None = None) -> torch.Tensor
     if bad.any():
         raise GripperError(f"{int(bad.sum())} cloud(s) contain NaN or infinite values, first at index "
                            f"{int(np.flatnonzero(bad)[0])}", file=path)
-    return torch.from_numpy(arr.astype(np.float32))
+    return torch.from_numpy(arr.astype(np.float32)) * UNITS[units]
 
 
 def _one_thread(_worker_id: int) -> None:

@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 
 import torch
 
+from .checkpoints import read_checkpoint
 from .datamodule import EVALUATE
 from .errors import GripperError
 from .fitting import ChamferFit, HandCloud, select_by_chamfer
@@ -50,10 +51,13 @@ ROWS = [
     ("Mean of lowest Cartesian error over K samples (mm)", "cartesian_best", "mm"),
     ("Mean of lowest Cartesian error over K samples (%)", "cartesian_best", "pct"),
     ("Mean Cartesian error, best of K samples chosen without ground truth (mm)", "cartesian_select", "mm"),
-    ("Time, batch of 100 (ms)", "time", "batch100"),
+    ("Time, batch of B (ms)", "time", "batch"),
     ("Time, batch of 1 (ms)", "time", "batch1"),
 ]
 """(row label, metric, value): the table's rows; ``rad`` and ``mm`` rows show ``mean ± std``."""
+
+TIME_BATCH = 100
+"""The batch size of the batched time row (the paper's 100), or every cloud when there are fewer."""
 
 
 @dataclass
@@ -62,6 +66,8 @@ class Table:
 
     columns: dict[str, dict[str, float]] = field(default_factory=dict)
     best_of: int = 8
+    time_batch: int = TIME_BATCH
+    """The batch size the ``time/batch`` row timed (100, or every cloud when there are fewer)."""
 
     def cell(self, column: str, metric: str, value: str) -> str:
         numbers = self.columns[column]
@@ -75,7 +81,9 @@ class Table:
         return f"{numbers[key]:.3f}"
 
     def rows(self) -> list[list[str]]:
-        label = lambda text: text.replace("K samples", f"K = {self.best_of} samples")  # noqa: E731
+        def label(text: str) -> str:
+            return text.replace("K samples", f"K = {self.best_of} samples").replace("batch of B",
+                                                                                 f"batch of {self.time_batch}")
         return [[label(text), *(self.cell(c, m, v) for c in self.columns)] for text, m, v in ROWS]
 
     def markdown(self) -> str:
@@ -92,7 +100,8 @@ class Table:
             writer = csv.writer(f)
             writer.writerow(["metric", *self.columns])
             writer.writerows(self.rows())
-        js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of, **extra}, indent=2))
+        js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of, "time_batch": self.time_batch,
+                                  **extra}, indent=2))
         return [md, csv_path, js]
 
 
@@ -165,12 +174,14 @@ def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tens
 def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,
              best_of: int = 16, baseline_clouds: int = 100, baseline_steps: int = 100, refine_steps: int = 8,
              refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
-             output: str | Path = "outputs/evaluate", robot_name: str | None = None, log=print) -> Table:
+             output: str | Path = "outputs/evaluate", robot_name: str | None = None,
+             joint_names: list[str] | None = None, log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
 
     ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
     refined by that many Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of
     ``sensors`` adds a column per model, scored on the same clouds corrupted by that sensor.
+    ``joint_names``: the columns of an unnamed ``joints_file`` (MultiDex, plain ``.npy``) in order.
     """
     if not checkpoints:
         raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
@@ -189,25 +200,26 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     if joints_file is None:
         joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
     else:
-        external = load_joint_set(joints_file, gripper, robot_name=robot_name)
+        external = load_joint_set(joints_file, gripper, joint_names=joint_names, robot_name=robot_name)
         joints = external.joints
         if external.out_of_limits:
-            worst = max(external.out_of_limits.items(), key=lambda item: item[1][1])
+            per_joint = "; ".join(f"{name}: {count} (up to {excess:.4f} rad)"
+                                  for name, (count, excess) in external.out_of_limits.items())
             log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
-                f"limits in {len(external.out_of_limits)} joints (largest: {worst[0]}, {worst[1][1]:.4f} rad), "
-                f"clamped onto the limits; details in table.json")
+                f"limits, clamped onto them: {per_joint}; also in table.json")
         extra["dataset"] = {"name": str(joints_file), **external.statistics(gripper),
                             "outside_limits": {k: {"count": c, "largest_excess_rad": e}
                                                for k, (c, e) in external.out_of_limits.items()},
                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
     extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
-    table = Table(best_of=best_of)
+    table = Table(best_of=best_of, time_batch=min(TIME_BATCH, len(joints)))
+    batch = table.time_batch
     clouds = {}
     for name, model in models.items():
         start = time.perf_counter()
         points = clouds[name] = clouds_of(model, joints, seed)
         results = score(model, points, joints, best_of, seed=seed)
-        times = {"time/batch100": inference_ms(model, points, 100, 50),
+        times = {"time/batch": inference_ms(model, points, batch, 50),
                  "time/batch1": inference_ms(model, points, 1, 200)}
         for group, numbers in results.items():
             table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
@@ -229,20 +241,20 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
             return model.predict(x, refine=refine_steps)
         table.columns[f"{base} + refinement ({refine_steps} steps, {len(subset)} clouds)"] = {
             **score(model, subset, joints[:len(subset)], 1, predictions=refined)[""],
-            "time/batch100": inference_ms(run, subset, 100, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
+            "time/batch": inference_ms(run, subset, batch, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
         extra["refinement"] = {"steps": refine_steps, "clouds": len(subset)}
     if baseline_clouds:
         fit = ChamferFit(HandCloud(gripper, cloud_sampler(models[base], seed)), steps=baseline_steps)
         subset = clouds[base][:baseline_clouds]
         start = time.perf_counter()
         fitted = fit(subset)
-        batch_ms = 1e3 * (time.perf_counter() - start) * 100 / len(subset)
+        batch_ms = 1e3 * (time.perf_counter() - start) * batch / len(subset)  # per `batch` clouds
         start = time.perf_counter()
         fit(subset[:1])
         single_ms = 1e3 * (time.perf_counter() - start)
         results = score(models[base], subset, joints[:len(subset)], 1, predictions=fitted)
         table.columns[f"chamfer fit ({models[base].hparams.cloud}, {len(subset)} clouds)"] = {
-            **results[""], "time/batch100": batch_ms, "time/batch1": single_ms}
+            **results[""], "time/batch": batch_ms, "time/batch1": single_ms}
         extra["baseline"] = {"steps": baseline_steps, "clouds": len(subset), "lr": fit.lr}
     folder = Path(output)
     files = table.write(folder, extra)
@@ -280,7 +292,7 @@ def beta_over_training(checkpoint: str | Path) -> tuple[list[float], str] | None
     state in it, and the unit; ``None`` for checkpoints without one."""
     from .callbacks import BetaSchedule
 
-    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    ckpt = read_checkpoint(checkpoint)
     state = next((v for k, v in ckpt.get("callbacks", {}).items() if "BetaSchedule" in k and "settings" in v), None)
     if state is None:
         return None

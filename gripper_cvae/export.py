@@ -2,7 +2,7 @@
 
 The exported graph is the model's decoder at inference: a cloud ``(B, N, 3)`` in metres in
 the gripper's root frame, and optionally a latent ``z`` ``(B, Z)`` (zeros: the prior mean),
-to joints ``(B, J)`` in radians; the batch size is dynamic, the point count is the model's.
+to joints ``(B, J)`` in radians, clamped onto the URDF limits; the batch size is dynamic, the point count is the model's.
 BatchNorm is folded into the per-point layers, as in :meth:`GripperCVAE.forward` at eval.
 
 ``gripper-cvae export --ckpt_path X --format onnx [-o model.onnx] [--latent]``; in Python
@@ -43,7 +43,8 @@ class InferenceGraph(nn.Module):
         features = m.decoder_points(m._normalise_points(points))
         if z is None:
             z = features.new_zeros(features.shape[0], m.hparams.latent_dim)
-        return m.kinematics.denormalise(m.decode(features, z))
+        k = m.kinematics
+        return k.denormalise(m.decode(features, z)).clamp(k.lower, k.upper)  # within the URDF limits, as predict
 
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:
         """Inputs of the right shapes: random clouds around the hand [and zero latents]."""

@@ -14,9 +14,12 @@
 
 **Joint limits rule.** Values outside the URDF limits are counted per joint (how many, and
 the largest excess in radians), reported, and then clamped onto the nearest limit; every
-configuration is kept, colliding ones included. A joint with most of its values out of
-range (in a file of at least 10 configurations) is an error: the file's joint order almost
-certainly differs from the assumed one.
+configuration is kept, colliding ones included. Where the order is only assumed (MultiDex
+and plain ``.npy`` without ``joint_names``), a joint with most of its values out of range
+(in a file of at least 10 configurations) is an error: the file's order almost certainly
+differs from the assumed one. A file that names its columns (a ``.csv`` header, a
+structured ``.npy``, or ``joint_names``) is taken at its word: real logs carry calibration
+offsets and firmware limits wider than the URDF's.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .checkpoints import read_torch_file
 from .collision import SelfCollision
 from .errors import GripperError
 from .gripper import Gripper
@@ -83,16 +87,20 @@ def load_joint_set(path: str | Path, gripper: Gripper, joint_names: list[str] | 
     objects = None
     if suffix == ".pt":
         values, objects = _read_multidex(path, gripper, robot_name)
-        names = joint_names or chain_joint_order(gripper)
+        names, stated = joint_names or chain_joint_order(gripper), joint_names is not None
     elif suffix == ".csv":
-        values, names = _read_csv(path)
+        (values, names), stated = _read_csv(path), True
     elif suffix == ".npy":
         values, names = _read_npy(path)
+        stated = names is not None or joint_names is not None
         names = names or joint_names or gripper.joint_names
     else:
         raise GripperError(f"unknown joint file type '{path.suffix}'; use .pt (MultiDex), .csv or .npy", file=path)
     joints = _reorder(values, names, gripper, path)
-    joints, report = _clamp_to_limits(joints, gripper, path)
+    # a file that names its columns states their order: values beyond the limits are then real
+    # (calibration offsets, firmware limits wider than the URDF's) and are clamped; only an
+    # assumed order is checked against the limits
+    joints, report = _clamp_to_limits(joints, gripper, path, check_order=not stated)
     return JointSet(joints, path, objects, report)
 
 
@@ -106,10 +114,7 @@ def chain_joint_order(gripper: Gripper) -> list[str]:
 
 
 def _read_multidex(path: Path, gripper: Gripper, robot_name: str | None) -> tuple[np.ndarray, list[str]]:
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # a corrupt or foreign file: torch raises many types
-        raise GripperError(f"is not a readable torch file ({type(exc).__name__}: {exc})", file=path) from None
+    data = read_torch_file(path, "MultiDex .pt file")  # tensors, dicts, lists and strings only: no code runs
     if not isinstance(data, dict) or "metadata" not in data:
         raise GripperError("expected a MultiDex dict with 'info' and 'metadata' (records of qpos, object name, "
                            f"robot name), got {type(data).__name__}"
@@ -189,7 +194,7 @@ def _reorder(values: np.ndarray, names: list[str], gripper: Gripper, path: Path)
     return torch.tensor(values[:, order], dtype=torch.float32)
 
 
-def _clamp_to_limits(joints: torch.Tensor, gripper: Gripper, path: Path
+def _clamp_to_limits(joints: torch.Tensor, gripper: Gripper, path: Path, check_order: bool
                      ) -> tuple[torch.Tensor, dict[str, tuple[int, float]]]:
     k = gripper.kinematics
     excess = torch.maximum(k.lower - joints, joints - k.upper).clamp_min(0)  # (M, J) radians
@@ -198,8 +203,9 @@ def _clamp_to_limits(joints: torch.Tensor, gripper: Gripper, path: Path
     report = {name: (int(outside[:, j].sum()), float(excess[:, j].max()))
               for j, name in enumerate(gripper.joint_names) if outside[:, j].any()}
     wrong = [name for j, name in enumerate(gripper.joint_names)
-             if len(joints) >= 10 and outside[:, j].float().mean() > 0.5]
+             if check_order and len(joints) >= 10 and outside[:, j].float().mean() > 0.5]
     if wrong:
         raise GripperError(f"most values of joints {wrong} lie outside their URDF limits: the file's joint order "
-                           f"is probably not the assumed one; pass joint_names in the file's order", file=path)
+                           f"is probably not the assumed one; name the file's columns in order (--joint-names "
+                           f"NAME,NAME,...; Python: joint_names=[...])", file=path)
     return joints.clamp(k.lower, k.upper), report

@@ -18,7 +18,7 @@ import dataclasses
 import types
 import typing
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any, Optional, Union
 
 import yaml
@@ -173,6 +173,14 @@ def load_manifest(path: Path) -> Manifest:
             if not src.sha256 or len(src.sha256) != 64:
                 raise GripperError("expected the wheel's full sha256 hex digest (64 characters)",
                                    file=path, field="model.source.sha256")
+            if not src.subfolder.strip("/"):
+                raise GripperError("expected the folder inside the wheel that holds the model, e.g. "
+                                   "'mani_skill/assets/robots/allegro'", file=path, field="model.source.subfolder")
+        # these paths are joined to the asset cache, which the framework writes and deletes in:
+        # a manifest is untrusted input and must not reach outside it
+        relative_path(src.subfolder, path, "model.source.subfolder")
+        for i, name in enumerate(src.licence):
+            relative_path(name, path, f"model.source.licence[{i}]")
     for i, pair in enumerate(manifest.collision.pairs):
         if len(pair.links) != 2:
             raise GripperError(f"expected two link names, got {pair.links}", file=path,
@@ -184,6 +192,19 @@ def load_manifest(path: Path) -> Manifest:
         if vec is not None and len(vec) != 3:
             raise GripperError(f"expected 3 numbers [x, y, z], got {vec}", file=path, field=name)
     return manifest
+
+
+def relative_path(value: str, file: Path, field: str) -> PurePosixPath:
+    """``value`` as a relative POSIX path that stays inside the folder it is joined to.
+
+    Refuses an absolute path, a Windows drive or share, a backslash and any ``..`` part,
+    with a :class:`GripperError` naming ``file`` and ``field``.
+    """
+    posix, windows = PurePosixPath(value), PureWindowsPath(value)
+    if posix.is_absolute() or windows.drive or windows.root or "\\" in value or ".." in posix.parts:
+        raise GripperError(f"expected a relative path inside the wheel or package with '/' separators and no "
+                           f"'..', got {value!r}", file=file, field=field)
+    return posix
 
 
 def _type_name(tp: Any) -> str:

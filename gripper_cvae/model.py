@@ -22,12 +22,15 @@ import torch
 from lightning.pytorch.callbacks import Timer
 from torch import nn
 
+from .checkpoints import read_checkpoint
 from .errors import GripperError
 from .fitting import HandCloud, select_by_chamfer
 from .gripper import Gripper, load_gripper
+from .input_checks import UNITS, InputRange
 from .metrics import CartesianError, JointError, largest_displacement
 from .point_clouds import CloudSampler, SurfaceSamples
 from .refinement import Refiner
+from .sampling import seeded_generator
 
 
 def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
@@ -180,6 +183,8 @@ class GripperCVAE(L.LightningModule):
         self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.make_metrics()
         self.test_metrics = self.make_metrics()
+        self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
+        self.last_clamped: torch.Tensor | None = None  # (J,) values clamped onto the limits by the last predict
         self._surface: SurfaceSamples | None = None  # the model's own (seed 1), read once for both below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
@@ -227,15 +232,17 @@ class GripperCVAE(L.LightningModule):
             features = features[:, None].expand(-1, z.shape[1], -1)
         return self.decoder(torch.cat([features, z], dim=-1))
 
-    def _joints(self, features: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None
-                ) -> torch.Tensor:
-        """Radians from decoder features: the prior mean ``(B, J)``, or ``(B, K, J)`` for K prior samples."""
+    def _joints(self, features: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None,
+                clamp: bool = True) -> torch.Tensor:
+        """Radians from decoder features: the prior mean ``(B, J)``, or ``(B, K, J)`` for K prior samples,
+        clamped onto the URDF limits unless ``clamp`` is False (the decoder is not bounded)."""
         b, z_dim = features.shape[0], self.hparams.latent_dim
         if num_samples == 1:
             z = features.new_zeros(b, z_dim)
         else:
             z = torch.randn(b, num_samples, z_dim, generator=generator, device=features.device).to(features.dtype)
-        return self.kinematics.denormalise(self.decode(features, z))
+        q = self.kinematics.denormalise(self.decode(features, z))
+        return q.clamp(self.kinematics.lower, self.kinematics.upper) if clamp else q
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         """Joints from clouds at ``z = 0``: ``(B, N, 3)`` metres -> ``(B, J)`` radians."""
@@ -243,11 +250,16 @@ class GripperCVAE(L.LightningModule):
 
     @torch.no_grad()
     def predict(self, points: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None,
-                select: bool = False, refine: int = 0) -> torch.Tensor:
-        """Joint configurations for ``(B, N, 3)`` clouds (metres), in radians.
+                select: bool = False, refine: int = 0, units: str = "m") -> torch.Tensor:
+        """Joint configurations for ``(B, N, 3)`` clouds (metres), in radians, within the URDF limits.
+
+        Clouds unlike the training clouds (another unit, another frame) are refused with a
+        :class:`GripperError` (:class:`~gripper_cvae.input_checks.InputRange`). Answers are
+        clamped onto the joint limits; ``last_clamped`` holds how many values of each joint
+        the last call clamped, ``(J,)``.
 
         Args:
-            points: ``(B, N, 3)`` clouds in the gripper's root frame.
+            points: ``(B, N, 3)`` clouds in the gripper's root frame, in ``units``.
             num_samples: 1 decodes the prior mean (z = 0) and returns ``(B, J)``; ``K > 1``
                 decodes K prior samples and returns ``(B, K, J)``, or ``(B, J)`` with ``select``.
             generator: random stream of the latent samples.
@@ -255,9 +267,13 @@ class GripperCVAE(L.LightningModule):
                 (chamfer; no ground truth needed): :func:`~gripper_cvae.fitting.select_by_chamfer`.
             refine: Gauss-Newton steps of :class:`~gripper_cvae.refinement.Refiner` from the answer
                 (0: none); needs a ``(B, J)`` answer.
+            units: ``m`` or ``mm``, the unit of ``points``.
         """
-        points = self._check_points(points)
-        q = self._joints(self.decoder_points(self._normalise_points(points)), num_samples, generator)
+        points = self._check_points(points, units)
+        raw = self._joints(self.decoder_points(self._normalise_points(points)), num_samples, generator, clamp=False)
+        k = self.kinematics
+        q = raw.clamp(k.lower, k.upper)
+        self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
         if select and num_samples > 1:
             q = select_by_chamfer(self.hand_cloud(), points, q)
         if refine:
@@ -292,18 +308,39 @@ class GripperCVAE(L.LightningModule):
             self._surface = SurfaceSamples(self.gripper, 1)
         return self._surface
 
-    def _check_points(self, points) -> torch.Tensor:
-        points = torch.as_tensor(points, dtype=torch.float32, device=self.device)
+    def _check_points(self, points, units: str = "m") -> torch.Tensor:
+        """``(B, N, 3)`` clouds in ``units`` -> metres, refused unless they look like the training clouds."""
+        if units not in UNITS:
+            raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
+        points = torch.as_tensor(points, dtype=torch.float32, device=self.device) * UNITS[units]
         n = self.hparams.num_points
         if points.dim() != 3 or points.shape[-1] != 3:
             raise GripperError(f"clouds must have shape (B, {n}, 3) in metres, got {tuple(points.shape)}")
+        if points.shape[0] == 0:
+            raise GripperError(f"no clouds given: expected (B, {n}, 3) with B >= 1, got {tuple(points.shape)}")
         if points.shape[1] != n:
             raise GripperError(f"this model was trained on {n}-point clouds, got {points.shape[1]} points per cloud; "
                                f"resample the clouds to {n} points")
         if not torch.isfinite(points).all():
             bad = (~torch.isfinite(points)).any(-1).any(-1).nonzero().flatten().tolist()
             raise GripperError(f"clouds contain NaN or infinite values (cloud indices {bad[:10]})")
+        self.training_range().check(points)
         return points
+
+    def training_range(self) -> InputRange:
+        """Extent and centre statistics of the training clouds (:class:`InputRange`).
+
+        Fit records them from the validation set (drawn like the training data, sensor
+        included) and checkpoints keep them; a model without them (built in code, or a
+        checkpoint written before they were recorded) takes them from 512 clouds of its own
+        kind at uniform configurations.
+        """
+        if self.input_range is None:
+            g, generator = self.gripper, seeded_generator(1)  # the model's own stream (training data: seed 0)
+            sampler = CloudSampler(g, self._own_surface(), self.hparams.cloud, self.hparams.num_points, seed=1)
+            q = self.kinematics.denormalise(torch.rand(512, g.num_joints, generator=generator))
+            self.input_range = InputRange.of(sampler(g.cloud_frames(q), generator))
+        return self.input_range
 
     # ---- training ----------------------------------------------------------------------
     def losses(self, batch: dict[str, torch.Tensor],
@@ -366,8 +403,16 @@ class GripperCVAE(L.LightningModule):
         k = self.hparams.select_of
         # batch i's latent samples come from seed i: the same command gives the same joints
         generator = torch.Generator(device=self.device).manual_seed(batch_idx) if k > 1 else None
-        return self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
-                            refine=self.hparams.refine_steps)
+        joints = self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
+                              refine=self.hparams.refine_steps)
+        return {"joints": joints, "clamped": self.last_clamped}
+
+    def on_fit_start(self) -> None:
+        data = self.trainer.datamodule
+        if self.input_range is None and data is not None:
+            with torch.no_grad():
+                points = torch.cat([b["points"] for b in data.val_dataloader()])
+            self.input_range = InputRange.of(points)
 
     def on_train_batch_start(self, batch, batch_idx) -> None:
         if self.hparams.lr_schedule == "cosine":
@@ -386,7 +431,7 @@ class GripperCVAE(L.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["gripper_cvae"] = {"gripper": self.gripper.name, "joint_names": self.gripper.joint_names,
                                       "cloud": self.hparams.cloud, "num_points": self.hparams.num_points,
-                                      "beta": self.beta}
+                                      "beta": self.beta, "input_range": self.training_range().to_dict()}
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         meta = checkpoint.get("gripper_cvae", {})
@@ -396,6 +441,8 @@ class GripperCVAE(L.LightningModule):
                 f"but this model is for '{self.gripper.name}' ({self.gripper.num_joints} joints); pass "
                 f"--gripper {meta['gripper']} or another checkpoint")
         self.beta = float(meta.get("beta", self.beta))
+        if "input_range" in meta:
+            self.input_range = InputRange.from_dict(meta["input_range"])
         if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
             self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
 
@@ -403,7 +450,12 @@ class GripperCVAE(L.LightningModule):
 def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:
     """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians."""
     path = Path(ckpt_path)
-    if not path.is_file():
-        raise GripperError("checkpoint file not found", file=path)
-    model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=False)
+    read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file before Lightning reads it
+    try:
+        model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=True)
+    except GripperError:
+        raise
+    except (RuntimeError, KeyError, TypeError, ValueError) as exc:
+        raise GripperError(f"does not hold a model its own hyperparameters describe ({type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0][:300]})", file=path) from None
     return model.eval()

@@ -15,6 +15,7 @@ possible), so its mesh paths keep working: plain relative paths, ROS-style
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import torch
@@ -37,34 +38,33 @@ def new_gripper(folder: str | Path, urdf: str | Path, force: bool = False, confi
         The manifest path. Raises :class:`GripperError` when the folder already holds a
         manifest (unless ``force``) or the URDF cannot be used.
     """
-    from .gripper import load_gripper
-
     folder, urdf = Path(folder).resolve(), Path(urdf).resolve()
     manifest = folder / MANIFEST_NAME
     if not urdf.is_file():
         raise GripperError("URDF file not found", file=urdf)
     if manifest.exists() and not force:
         raise GripperError("the folder already has a gripper.yaml; pass --force to overwrite it", file=manifest)
-    folder.mkdir(parents=True, exist_ok=True)
     urdf_ref = os.path.relpath(urdf, folder) if urdf.anchor == folder.anchor else str(urdf)
     guesses: list[str] = []
     body: dict = {"description": f"{urdf.stem} (starter folder from gripper-cvae grippers new)",
                   "model": {"urdf": urdf_ref}}
-    manifest.write_text(yaml.safe_dump(body, sort_keys=False))
-    try:
-        g = load_gripper(folder, log=log)
-    except GripperError as exc:
-        if "palm's inward normal" not in str(exc):
-            raise
-        body["palm"] = {"normal": [0.0, 0.0, 1.0]}
-        manifest.write_text(yaml.safe_dump(body, sort_keys=False))
-        g = load_gripper(folder, log=log)
-        guesses.append("palm.normal: could not be derived (the fingertips do not close towards one side); "
-                       "wrote [0, 0, 1]: CHECK IT")
-    k = g.kinematics
-    fingers = {f: links[0] for f, links in g.fingers.items() if links}  # the finger's first link with geometry
-    groups = _finger_groups(g, fingers)
-    delta, acceptance = _delta(g, configs)
+    # everything is derived in a scratch folder (the URDF by its absolute path); the user's
+    # folder is written once, at the end, so a failure leaves it as it was
+    with tempfile.TemporaryDirectory(prefix="gripper-cvae-new-") as scratch:
+        probe = {**body, "name": folder.name, "model": {"urdf": str(urdf)}}
+        try:
+            g = _load(Path(scratch), probe, log)
+        except GripperError as exc:
+            if "palm's inward normal" not in str(exc):
+                raise
+            body["palm"] = probe["palm"] = {"normal": [0.0, 0.0, 1.0]}
+            g = _load(Path(scratch), probe, log)
+            guesses.append("palm.normal: could not be derived (the fingertips do not close towards one side); "
+                           "wrote [0, 0, 1]: CHECK IT")
+        k = g.kinematics
+        fingers = {f: links[0] for f, links in g.fingers.items() if links}  # the finger's first link with geometry
+        groups = _finger_groups(g, fingers)
+        delta, acceptance = _delta(g, configs)
     body.update({
         "joints": {"actuated": list(k.joint_names)},
         "palm": {"link": g.palm_link, "normal": _rounded(g.palm_normal.tolist(), 4)},
@@ -75,7 +75,10 @@ def new_gripper(folder: str | Path, urdf: str | Path, force: bool = False, confi
         "finger_groups": groups,
     })
     header = _header(urdf, guesses, delta, acceptance, groups)
-    manifest.write_text(header + yaml.safe_dump(body, sort_keys=False, width=100, default_flow_style=None))
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=folder, prefix=f".{MANIFEST_NAME}-", delete=False) as tmp:
+        tmp.write(header + yaml.safe_dump(body, sort_keys=False, width=100, default_flow_style=None))
+    os.replace(tmp.name, manifest)  # atomic: the old manifest or the new one, never a stub
     guesses = [
         f"joints.actuated: {k.num_joints} movable joints without <mimic> ({', '.join(k.joint_names)})",
         f"palm.link: {g.palm_link} (the first link with geometry from the root)",
@@ -93,6 +96,14 @@ def new_gripper(folder: str | Path, urdf: str | Path, force: bool = False, confi
         log(f"  {line}")
     log(f"gripper-cvae: next: gripper-cvae grippers check {folder}")
     return manifest
+
+
+def _load(scratch: Path, body: dict, log):
+    """Load the gripper that ``body`` (a manifest) describes, from a scratch folder."""
+    from .gripper import load_gripper
+
+    (scratch / MANIFEST_NAME).write_text(yaml.safe_dump(body, sort_keys=False))
+    return load_gripper(scratch, log=log)
 
 
 def _finger_groups(g, fingers: dict[str, str]) -> dict[str, list[str]]:

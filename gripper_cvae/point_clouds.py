@@ -24,10 +24,13 @@ Kinds:
 from __future__ import annotations
 
 import hashlib
+import tempfile
 from enum import Enum
+from pathlib import Path
 
 import numpy as np
 import torch
+from filelock import FileLock
 
 from .assets import cache_root
 from .errors import GripperError
@@ -69,10 +72,27 @@ class SurfaceSamples:
             key.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
             key.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
         path = cache_root() / "surface" / f"{gripper.name}-{key.hexdigest()[:16]}.npz"
-        if path.is_file():
-            data = np.load(path)
-            self.points, self.normals, self.link = data["points"], data["normals"], data["link"]
+        if self._read(path):
             return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # one process samples and writes; the others wait for the lock and read its file
+        with FileLock(str(path.with_suffix(".lock"))):
+            if self._read(path):
+                return
+            self._sample(meshes, counts, seed)
+            with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.stem}-", suffix=".npz",
+                                             delete=False) as tmp:
+                np.savez(tmp, points=self.points, normals=self.normals, link=self.link)
+            Path(tmp.name).replace(path)  # atomic: a reader never sees half a file
+
+    def _read(self, path: Path) -> bool:
+        if not path.is_file():
+            return False
+        data = np.load(path, allow_pickle=False)
+        self.points, self.normals, self.link = data["points"], data["normals"], data["link"]
+        return True
+
+    def _sample(self, meshes: list, counts: np.ndarray, seed: int) -> None:
         rng = np.random.default_rng(seed)
         pts, nrm, lnk = [], [], []
         for i, (mesh, n) in enumerate(zip(meshes, counts)):
@@ -84,10 +104,6 @@ class SurfaceSamples:
         self.points = np.concatenate(pts).astype(np.float32)
         self.normals = np.concatenate(nrm).astype(np.float32)
         self.link = np.concatenate(lnk)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, points=self.points, normals=self.normals, link=self.link)
-        tmp.replace(path)
 
 
 def _sample_surface(mesh, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -5,25 +5,40 @@
 * Logging: W&B in offline mode under ``outputs/`` (``wandb sync outputs/wandb/offline-run-*``
   uploads later); ``--trainer.logger CSVLogger`` or ``TensorBoardLogger`` swap it, and
   ``WANDB_MODE=disabled`` turns W&B off.
-* Callbacks: best (lowest ``val/joint_rad``) and last (every epoch) checkpoints, the beta schedule,
-  samples/s in a rich progress bar, per-epoch images in W&B; ``predict`` writes ``.npy`` +
-  ``.csv`` joints.
+* Checkpoints: best (lowest ``val/joint_rad``) and ``last.ckpt`` after every epoch and every
+  ``--save_every_minutes`` (default 5) or ``--save_every_n_steps`` within one, so a killed run
+  loses at most that much. ``--ckpt_path last`` resumes the newest ``last.ckpt`` under the
+  output folder for the same gripper and cloud kind, and says which; it fails when there is none.
+* Every checkpoint is read with ``torch.load(weights_only=True)`` (:mod:`gripper_cvae.checkpoints`);
+  with ``--ckpt_path`` and no ``--gripper``, the checkpoint's own gripper is used.
+* Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B;
+  ``predict`` writes ``.npy`` + ``.csv`` joints.
+* Each run's config is written into its own run folder (beside its ``checkpoints/``), and a
+  predict run's beside its predictions (``clouds.joints.config.yaml``), never to a shared file.
 """
 
 from __future__ import annotations
 
 import os
+from datetime import timedelta
+from pathlib import Path
+from typing import Optional
 
 from jsonargparse import lazy_instance
 from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
-from lightning.pytorch.cli import LightningCLI
+from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
 from .callbacks import BetaSchedule, PredictionWriter, Throughput, ValidationPlots
 from .allocator import keep_freed_memory
+from .checkpoints import read_checkpoint
 from .datamodule import GripperDataModule
+from .errors import GripperError
 from .model import GripperCVAE
 from .pretrained import pretrained_checkpoint
+from .registry import find, gripper_name
+
+DEFAULT_GRIPPER = "allegro"
 
 TRAINER_DEFAULTS = {
     "default_root_dir": "outputs",
@@ -38,8 +53,15 @@ INFERENCE_OPTIONS = ("select_of", "refine_steps")
 
 class GripperCLI(LightningCLI):
     def add_arguments_to_parser(self, parser) -> None:
-        parser.add_argument("--gripper", type=str, default="allegro",
-                            help="built-in gripper name or gripper folder path (sets data and model)")
+        parser.add_argument("--gripper", type=Optional[str], default=None,
+                            help=f"built-in gripper name or gripper folder path (sets data and model); default: "
+                                 f"the checkpoint's gripper with --ckpt_path, else {DEFAULT_GRIPPER}")
+        parser.add_argument("--save_every_minutes", type=float, default=5.0,
+                            help="also write last.ckpt every this many minutes of training within an epoch "
+                                 "(0: only at epoch ends)")
+        parser.add_argument("--save_every_n_steps", type=int, default=0,
+                            help="write last.ckpt every this many training steps instead (0: use minutes)")
+
         parser.link_arguments("gripper", "data.gripper")
         parser.link_arguments("gripper", "model.gripper")
         parser.link_arguments("data.cloud", "model.cloud")
@@ -54,15 +76,30 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(ValidationPlots, "plots")
 
     def _parse_ckpt_path(self) -> None:
+        sub = self.config.get("subcommand")
+        if not sub:
+            return super()._parse_ckpt_path()
+        config = self.config[sub]
+        if config.get("ckpt_path") == "last" and sub == "fit":
+            config.ckpt_path = str(_last_checkpoint(Path(config.trainer.default_root_dir or "outputs"),
+                                                    config.gripper or DEFAULT_GRIPPER, config.data.cloud))
         # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind. Set
         # here, before Lightning reads the checkpoint's hyperparameters to build the model.
-        sub = self.config.get("subcommand")
-        if sub == "predict" and not self.config[sub].get("ckpt_path"):
-            config = self.config[sub]
-            config.ckpt_path = str(pretrained_checkpoint(config.gripper, config.data.cloud))
+        if sub == "predict" and not config.get("ckpt_path"):
+            config.ckpt_path = str(pretrained_checkpoint(config.gripper or DEFAULT_GRIPPER, config.data.cloud))
+        ckpt = config.get("ckpt_path")
+        if ckpt and ckpt not in ("last", "best", "hpc", "registry"):
+            # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it
+            trained = read_checkpoint(ckpt)["hyper_parameters"].get("gripper")
+            if config.gripper is None and trained:
+                config.gripper = str(trained)  # the checkpoint knows its gripper
+        if "weights_only" in config and config.weights_only is None:
+            config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
+        config.gripper = config.gripper or DEFAULT_GRIPPER
+        config.data.gripper = config.model.gripper = config.gripper
         # Lightning lays the checkpoint's hyperparameters over the command line; the inference
         # options are the user's choice for this call, not a property of the trained model
-        options = {k: self.config[sub].model.get(k) for k in INFERENCE_OPTIONS} if sub else {}
+        options = {k: config.model.get(k) for k in INFERENCE_OPTIONS}
         super()._parse_ckpt_path()
         for key, value in options.items():
             self.config[sub].model[key] = value
@@ -71,6 +108,11 @@ class GripperCLI(LightningCLI):
         # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only
         # when it also saves a new best, which would lose epochs on resume
         callbacks = [*callbacks, ModelCheckpoint(filename="latest-{epoch}-{step}", save_top_k=1, save_last=True)]
+        sub = self.config[self.config.subcommand]
+        steps, minutes = sub.get("save_every_n_steps") or 0, sub.get("save_every_minutes") or 0
+        if steps > 0 or minutes > 0:  # and within epochs, so that a kill loses at most the interval
+            interval = {"every_n_train_steps": steps} if steps > 0 else {"train_time_interval": timedelta(minutes=minutes)}
+            callbacks.append(ModelCheckpoint(save_top_k=0, save_last=True, **interval))
         if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off
             callbacks.append(RichProgressBar())
         return super()._instantiate_trainer(config, callbacks)
@@ -91,8 +133,61 @@ class GripperCLI(LightningCLI):
                 print(f"gripper-cvae: {type(logger).__name__} run in {run_dir}")
 
 
+class RunConfig(SaveConfigCallback):
+    """Writes a run's config into the run's own folder: ``<save_dir>/<name>/<version>/config.yaml``,
+    beside its ``checkpoints/``; for ``predict``, beside the predictions once they are written."""
+
+    def setup(self, trainer, pl_module, stage: str) -> None:
+        if self.already_saved or stage == "predict":
+            return
+        folder = run_folder(trainer)  # on every rank: the logger's version is broadcast
+        if trainer.is_global_zero:
+            self._write(folder / self.config_filename)
+            self.already_saved = True
+        self.already_saved = trainer.strategy.broadcast(self.already_saved)
+
+    def on_predict_end(self, trainer, pl_module) -> None:
+        writer = next((c for c in trainer.callbacks if isinstance(c, PredictionWriter) and c.written), None)
+        if writer is not None and trainer.is_global_zero:
+            npy = writer.written[0]
+            self._write(npy.with_name(npy.name.removesuffix(".npy") + "." + self.config_filename))
+
+    def _write(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.parser.save(self.config, str(path), skip_none=False, overwrite=True, multifile=self.multifile)
+
+
+def run_folder(trainer) -> Path:
+    """The folder of this run: where Lightning's ModelCheckpoint puts ``checkpoints/`` (same rule)."""
+    if not trainer.loggers:
+        return Path(trainer.default_root_dir)
+    logger = trainer.loggers[0]
+    version = logger.version if isinstance(logger.version, str) else f"version_{logger.version}"
+    return Path(logger.save_dir or trainer.default_root_dir, str(logger.name or ""), version)
+
+
+def _last_checkpoint(root: Path, gripper: str, cloud: str) -> Path:
+    """The newest ``last*.ckpt`` under ``root`` trained on ``gripper`` with ``cloud`` clouds."""
+    name = gripper_name(find(gripper))
+    found = []
+    for path in root.rglob("last*.ckpt"):
+        try:
+            meta = read_checkpoint(path).get("gripper_cvae", {})
+        except GripperError:
+            continue  # a broken file is not a run to resume
+        if meta.get("gripper") == name and meta.get("cloud") == cloud:
+            found.append(path)
+    if not found:
+        raise GripperError(f"--ckpt_path last: no last.ckpt of gripper '{name}' with {cloud} clouds under '{root}' "
+                           f"to resume; start a new run without --ckpt_path, or pass the checkpoint's path")
+    newest = max(found, key=lambda p: p.stat().st_mtime)
+    print(f"gripper-cvae: resuming from {newest}")
+    return newest
+
+
 def run_lightning_cli(argv: list[str]) -> GripperCLI:
     os.environ.setdefault("WANDB_MODE", "offline")
     keep_freed_memory()
     return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
-                      save_config_kwargs={"overwrite": True}, parser_kwargs={"prog": "gripper-cvae"})
+                      save_config_callback=RunConfig, save_config_kwargs={"overwrite": True},
+                      parser_kwargs={"prog": "gripper-cvae"})

@@ -26,6 +26,14 @@ def tiny(pincer, *extra: str) -> list[str]:
             "--trainer.log_every_n_steps", "1", *extra]
 
 
+def pincer_clouds(pincer, n: int, seed: int = 1) -> torch.Tensor:
+    """``(n, 64, 3)`` clouds of the test gripper at random collision-free configurations."""
+    from gripper_cvae import load_gripper
+    from gripper_cvae.sampling import PairSampler, seeded_generator
+
+    return PairSampler(load_gripper(pincer, log=lambda *_: None), num_points=64).sample(n, seeded_generator(seed))["points"]
+
+
 CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs"]
 
 
@@ -85,7 +93,7 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     monkeypatch.chdir(tmp_path)
     assert main(["fit", *tiny(pincer, "--trainer.max_steps", "4", *CSV)]) == 0
     ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
-    np.save(tmp_path / "clouds.npy", np.random.default_rng(0).normal(0, 0.05, (10, 64, 3)).astype(np.float32))
+    np.save(tmp_path / "clouds.npy", pincer_clouds(pincer, 10).numpy())
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy"]) == 0
     joints = np.load(tmp_path / "clouds.joints.npy")
     assert joints.shape == (10, 3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import lightning as L
+import numpy as np
 import pytest
 import torch
 
@@ -93,7 +94,7 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
         start = (model.predict(clouds_of(model, joints)[:20]) - joints[:20]).abs().mean().item()
     assert refined["joint/rad"] < start  # the refinement improves the same model's answers
     assert table.columns["dense, noise 2 mm"]["joint/rad"] != plain
-    assert table.columns["dense"]["time/batch1"] > 0 and table.columns["dense"]["time/batch100"] > 0
+    assert table.columns["dense"]["time/batch1"] > 0 and table.columns["dense"]["time/batch"] > 0
     assert "joint_best/rad" not in table.columns["chamfer fit (dense, 6 clouds)"]
 
     md = (out / "table.md").read_text()
@@ -132,12 +133,22 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
                "--best-of", "2", "-o", str(out)])
     printed = capsys.readouterr().out
     assert rc == 0 and "| Mean joint error (rad) |" in printed
-    assert "1 joint values outside the URDF limits in 1 joints (largest: left_base, 0.0500 rad), clamped" in printed
+    assert "1 joint values outside the URDF limits, clamped onto them: left_base: 1 (up to 0.0500 rad)" in printed
     data = json.loads((out / "table.json").read_text())["dataset"]
     assert data["configurations"] == 30 and data["values_outside_limits"] == 1
     assert data["outside_limits"]["left_base"]["count"] == 1
     assert data["outside_limits"]["left_base"]["largest_excess_rad"] == pytest.approx(0.05, abs=1e-5)
     assert 0 <= data["collision_free_share"] <= 1 and "clamped" in data["limit_rule"]
+    # 30 clouds: the batched time row times (and says) a batch of 30, not "100"
+    assert "| Time, batch of 30 (ms) |" in printed and "batch of 100" not in printed
+    assert json.loads((out / "table.json").read_text())["time_batch"] == 30
+    # the same configurations as an unnamed array in reversed column order, named on the command line
+    np.save(tmp_path / "reversed.npy", q.flip(1).numpy())
+    rc = main(["evaluate", "--ckpt", str(dense), "--joints", str(tmp_path / "reversed.npy"), "--baseline-clouds",
+               "0", "--best-of", "2", "--joint-names", ",".join(g.joint_names[::-1]), "-o", str(tmp_path / "rev")])
+    assert rc == 0
+    assert json.loads((tmp_path / "rev/table.json").read_text())["columns"]["dense"]["joint/rad"] == \
+        json.loads((out / "table.json").read_text())["columns"]["dense"]["joint/rad"]
 
 
 def test_evaluate_errors_are_clear(pincer, tmp_path, capsys):

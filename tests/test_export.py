@@ -25,7 +25,10 @@ def model(pincer):
 
 
 def clouds(model, batch=7):
-    return model._centre + 0.04 * torch.randn(batch, 64, 3, generator=torch.Generator().manual_seed(1))
+    """Clouds of the model's gripper at random configurations (the model refuses clouds unlike them)."""
+    from gripper_cvae.sampling import PairSampler, seeded_generator
+
+    return PairSampler(model.gripper, num_points=64).sample(batch, seeded_generator(1))["points"]
 
 
 def test_onnx_matches_pytorch_at_any_batch_size(model, tmp_path):
@@ -41,7 +44,9 @@ def test_onnx_matches_pytorch_at_any_batch_size(model, tmp_path):
 def test_latent_input_and_torch_export_match_pytorch(model, tmp_path):
     x, z = clouds(model), torch.randn(7, 4, generator=torch.Generator().manual_seed(2))
     with torch.no_grad():
-        expected = model.kinematics.denormalise(model.decode(model.decoder_points(model._normalise_points(x)), z))
+        k = model.kinematics
+        expected = k.denormalise(model.decode(model.decoder_points(model._normalise_points(x)), z)).clamp(k.lower,
+                                                                                                          k.upper)
         assert torch.allclose(InferenceGraph(model, latent=True)(x, z), expected, atol=1e-6)
     session = onnx_session(export(model, tmp_path / "mz.onnx", latent=True))
     assert np.abs(session.run(None, {"points": x.numpy(), "z": z.numpy()})[0] - expected.numpy()).max() < 1e-5

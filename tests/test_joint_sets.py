@@ -80,8 +80,34 @@ def test_values_outside_the_limits_are_reported_and_clamped(gripper, tmp_path):
 def test_a_wrong_joint_order_is_an_error(gripper, tmp_path):
     q = uniform(gripper, 40)
     q[:, 1] = gripper.kinematics.upper[1] + 0.5  # every value of one joint out of range: a permuted file
-    with pytest.raises(GripperError, match=r"joints \['left_tip'\] lie outside their URDF limits.*joint_names"):
+    with pytest.raises(GripperError, match=r"joints \['left_tip'\] lie outside their URDF limits.*--joint-names"):
         load_joint_set(write_multidex(tmp_path / "p.pt", q), gripper)
+
+
+def test_a_named_log_beyond_the_limits_is_clamped_and_reported_per_joint(gripper, tmp_path):
+    """Real hardware logs: most values of one joint a little past the URDF limit (a calibration
+    offset). The header states the order, so the file is read, clamped and reported."""
+    q = uniform(gripper, 40)
+    q[:30, 1] = gripper.kinematics.upper[1] + torch.linspace(0.01, 0.03, 30)
+    rows = [",".join(gripper.joint_names)] + [",".join(f"{v:.7f}" for v in row.tolist()) for row in q]
+    (tmp_path / "log.csv").write_text("\n".join(rows) + "\n")
+    loaded = load_joint_set(tmp_path / "log.csv", gripper)
+    assert loaded.out_of_limits == {"left_tip": (30, pytest.approx(0.03, abs=1e-5))}
+    assert torch.allclose(loaded.joints[:30, 1], gripper.kinematics.upper[1].expand(30))
+    assert torch.allclose(loaded.joints[30:], q[30:], atol=1e-6)
+    # an unnamed array in the same state is still refused, and naming its columns admits it
+    np.save(tmp_path / "plain.npy", q.numpy())
+    with pytest.raises(GripperError, match="--joint-names"):
+        load_joint_set(tmp_path / "plain.npy", gripper)
+    assert load_joint_set(tmp_path / "plain.npy", gripper, joint_names=gripper.joint_names).out_of_limits
+
+
+def test_an_empty_joint_names_option_is_refused(capsys):
+    from gripper_cvae.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--joints", "q.npy", "--joint-names", ","])
+    assert "expected comma-separated joint names" in capsys.readouterr().err
 
 
 def test_csv_with_a_header_in_any_order(gripper, tmp_path):

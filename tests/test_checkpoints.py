@@ -1,0 +1,103 @@
+"""No file runs code: every checkpoint and .pt entry point refuses a pickle that would, with a clear error."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from gripper_cvae import GripperError
+from gripper_cvae.checkpoints import read_checkpoint, read_torch_file
+from gripper_cvae.cli import main
+from gripper_cvae.evaluation import beta_over_training
+from gripper_cvae.joint_sets import load_joint_set
+from gripper_cvae.model import load_model
+from gripper_cvae.pretrained import pretrained_checkpoint
+
+
+class WritesAFile:
+    """Unpickling this calls ``open(path, "w")``: the file appears if the loader runs code."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return open, (self.path, "w")
+
+
+@pytest.fixture
+def hostile(tmp_path):
+    """A checkpoint-shaped and a MultiDex-shaped file that each create ``marker`` when unpickled."""
+    marker = tmp_path / "code-ran"
+    ckpt, pt = tmp_path / "model.ckpt", tmp_path / "grasps.pt"
+    torch.save({"state_dict": {}, "hyper_parameters": {"gripper": "allegro"}, "x": WritesAFile(marker)}, ckpt)
+    torch.save({"info": {}, "metadata": [(torch.zeros(25), WritesAFile(marker), "allegro")]}, pt)
+    return ckpt, pt, marker
+
+
+def test_the_python_api_refuses_a_pickle_that_runs_code(hostile):
+    ckpt, pt, marker = hostile
+    from gripper_cvae import load_gripper
+
+    for load in (lambda: load_model(ckpt), lambda: beta_over_training(ckpt), lambda: read_checkpoint(ckpt),
+                 lambda: load_joint_set(pt, load_gripper("allegro", log=lambda *_: None))):
+        with pytest.raises(GripperError, match=r"refused: the file asks to load the Python object 'io.open'"):
+            load()
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("verb", ["fit", "validate", "test", "predict", "export", "evaluate", "evaluate-joints"])
+def test_every_cli_verb_refuses_a_pickle_that_runs_code(verb, hostile, tmp_path, monkeypatch, capsys):
+    ckpt, pt, marker = hostile
+    monkeypatch.chdir(tmp_path)
+    np.save(tmp_path / "clouds.npy", np.zeros((1, 512, 3), dtype=np.float32))
+    args = {"export": ["export", "--ckpt_path", str(ckpt)],
+            "evaluate": ["evaluate", "--ckpt", str(ckpt)],
+            "evaluate-joints": ["evaluate", "--ckpt", str(pretrained_checkpoint("allegro", "dense")), "--joints",
+                                str(pt), "--num-samples", "10"],
+            }.get(verb, [verb, "--ckpt_path", str(ckpt), "--data.path", "clouds.npy"])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "refused: the file asks to load the Python object 'io.open'" in err
+    assert str(pt if verb == "evaluate-joints" else ckpt) in err
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("content,reason", [
+    (lambda good: good[: len(good) // 2], "truncated or corrupt"),
+    (lambda good: os.urandom(4096), "not a file written by torch.save"),
+    (lambda good: b"", "truncated or corrupt"),
+])
+def test_a_broken_checkpoint_is_named_without_a_traceback(content, reason, tmp_path, capsys):
+    good = pretrained_checkpoint("allegro", "dense").read_bytes()
+    bad = tmp_path / "bad.ckpt"
+    bad.write_bytes(content(good))
+    with pytest.raises(GripperError, match=reason) as info:
+        load_model(bad)
+    assert str(bad) in str(info.value) and "weights_only=False" not in str(info.value)
+    assert main(["predict", "--ckpt_path", str(bad), "--data.path", "x.npy"]) == 2
+    err = capsys.readouterr().err
+    assert reason in err and "Traceback" not in err and "weights_only" not in err
+    with pytest.raises(GripperError, match="checkpoint file not found"):
+        load_model(tmp_path / "missing.ckpt")
+
+
+def test_a_torch_file_that_is_not_a_checkpoint_is_named(tmp_path):
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "other.ckpt")
+    with pytest.raises(GripperError, match="is not a gripper-cvae checkpoint: it has no state_dict or hyper_param"):
+        load_model(tmp_path / "other.ckpt")
+    assert read_torch_file(tmp_path / "other.ckpt")["weights"].shape == (3,)
+
+
+def test_checkpoints_written_by_fit_and_the_shipped_ones_load_restricted(pincer, tmp_path, monkeypatch):
+    """What gripper-cvae writes holds only what the restricted unpickler admits."""
+    from test_cli import CSV, tiny
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
+    written = torch.load(tmp_path / "outputs/version_0/checkpoints/last.ckpt", weights_only=True)
+    assert written["gripper_cvae"]["gripper"] == "pincer"
+    for kind in ("dense", "handprint", "cluster"):
+        assert "state_dict" in torch.load(pretrained_checkpoint("allegro", kind), weights_only=True)
