@@ -18,6 +18,7 @@ The margins leave room for what a sensor does to a cloud (one view, 5% outliers:
 in docs/inference.md) while a millimetre cloud (1000x) or one moved by half a metre is caught.
 
 >>> import torch
+>>> _ = torch.manual_seed(0)
 >>> clouds = torch.rand(64, 128, 3) * 0.2           # 0.2 m boxes around (0.1, 0.1, 0.1)
 >>> limits = InputRange.of(clouds)
 >>> limits.check(clouds)                              # its own clouds pass
@@ -80,6 +81,18 @@ class InputRange:
         """Plain values, for a checkpoint that loads with ``weights_only=True``."""
         return asdict(self)
 
+    @property
+    def centre_limit(self) -> float:
+        """The largest distance (m) of a cloud's centre from ``centre`` that :meth:`check` accepts."""
+        return self.centre_radius + CENTRE_MARGIN * self.extent_median
+
+    def describe(self) -> str:
+        """The training statistics and the limits :meth:`check` applies, in one line."""
+        return (f"training clouds {self.extent_min:.3f}-{self.extent_max:.3f} m across (median "
+                f"{self.extent_median:.3f}), centres within {self.centre_radius:.3f} m of their mean; refused: "
+                f"above {EXTENT_ABOVE * self.extent_max:.3f} m or below {EXTENT_BELOW * self.extent_min:.3f} m "
+                f"across, or centred beyond {self.centre_limit:.3f} m")
+
     def check(self, points: torch.Tensor) -> None:
         """Raise :class:`GripperError` for the ``(B, N, 3)`` clouds this model was not trained on."""
         extent = _extents(points)
@@ -100,7 +113,7 @@ class InputRange:
             raise GripperError(f"{_which(small)} is only {float(extent[i]):.4f} m across where {trained}: is it in "
                                f"metres (not kilometres or a unit cube)?")
         distance = (points.mean(1) - points.new_tensor(self.centre)).norm(dim=-1)
-        far = distance > self.centre_radius + CENTRE_MARGIN * self.extent_median
+        far = distance > self.centre_limit
         if far.any():
             i = _first(far)
             raise GripperError(

@@ -60,6 +60,10 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
     assert ckpt["global_step"] == 8 and "BetaSchedule" in str(list(ckpt["callbacks"]))
     assert main(["test", *tiny(pincer, *CSV), "--ckpt_path", str(last)]) == 0
     assert "test/joint_rad" in capsys.readouterr().out
+    # each run's config lies in its own folder, none in a shared one
+    assert "max_epochs: 2" in (tmp_path / "outputs/version_0/config.yaml").read_text()
+    assert f"ckpt_path: {last}" in (tmp_path / "outputs/version_1/config.yaml").read_text()
+    assert not (tmp_path / "outputs/config.yaml").exists()
 
 
 def test_print_config_links_the_gripper(pincer, capsys):
@@ -110,11 +114,19 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     np.save(tmp_path / "bad.npy", np.full((2, 64, 3), np.nan, dtype=np.float32))
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "bad.npy"]) == 2
     assert "NaN" in capsys.readouterr().err
+    config = (tmp_path / "clouds.joints.config.yaml").read_text()  # beside the joints it made
+    assert "select_of: 4" in config
+    # the checkpoint knows its gripper: no --gripper needed, and the answers are the same
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", "clouds.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), load_model(ckpt).predict(np.load(tmp_path / "clouds.npy")),
+                       atol=1e-5)
+    config = (tmp_path / "clouds.joints.config.yaml").read_text()
     assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
     assert "trained on gripper 'pincer'" in capsys.readouterr().err
     np.save(tmp_path / "short.npy", np.zeros((2, 32, 3), dtype=np.float32))
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "short.npy"]) == 2
     assert "64-point clouds" in capsys.readouterr().err
+    assert (tmp_path / "clouds.joints.config.yaml").read_text() == config  # failed runs write no config
 
 
 def test_predict_without_a_checkpoint_uses_the_shipped_allegro_model(tmp_path, monkeypatch):
@@ -136,35 +148,41 @@ def test_predict_without_a_checkpoint_uses_the_shipped_allegro_model(tmp_path, m
     assert np.abs(pred - joints.numpy()).mean() < 0.2  # a trained model, not the mid-range guess (~0.4 rad)
 
 
-def test_killed_run_resumes_from_last_checkpoint(pincer, tmp_path):
-    args = ["fit", *tiny(pincer, "--trainer.max_epochs", "6", "--data.batches_per_epoch", "20", *CSV)]
+def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp_path):
+    # one long epoch, last.ckpt every 20 steps within it
+    args = ["fit", *tiny(pincer, "--trainer.max_epochs", "1", "--data.batches_per_epoch", "400",
+                         "--save_every_n_steps", "20", *CSV)]
+    assert run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600).returncode == 2  # nothing to resume yet
     proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
-        if last.is_file() and torch.load(last, weights_only=False)["epoch"] >= 1:
+        if last.is_file() and torch.load(last, weights_only=True)["global_step"] >= 40:
             break
-        time.sleep(0.2)
-    time.sleep(0.5)  # now mid-epoch
+        time.sleep(0.1)
     assert proc.poll() is None, "training ended before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    killed_at = torch.load(last, weights_only=False)
-    assert 40 <= killed_at["global_step"] < 120
-    resumed = run_cli([*args, "--ckpt_path", str(last)], tmp_path, timeout=600)
+    killed_at = torch.load(last, weights_only=True)
+    assert killed_at["epoch"] == 0 and killed_at["global_step"] % 20 == 0 and killed_at["global_step"] < 400
+    resumed = run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    # the resumed run trained every remaining epoch in full and validated after each
+    assert f"resuming from outputs/version_0/checkpoints/last.ckpt" in resumed.stdout
+    # the resumed run trained each remaining step of the epoch once, from where the checkpoint was
     rows = list(csv.DictReader((tmp_path / "outputs/version_1/metrics.csv").open()))
-    first_epoch = killed_at["epoch"] + 1
-    trained = [int(r["epoch"]) for r in rows if r.get("train/loss")]
-    assert trained == [e for e in range(first_epoch, 6) for _ in range(20)]
-    assert max(int(r["step"]) for r in rows) == 119  # 6 epochs x 20 batches: it finished
-    done = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=False)
-    assert done["global_step"] == 120 and done["epoch"] == 5  # and its last checkpoint is the final state
-    assert [int(r["epoch"]) for r in rows if r.get("val/joint_rad")] == list(range(first_epoch, 6))
-    # it lost at most the epoch in progress: it restarted from the last saved epoch end
-    assert killed_at["global_step"] == 20 * first_epoch
+    trained = [int(r["step"]) for r in rows if r.get("train/loss")]
+    assert trained == list(range(killed_at["global_step"], 400))
+    done = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=True)
+    assert done["global_step"] == 400
+    assert done["GripperDataModule"]["consumed"] == 400  # the on-the-fly stream continued, not replayed
+
+
+def test_ckpt_path_last_without_a_run_is_a_clear_error(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, *CSV), "--ckpt_path", "last"]) == 2
+    assert f"--ckpt_path last: no last.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
+        capsys.readouterr().err
 
 
 def test_ddp_on_two_cpu_processes(pincer, tmp_path):

@@ -61,3 +61,22 @@ def test_new_refuses_to_overwrite_and_names_a_missing_urdf(tmp_path, capsys):
     with pytest.raises(GripperError, match="URDF file not found"):
         from gripper_cvae.onboarding import new_gripper
         new_gripper(tmp_path / "other", tmp_path / "missing.urdf")
+
+
+def test_a_bad_urdf_leaves_the_folder_as_it_was(tmp_path, capsys):
+    urdf = downloaded(tmp_path, "pybullet")
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(urdf.read_text().replace("</robot>", ""))  # does not parse
+    # --force over a working folder: the working manifest survives the failed run
+    folder = tmp_path / "mine"
+    assert main(["grippers", "new", str(folder), "--urdf", str(urdf)]) == 0
+    working = (folder / "gripper.yaml").read_text()
+    assert main(["grippers", "new", str(folder), "--urdf", str(broken), "--force"]) == 2
+    assert (folder / "gripper.yaml").read_text() == working
+    assert sorted(p.name for p in folder.iterdir()) == ["gripper.yaml"]  # no temporary file left either
+    # a new folder: nothing is written, so the retry needs no --force
+    fresh = tmp_path / "fresh"
+    assert main(["grippers", "new", str(fresh), "--urdf", str(broken)]) == 2
+    assert not (fresh / "gripper.yaml").exists()
+    assert main(["grippers", "new", str(fresh), "--urdf", str(urdf)]) == 0
+    capsys.readouterr()
