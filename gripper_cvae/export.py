@@ -2,7 +2,8 @@
 
 The exported graph is the model's decoder at inference: a cloud ``(B, N, 3)`` in metres in
 the gripper's root frame, and optionally a latent ``z`` ``(B, Z)`` (zeros: the prior mean),
-to joints ``(B, J)`` in radians, clamped onto the URDF limits; the batch size is dynamic, the point count is the model's.
+to joints ``(B, J)`` in radians, clamped onto the URDF limits; the batch size is dynamic, the
+point count is the model's.
 BatchNorm is folded into the per-point layers, as in :meth:`GripperCVAE.forward` at eval.
 
 ``gripper-cvae export --ckpt_path X --format onnx [-o model.onnx] [--latent]``; in Python

@@ -7,8 +7,9 @@
   ``WANDB_MODE=disabled`` turns W&B off.
 * Checkpoints: best (lowest ``val/joint_rad``) and ``last.ckpt`` after every epoch and every
   ``--save_every_minutes`` (default 5) or ``--save_every_n_steps`` within one, so a killed run
-  loses at most that much. ``--ckpt_path last`` resumes the newest ``last.ckpt`` under the
-  output folder for the same gripper and cloud kind, and says which; it fails when there is none.
+  loses at most that much. ``--ckpt_path last`` takes the newest ``last.ckpt`` under the
+  output folder for the same gripper and cloud kind (fit resumes it), and says which; it
+  fails when there is none.
 * Every checkpoint is read with ``torch.load(weights_only=True)`` (:mod:`gripper_cvae.checkpoints`);
   with ``--ckpt_path`` and no ``--gripper``, the checkpoint's own gripper is used.
 * Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B;
@@ -80,7 +81,7 @@ class GripperCLI(LightningCLI):
         if not sub:
             return super()._parse_ckpt_path()
         config = self.config[sub]
-        if config.get("ckpt_path") == "last" and sub == "fit":
+        if config.get("ckpt_path") == "last":  # Lightning's own "last" looks only in this new run's folder
             config.ckpt_path = str(_last_checkpoint(Path(config.trainer.default_root_dir or "outputs"),
                                                     config.gripper or DEFAULT_GRIPPER, config.data.cloud))
         # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind. Set
@@ -111,7 +112,8 @@ class GripperCLI(LightningCLI):
         sub = self.config[self.config.subcommand]
         steps, minutes = sub.get("save_every_n_steps") or 0, sub.get("save_every_minutes") or 0
         if steps > 0 or minutes > 0:  # and within epochs, so that a kill loses at most the interval
-            interval = {"every_n_train_steps": steps} if steps > 0 else {"train_time_interval": timedelta(minutes=minutes)}
+            interval = ({"every_n_train_steps": steps} if steps > 0
+                        else {"train_time_interval": timedelta(minutes=minutes)})
             callbacks.append(ModelCheckpoint(save_top_k=0, save_last=True, **interval))
         if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off
             callbacks.append(RichProgressBar())

@@ -29,7 +29,8 @@ def make_wheel(folder, name="toyhands", version="1.0"):
         zf.writestr("toyhands/models/twin/pincer.urdf", pincer_urdf().replace("</robot>", drake + "\n</robot>"))
         zf.writestr(f"{name}-{version}.dist-info/licenses/LICENSE.txt", "MIT")
         # what pip reads of a wheel it downloads
-        zf.writestr(f"{name}-{version}.dist-info/METADATA", f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+        zf.writestr(f"{name}-{version}.dist-info/METADATA",
+                    f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
         zf.writestr(f"{name}-{version}.dist-info/WHEEL",
                     "Wheel-Version: 1.0\nGenerator: test\nRoot-Is-Purelib: true\nTag: py3-none-any\n")
     return wheel, hashlib.sha256(wheel.read_bytes()).hexdigest()

@@ -31,7 +31,8 @@ def pincer_clouds(pincer, n: int, seed: int = 1) -> torch.Tensor:
     from gripper_cvae import load_gripper
     from gripper_cvae.sampling import PairSampler, seeded_generator
 
-    return PairSampler(load_gripper(pincer, log=lambda *_: None), num_points=64).sample(n, seeded_generator(seed))["points"]
+    sampler = PairSampler(load_gripper(pincer, log=lambda *_: None), num_points=64)
+    return sampler.sample(n, seeded_generator(seed))["points"]
 
 
 CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs"]
@@ -118,8 +119,8 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     assert "select_of: 4" in config
     # the checkpoint knows its gripper: no --gripper needed, and the answers are the same
     assert main(["predict", "--ckpt_path", ckpt, "--data.path", "clouds.npy", *CSV]) == 0
-    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), load_model(ckpt).predict(np.load(tmp_path / "clouds.npy")),
-                       atol=1e-5)
+    expected = load_model(ckpt).predict(np.load(tmp_path / "clouds.npy")).numpy()
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected, atol=1e-5)
     config = (tmp_path / "clouds.joints.config.yaml").read_text()
     assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
     assert "trained on gripper 'pincer'" in capsys.readouterr().err
