@@ -30,7 +30,6 @@ from .input_checks import UNITS, InputRange
 from .metrics import CartesianError, JointError, largest_displacement
 from .point_clouds import CloudSampler, SurfaceSamples
 from .refinement import Refiner
-from .sampling import seeded_generator
 
 
 def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
@@ -336,10 +335,12 @@ class GripperCVAE(L.LightningModule):
         kind at uniform configurations.
         """
         if self.input_range is None:
-            g, generator = self.gripper, seeded_generator(1)  # the model's own stream (training data: seed 0)
-            sampler = CloudSampler(g, self._own_surface(), self.hparams.cloud, self.hparams.num_points, seed=1)
-            q = self.kinematics.denormalise(torch.rand(512, g.num_joints, generator=generator))
-            self.input_range = InputRange.of(sampler(g.cloud_frames(q), generator))
+            g = self.gripper
+            generator = torch.Generator(device=self.device).manual_seed(1)  # the model's own (training data: 0)
+            sampler = CloudSampler(g, self._own_surface(), self.hparams.cloud, self.hparams.num_points,
+                                   seed=1).to(self.device)
+            u = torch.rand(512, g.num_joints, generator=generator, device=self.device)
+            self.input_range = InputRange.of(sampler(g.cloud_frames(self.kinematics.denormalise(u)), generator))
         return self.input_range
 
     # ---- training ----------------------------------------------------------------------
@@ -409,7 +410,7 @@ class GripperCVAE(L.LightningModule):
 
     def on_fit_start(self) -> None:
         data = self.trainer.datamodule
-        if self.input_range is None and data is not None:
+        if self.input_range is None and hasattr(data, "val_dataloader"):
             with torch.no_grad():
                 points = torch.cat([b["points"] for b in data.val_dataloader()])
             self.input_range = InputRange.of(points)

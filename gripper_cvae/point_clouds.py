@@ -67,11 +67,7 @@ class SurfaceSamples:
         self.area = np.array([m.area for m in meshes])
         counts = np.maximum(spec.min_points_per_link,
                             np.round(spec.surface_points * self.area / self.area.sum())).astype(int)
-        key = hashlib.sha256(repr((_SURFACE_VERSION, seed, counts.tolist())).encode())
-        for m in meshes:
-            key.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
-            key.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
-        path = cache_root() / "surface" / f"{gripper.name}-{key.hexdigest()[:16]}.npz"
+        path = self.cache_file(gripper, seed, counts)
         if self._read(path):
             return
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,6 +80,17 @@ class SurfaceSamples:
                                              delete=False) as tmp:
                 np.savez(tmp, points=self.points, normals=self.normals, link=self.link)
             Path(tmp.name).replace(path)  # atomic: a reader never sees half a file
+
+    @staticmethod
+    def cache_file(gripper: Gripper, seed: int, counts: np.ndarray) -> Path:
+        """Where the sample of ``gripper``'s meshes for ``seed`` and per-link ``counts`` is cached
+        (``<cache>/surface/<name>-<hash>.npz``; its lock is the same path ending in ``.lock``)."""
+        key = hashlib.sha256(repr((_SURFACE_VERSION, seed, np.asarray(counts).tolist())).encode())
+        for ln in gripper.cloud_links:
+            m = gripper.meshes[ln]
+            key.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
+            key.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
+        return cache_root() / "surface" / f"{gripper.name}-{key.hexdigest()[:16]}.npz"
 
     def _read(self, path: Path) -> bool:
         if not path.is_file():

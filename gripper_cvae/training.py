@@ -142,9 +142,8 @@ class RunConfig(SaveConfigCallback):
     def setup(self, trainer, pl_module, stage: str) -> None:
         if self.already_saved or stage == "predict":
             return
-        folder = run_folder(trainer)  # on every rank: the logger's version is broadcast
-        if trainer.is_global_zero:
-            self._write(folder / self.config_filename)
+        if trainer.is_global_zero:  # the other ranks' loggers have no run (W&B creates it on rank 0)
+            self._write(run_folder(trainer) / self.config_filename)
             self.already_saved = True
         self.already_saved = trainer.strategy.broadcast(self.already_saved)
 

@@ -91,3 +91,32 @@ def test_dense_points_are_evenly_spread(setup):
     d = torch.cdist(pts, pts) + torch.eye(512)
     # one point per Voronoi cell: no two points coincide, unlike i.i.d. draws from the pool
     assert (d.min(dim=1).values > 1e-4).float().mean() > 0.98
+
+
+def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, monkeypatch):
+    """While one process holds the cache file's lock, another neither samples nor writes; once
+    it is released, the other finishes and leaves one file, no temporary."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from filelock import FileLock
+
+    monkeypatch.setenv("GRIPPER_CVAE_CACHE", str(tmp_path / "cache"))
+    g = load_gripper(pincer, log=lambda *_: None)
+    reference = SurfaceSamples(g, 7)  # the counts, and the points the other process must find
+    path = SurfaceSamples.cache_file(g, 7, np.bincount(reference.link))
+    assert path.is_file()
+    path.unlink()
+    code = ("import sys, numpy as np; from gripper_cvae import load_gripper; "
+            "from gripper_cvae.point_clouds import SurfaceSamples; "
+            "np.save(sys.argv[2], SurfaceSamples(load_gripper(sys.argv[1], log=lambda *_: None), 7).points)")
+    with FileLock(str(path.with_suffix(".lock"))):
+        proc = subprocess.Popen([sys.executable, "-c", code, str(pincer), str(tmp_path / "points.npy")],
+                                env={**os.environ}, stderr=subprocess.PIPE, text=True)
+        time.sleep(4)
+        assert proc.poll() is None and not path.exists()  # waiting on the lock
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()[-2000:]
+    assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, path.with_suffix(".lock").name])
+    assert np.array_equal(np.load(tmp_path / "points.npy"), reference.points)
