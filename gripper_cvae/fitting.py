@@ -16,6 +16,7 @@ import torch
 from .gripper import Gripper
 from .point_clouds import CloudSampler
 from .sampling import seeded_generator
+from .transforms import transform_points
 
 
 def chamfer(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -52,8 +53,7 @@ class HandCloud:
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, P, 3)`` metres in the root frame."""
         # a gather of each point's link frame: fine for a few hundred points, and differentiable
-        frames = self.gripper.cloud_frames(q)[:, self.link]  # (B, P, 3, 4)
-        return (frames[..., :3] @ self.local[:, :, None]).squeeze(-1) + frames[..., 3]
+        return transform_points(self.gripper.cloud_frames(q), self.local, self.link)
 
 
 class ChamferFit:

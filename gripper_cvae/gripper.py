@@ -31,6 +31,7 @@ from .kinematics import MOVABLE, Kinematics
 from .manifest import MANIFEST_NAME, Manifest, load_manifest
 from .meshes import link_meshes, parse_urdf
 from .registry import find, gripper_name
+from .transforms import transform_points
 
 
 @dataclass
@@ -94,10 +95,7 @@ class Gripper:
 
     def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
         """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres."""
-        local = self.keypoints_local.to(cloud_frames)[:, None, :]  # (C, 1, 3)
-        # elementwise, so the result keeps the frames' memory layout (see Kinematics.frames)
-        out = cloud_frames[..., 3] + cloud_frames[..., 0] * local[..., 0]
-        return out.addcmul_(cloud_frames[..., 1], local[..., 1]).addcmul_(cloud_frames[..., 2], local[..., 2])
+        return transform_points(cloud_frames, self.keypoints_local.to(cloud_frames))
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""

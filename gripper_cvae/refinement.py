@@ -29,6 +29,7 @@ import torch
 from .collision import SelfCollision
 from .gripper import Gripper
 from .point_clouds import SurfaceSamples
+from .transforms import link_frames, transform_normals, transform_points
 
 
 class Refiner:
@@ -100,13 +101,12 @@ class Refiner:
     def _match(self, p: torch.Tensor, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Surface sample index ``(B, N)`` of each observed point's match and its weight ``(B, N)``."""
         coarse_link = self.fine_link[self.coarse]
-        coarse = (frames[:, coarse_link] @ self.fine[self.coarse][:, :, None]).squeeze(-1)  # (B, M, 3)
+        coarse = transform_points(frames, self.fine[self.coarse, :3], coarse_link)  # (B, M, 3)
         # |m|^2 - 2 p.m ranks the coarse points as |p - m|^2 does, in one fused pass over (B, N, M)
         d = torch.baddbmm((coarse * coarse).sum(-1)[:, None, :], p, coarse.transpose(1, 2), alpha=-2)
         candidates = self.table[d.argmin(-1)]  # (B, N, K) fine indices, all on one link
         link = self.fine_link[candidates[..., 0]]  # (B, N)
-        pose = frames[torch.arange(len(p), device=p.device)[:, None], link]  # (B, N, 3, 4)
-        world = torch.einsum("bnrc,bnkc->bnkr", pose, self.fine[candidates])  # (B, N, K, 3)
+        world = transform_points(frames, self.fine[candidates, :3], link)  # (B, N, K, 3)
         dist = (world - p[:, :, None]).square().sum(-1)
         best = dist.argmin(-1, keepdim=True)
         index = candidates.gather(-1, best).squeeze(-1)
@@ -119,10 +119,10 @@ class Refiner:
         index, weight = match
         b, n = index.shape
         link = self.fine_link[index]  # (B, N)
-        pose = frames[torch.arange(b, device=p.device)[:, None], link]  # (B, N, 3, 4)
+        pose = link_frames(frames, link)  # (B, N, 3, 4): gathered once for the point and its normal
         local = self.fine[index]  # (B, N, 4)
-        m = (pose @ local[..., None]).squeeze(-1)  # (B, N, 3)
-        normal = (pose[..., :3] @ self.fine_normal[index][..., None]).squeeze(-1)
+        m = transform_points(pose, local[..., :3])  # (B, N, 3)
+        normal = transform_normals(pose, self.fine_normal[index])
         r = ((p - m) * normal).sum(-1)  # (B, N) point-to-plane residuals, metres
         # d r_i = -a_i . d vec(F_link): a_i = n_i (x) [local_i, 1], 12 numbers per point
         a = (normal[..., :, None] * local[..., None, :]).reshape(b, n, 12)
@@ -151,7 +151,7 @@ class Refiner:
     def _collision_terms(self, frames: torch.Tensor, d_frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Gauss-Newton matrix ``(B, J, J)`` and gradient ``(B, J)`` of the self-collision penalty."""
         b, c, _, j = d_frames.shape
-        kp = (frames @ self._keypoint[:, :, None]).squeeze(-1)  # (B, C, 3)
+        kp = transform_points(frames, self._keypoint[:, :3])  # (B, C, 3)
         d_kp = (d_frames.view(b, c, 3, 4, j) * self._keypoint[None, :, None, :, None]).sum(3)  # (B, C, 3, J)
         pairs, delta = self.collision.pairs, self.collision.delta
         diff = kp[:, pairs[:, 0]] - kp[:, pairs[:, 1]]  # (B, P, 3)
