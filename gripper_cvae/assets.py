@@ -181,9 +181,10 @@ def _marker(source: AssetSource) -> Path:
     """Written last into an unpacked subfolder: several grippers can share one wheel (mani-skill
     carries the Allegro, Ability and Inspire hands), each with its own subfolder."""
     marker = asset_dir(source) / source.subfolder / _COMPLETE
-    legacy = asset_dir(source) / _COMPLETE  # caches written when a wheel held one subfolder
-    if not marker.is_file() and legacy.is_file() and marker.parent.is_dir():
-        return legacy
+    # a cache whose marker sits at the wheel's top (one marker for one subfolder) is complete too
+    wheel_marker = asset_dir(source) / _COMPLETE
+    if not marker.is_file() and wheel_marker.is_file() and marker.parent.is_dir():
+        return wheel_marker
     return marker
 
 

@@ -130,7 +130,7 @@ def score(model: GripperCVAE, points: torch.Tensor, joints: torch.Tensor, best_o
     truth) and the sample chosen by chamfer to the cloud (``*_select``, without); per finger
     group: ``{"": {"joint/rad": ...}, "thumb": {...}}``."""
     sampled = best_of > 1 and predictions is None
-    metrics = model.make_metrics(best_of=sampled, select=sampled)
+    metrics = model.make_metrics(oracle=sampled, select=sampled)
     with torch.inference_mode():
         for i, (p, q) in enumerate(zip(points.split(batch_size), joints.split(batch_size))):
             pred = model.predict(p) if predictions is None else predictions[i * batch_size:i * batch_size + len(q)]

@@ -24,22 +24,30 @@ import torch
 from torchmetrics import Metric
 
 
+def joint_errors(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Absolute error of each joint: ``(B, J)`` or ``(B, K, J)`` vs ``(B, J)`` -> the shape of ``pred``, rad."""
+    return (pred - (target if pred.dim() == 2 else target[:, None])).abs()
+
+
 def joint_error(pred: torch.Tensor, target: torch.Tensor, joints: list[int] | None = None) -> torch.Tensor:
     """Mean absolute joint error per sample: ``(B, J)`` or ``(B, K, J)`` vs ``(B, J)`` -> ``(B,)`` or ``(B, K)`` rad."""
-    err = (pred - (target if pred.dim() == 2 else target[:, None])).abs()
+    err = joint_errors(pred, target)
     return (err if joints is None else err[..., joints]).mean(-1)
+
+
+def keypoint_errors(pred_kp: torch.Tensor, target_kp: torch.Tensor) -> torch.Tensor:
+    """Distance of each keypoint: ``(B, [K,] P, 3)`` vs ``(B, P, 3)`` metres -> ``(B, [K,] P)`` metres."""
+    return (pred_kp - (target_kp[:, None] if pred_kp.dim() == 4 else target_kp)).norm(dim=-1)
 
 
 def cartesian_error(pred_kp: torch.Tensor, target_kp: torch.Tensor, keypoints: list[int] | None = None
                     ) -> torch.Tensor:
     """Mean keypoint distance per sample: ``(B, [K,] P, 3)`` vs ``(B, P, 3)`` metres -> ``(B,)`` or ``(B, K)`` metres."""
-    if pred_kp.dim() == 4:
-        target_kp = target_kp[:, None]
-    dist = (pred_kp - target_kp).norm(dim=-1)
+    dist = keypoint_errors(pred_kp, target_kp)
     return (dist if keypoints is None else dist[..., keypoints]).mean(-1)
 
 
-def best_of(errors: torch.Tensor) -> torch.Tensor:
+def lowest_error_index(errors: torch.Tensor) -> torch.Tensor:
     """Index of the lowest error per sample: ``(B, K) -> (B,)``."""
     return errors.argmin(dim=-1)
 
@@ -97,9 +105,9 @@ class JointError(_GroupedError):
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
         """``pred``: ``(B, J)`` or ``(B, K, J)`` radians; ``target``: ``(B, J)`` radians."""
         if pred.dim() == 3:
-            pick = best_of(joint_error(pred, target))
+            pick = lowest_error_index(joint_error(pred, target))
             pred = pred[torch.arange(len(pred), device=pred.device), pick]
-        self._accumulate((pred - target).abs())
+        self._accumulate(joint_errors(pred, target))
 
 
 class CartesianError(_GroupedError):
@@ -124,11 +132,11 @@ class CartesianError(_GroupedError):
         if pred.dim() == 3:
             b, k, j = pred.shape
             cand = g.keypoints_of(pred.reshape(b * k, j)).reshape(b, k, -1, 3)
-            pick = best_of(cartesian_error(cand, target_kp))
+            pick = lowest_error_index(cartesian_error(cand, target_kp))
             pred_kp = cand[torch.arange(b, device=pred.device), pick]
         else:
             pred_kp = g.keypoints_of(pred)
-        self._accumulate((pred_kp - target_kp).norm(dim=-1))
+        self._accumulate(keypoint_errors(pred_kp, target_kp))
 
 
 def largest_displacement(gripper, samples: int = 1024, seed: int = 0) -> float:

@@ -188,10 +188,10 @@ class GripperCVAE(L.LightningModule):
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
 
-    def make_metrics(self, best_of: bool | None = None, select: bool = False) -> nn.ModuleDict:
-        """Fresh ``joint`` and ``cartesian`` metrics by finger group, ``*_best`` ones for best-of-K
-        when ``best_of`` (default: when the ``best_of`` hyperparameter is set), and ``*_select``
-        ones for the self-selected sample when ``select``."""
+    def make_metrics(self, oracle: bool | None = None, select: bool = False) -> nn.ModuleDict:
+        """Fresh ``joint`` and ``cartesian`` metrics by finger group, ``*_best`` ones for the lowest
+        error of K samples when ``oracle`` (default: when the ``best_of`` hyperparameter, K, is
+        set), and ``*_select`` ones for the self-selected sample when ``select``."""
         k = self.kinematics
         groups = {g: sorted({j for f in fs for j in self.gripper.finger_joints[f]})
                   for g, fs in self.gripper.finger_groups.items()}
@@ -199,7 +199,7 @@ class GripperCVAE(L.LightningModule):
                      for g, fs in self.gripper.finger_groups.items()}
         metrics = {"joint": JointError(k.lower, k.upper, groups),
                    "cartesian": CartesianError(self.gripper, kp_groups, self._extent)}
-        suffixes = (["_best"] if (self.hparams.best_of if best_of is None else best_of) else []) \
+        suffixes = (["_best"] if (self.hparams.best_of if oracle is None else oracle) else []) \
             + (["_select"] if select else [])
         for suffix in suffixes:
             metrics["joint" + suffix] = JointError(k.lower, k.upper, groups)
@@ -355,8 +355,8 @@ class GripperCVAE(L.LightningModule):
         mu, logvar = self.encode(enc, target)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
         pred = self.decode(dec, z)
-        # the epsilon keeps the root's gradient finite where a prediction is exact, which
-        # bf16 reaches for a one-joint gripper (the 2F-85 trained into NaN without it)
+        # the epsilon keeps the root's gradient finite where a prediction is exact: in bf16 a
+        # gripper with one joint reaches exact predictions, and 1 / sqrt(0) would poison the step
         rmse = (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt().mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
         return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}

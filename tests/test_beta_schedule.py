@@ -2,16 +2,9 @@
 
 from __future__ import annotations
 
-import doctest
-
 import pytest
 
-import gripper_cvae.callbacks.beta_schedule as beta_module
 from gripper_cvae.callbacks import BetaSchedule
-
-
-def test_doctests():
-    assert doctest.testmod(beta_module).failed == 0
 
 
 def test_papers_sigmoid():

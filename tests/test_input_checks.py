@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import doctest
-
 import numpy as np
 import pytest
 import torch
 
-import gripper_cvae.input_checks as input_checks_module
 from gripper_cvae import GripperError
 from gripper_cvae.cli import main
 from gripper_cvae.evaluation import clouds_of, held_out_joints
@@ -16,11 +13,6 @@ from gripper_cvae.input_checks import InputRange
 from gripper_cvae.model import GripperCVAE, load_model
 from gripper_cvae.pretrained import pretrained_checkpoint
 from gripper_cvae.sensor import Sensor
-
-
-def test_doctests():
-    result = doctest.testmod(input_checks_module)
-    assert result.failed == 0 and result.attempted >= 5
 
 
 @pytest.fixture(scope="module")

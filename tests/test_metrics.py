@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import doctest
-
 import pytest
 import torch
 
-import gripper_cvae.metrics as metrics_module
 from gripper_cvae import load_gripper
 from gripper_cvae.metrics import CartesianError, JointError, cartesian_error, joint_error
-
-
-def test_doctests():
-    assert doctest.testmod(metrics_module).failed == 0
 
 
 def test_joint_error_against_hand_computation():

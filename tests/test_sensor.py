@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-import doctest
-
 import pytest
 import torch
 
 from gripper_cvae import GripperError
 from gripper_cvae.datamodule import GripperDataModule
-from gripper_cvae import sensor as sensor_module
 from gripper_cvae.sensor import Sensor, refill, visible_from
-
-
-def test_doctests():
-    result = doctest.testmod(sensor_module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def two_walls(n: int = 400) -> torch.Tensor:

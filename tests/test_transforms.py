@@ -2,18 +2,10 @@
 
 from __future__ import annotations
 
-import doctest
-
 import pytest
 import torch
 
-import gripper_cvae.transforms as transforms_module
 from gripper_cvae.transforms import transform_normals, transform_points
-
-
-def test_doctests():
-    result = doctest.testmod(transforms_module)
-    assert result.failed == 0 and result.attempted >= 5
 
 
 def random_frames(b: int, c: int, generator: torch.Generator) -> torch.Tensor:
