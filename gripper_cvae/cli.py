@@ -1,5 +1,7 @@
 """The ``gripper-cvae`` command.
 
+``gripper-cvae --help`` lists every verb; ``--assets DIR`` works with each, before or after it.
+
 ``gripper-cvae fit|validate|test|predict ...`` LightningCLI: ``--config``, ``--print_config``,
                                         ``--gripper NAME|PATH`` (sets data and model together)
 ``gripper-cvae grippers list``            name, actuated joints, asset source, cached?
@@ -136,33 +138,57 @@ def _sensor(text: str):
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="gripper-cvae", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--assets", metavar="DIR",
+LIGHTNING_VERBS = {
+    "fit": "train a model (gripper-cvae fit --help lists LightningCLI's options)",
+    "validate": "the validation metrics of a checkpoint",
+    "test": "the test metrics of a checkpoint",
+    "predict": "joints for clouds in a file (--data.path clouds.npy)",
+}
+"""Verbs run by :func:`~gripper_cvae.training.run_lightning_cli`; the rest are argparse verbs below."""
+
+
+def _common_options(parser: argparse.ArgumentParser, default=None) -> None:
+    """Options every verb takes, before or after the verb's name."""
+    parser.add_argument("--assets", metavar="DIR", default=default,
                         help="folder with downloaded asset wheels or unpacked copies, for machines without "
                              "package-index access (same as GRIPPER_CVAE_ASSETS)")
-    sub = parser.add_subparsers(dest="command", required=True)
-    grippers = sub.add_parser("grippers", help="list, check and show gripper plugins")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The one ``gripper-cvae`` parser: every verb, and the options all verbs share."""
+    parser = argparse.ArgumentParser(prog="gripper-cvae", allow_abbrev=False,
+                                     description="Joint configurations of multi-fingered grippers from point "
+                                                 "clouds: train, evaluate, predict, export, manage grippers.")
+    _common_options(parser)
+    common = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    _common_options(common, default=argparse.SUPPRESS)  # a value given before the verb is kept
+    sub = parser.add_subparsers(dest="command", required=True, metavar="VERB")
+    for verb, text in LIGHTNING_VERBS.items():  # their own options are LightningCLI's, passed through
+        sub.add_parser(verb, help=text, add_help=False, parents=[common], allow_abbrev=False)
+    grippers = sub.add_parser("grippers", help="list, check and show gripper plugins", parents=[common])
     gsub = grippers.add_subparsers(dest="action", required=True)
-    gsub.add_parser("list", help="every gripper found (built-ins and $GRIPPER_CVAE_PATH)").set_defaults(fn=_cmd_list)
-    check = gsub.add_parser("check", help="load a gripper and report its facts and problems")
+    gsub.add_parser("list", help="every gripper found (built-ins and $GRIPPER_CVAE_PATH)",
+                    parents=[common]).set_defaults(fn=_cmd_list)
+    check = gsub.add_parser("check", help="load a gripper and report its facts and problems", parents=[common])
     check.add_argument("gripper", help="built-in name or folder path")
     check.add_argument("--num-points", type=int, default=512, help="points per cloud (default 512)")
     check.add_argument("--configs", type=int, default=10_000, help="uniform configurations for the acceptance rate")
     check.set_defaults(fn=_cmd_check)
-    show = gsub.add_parser("show", help="write a PNG of the hand and its three cloud kinds")
+    show = gsub.add_parser("show", help="write a PNG of the hand and its three cloud kinds", parents=[common])
     show.add_argument("gripper", help="built-in name or folder path")
     show.add_argument("-o", "--output", help="PNG path (default: <name>.png)")
     show.add_argument("--num-points", type=int, default=512)
     show.add_argument("--configs", type=int, default=3, help="random configurations shown")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(fn=_cmd_show)
-    new = gsub.add_parser("new", help="write a starter gripper folder with every default derived from a URDF")
+    new = gsub.add_parser("new", help="write a starter gripper folder with every default derived from a URDF",
+                          parents=[common])
     new.add_argument("path", help="the folder to create")
     new.add_argument("--urdf", required=True, help="the gripper's URDF (it stays where it is; meshes resolve from it)")
     new.add_argument("--force", action="store_true", help="overwrite an existing gripper.yaml")
     new.set_defaults(fn=_cmd_new)
-    ev = sub.add_parser("evaluate", help="the paper's Table I for trained checkpoints, beside a fitting baseline")
+    ev = sub.add_parser("evaluate", help="the paper's Table I for trained checkpoints, beside a fitting baseline",
+                        parents=[common])
     ev.add_argument("--ckpt", action="append", metavar="PATH",
                     help="a checkpoint (repeat, one per cloud kind); default: the gripper's pretrained models")
     ev.add_argument("--gripper", default="allegro", help="whose pretrained models to use without --ckpt")
@@ -188,7 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("-o", "--output", default="outputs/evaluate", help="folder for the table, figures and W&B run")
     ev.set_defaults(fn=_cmd_evaluate)
 
-    ex = sub.add_parser("export", help="export the inference path (cloud [, z] -> joints) for controllers")
+    ex = sub.add_parser("export", help="export the inference path (cloud [, z] -> joints) for controllers",
+                        parents=[common])
     ex.add_argument("--ckpt_path", help="checkpoint to export; default: the gripper's shipped model of --cloud")
     ex.add_argument("--gripper", default="allegro", help="whose shipped model to export without --ckpt_path")
     ex.add_argument("--cloud", default="dense", help="which shipped model (dense, handprint, cluster)")
@@ -200,20 +227,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if not {"grippers", "evaluate", "export"} & set(argv[:3]):
-        from .training import run_lightning_cli
-
-        try:
-            run_lightning_cli(argv)
-        except GripperError as exc:
-            print(f"gripper-cvae: error: {exc}", file=sys.stderr)
-            return 2
-        return 0
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, rest = parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))
+    if args.command not in LIGHTNING_VERBS and rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     if args.assets:
         os.environ["GRIPPER_CVAE_ASSETS"] = args.assets
     try:
+        if args.command in LIGHTNING_VERBS:
+            from .training import run_lightning_cli
+
+            run_lightning_cli([args.command, *rest])
+            return 0
         return args.fn(args)
     except GripperError as exc:
         print(f"gripper-cvae: error: {exc}", file=sys.stderr)

@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from datetime import timedelta
 from pathlib import Path
 from typing import Optional
@@ -188,6 +189,8 @@ def _last_checkpoint(root: Path, gripper: str, cloud: str) -> Path:
 
 def run_lightning_cli(argv: list[str]) -> GripperCLI:
     os.environ.setdefault("WANDB_MODE", "offline")
+    # the arguments come from gripper-cvae's own parser, which took them from sys.argv
+    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")
     keep_freed_memory()
     return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
                       save_config_callback=RunConfig, save_config_kwargs={"overwrite": True},

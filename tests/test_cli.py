@@ -195,3 +195,25 @@ def test_ddp_on_two_cpu_processes(pincer, tmp_path):
     assert ckpt["global_step"] == 2  # 4 global batches per epoch shared by 2 ranks
     # the data module's stream position was saved for the rank that wrote the checkpoint
     assert ckpt["GripperDataModule"]["consumed"] == 2
+
+
+def test_one_parser_lists_every_verb_and_shares_its_options(pincer, tmp_path, monkeypatch, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    listed = capsys.readouterr().out
+    for verb in ("fit", "validate", "test", "predict", "evaluate", "export", "grippers"):
+        assert f"    {verb} " in listed, verb
+    # --assets before or after any verb, the Lightning ones included
+    for args in (["--assets", str(tmp_path), "grippers", "list"], ["grippers", "list", "--assets", str(tmp_path)],
+                 ["fit", "--assets", str(tmp_path), "--gripper", str(pincer), "--print_config"]):
+        monkeypatch.delenv("GRIPPER_CVAE_ASSETS", raising=False)
+        try:
+            main(args)
+        except SystemExit:  # --print_config ends the run after printing
+            pass
+        assert os.environ["GRIPPER_CVAE_ASSETS"] == str(tmp_path), args
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["grippers", "list", "--no-such-option"])
+    assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
