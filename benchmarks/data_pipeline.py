@@ -9,7 +9,6 @@ kind, and the ratio of our level-batched FK to pytorch-kinematics' own batched F
 from __future__ import annotations
 
 import argparse
-import time
 
 import pytorch_kinematics as pk
 import torch
@@ -17,14 +16,12 @@ import torch
 from gripper_cvae import load_gripper
 from gripper_cvae.point_clouds import CloudKind
 from gripper_cvae.sampling import PairSampler
+from gripper_cvae.timing import median_ms
 
 
 def rate(fn, items: int, repeats: int) -> float:
-    fn()  # warm-up
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return items * repeats / (time.perf_counter() - start)
+    """``items`` per second of the median call of ``fn``."""
+    return items / (median_ms(fn, repeats) / 1e3)
 
 
 def main() -> None:

@@ -13,36 +13,26 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
-from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.evaluation import clouds_of, held_out_joints, inference_ms
+from common import add_model_arguments, model_and_clouds
+from gripper_cvae.evaluation import inference_ms
 from gripper_cvae.export import export, onnx_session
-from gripper_cvae.model import load_model
-from gripper_cvae.pretrained import pretrained_checkpoint
+from gripper_cvae.timing import median_ms
 
 
 def onnx_ms(session, points: np.ndarray, repeats: int) -> float:
-    session.run(None, {"points": points})
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        session.run(None, {"points": points})
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+    return median_ms(lambda: session.run(None, {"points": points}), repeats)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
+    add_model_arguments(parser, clouds=100)
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    keep_freed_memory()
-    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
-    points = clouds_of(model, held_out_joints(model.gripper, 100))
+    model, _, points = model_and_clouds(args)
     with tempfile.TemporaryDirectory() as folder:
         session = onnx_session(export(model, Path(folder) / "model.onnx"), threads=1)
     diff = np.abs(session.run(None, {"points": points.numpy()})[0] - model.predict(points).numpy()).max()

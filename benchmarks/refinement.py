@@ -22,25 +22,18 @@ import argparse
 
 import torch
 
-from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.evaluation import cloud_sampler, clouds_of, held_out_joints, inference_ms
+from common import add_model_arguments, model_and_clouds
+from gripper_cvae.evaluation import cloud_sampler, inference_ms
 from gripper_cvae.fitting import ChamferFit, HandCloud
-from gripper_cvae.model import load_model
-from gripper_cvae.pretrained import pretrained_checkpoint
 from gripper_cvae.refinement import Refiner
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
-    parser.add_argument("--clouds", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=0)
+    add_model_arguments(parser, clouds=100)
     args = parser.parse_args()
-    keep_freed_memory()
-    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
+    model, joints, points = model_and_clouds(args)
     g, k = model.gripper, model.gripper.kinematics
-    joints = held_out_joints(g, args.clouds, args.seed)
-    points = clouds_of(model, joints, args.seed)
     mid = (k.lower + k.upper)[None].expand(args.clouds, -1) / 2
     refiner = model.refiner()
     chamfer = HandCloud(g, cloud_sampler(model, args.seed))

@@ -12,30 +12,23 @@ cloud on one thread; beside them the z = 0 answer and the oracle best of the sam
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
 
-from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.evaluation import clouds_of, held_out_joints
+from common import add_model_arguments, model_and_clouds
 from gripper_cvae.fitting import HandCloud, select_by_chamfer
-from gripper_cvae.model import load_model
 from gripper_cvae.point_clouds import CloudSampler, SurfaceSamples
-from gripper_cvae.pretrained import pretrained_checkpoint
+from gripper_cvae.timing import median_ms
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
-    parser.add_argument("--clouds", type=int, default=500)
+    add_model_arguments(parser, clouds=500)
     parser.add_argument("--k", type=int, default=16)
     args = parser.parse_args()
-    keep_freed_memory()
+    model, joints, points = model_and_clouds(args)
     torch.set_num_threads(1)
-    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
     g = model.gripper
-    joints = held_out_joints(g, args.clouds)
-    points = clouds_of(model, joints)
     candidates = model.predict(points, args.k, torch.Generator().manual_seed(0))
     oracle = (candidates - joints[:, None]).abs().mean(-1).min(1).values.mean().item()
     print(f"{g.name} {model.hparams.cloud}, {args.clouds} clouds, K = {args.k}: z = 0 "
@@ -44,12 +37,12 @@ def main() -> None:
     sampler = CloudSampler(g, SurfaceSamples(g, 1), model.hparams.cloud, model.hparams.num_points, seed=1)
     for hand_points, observed in ((256, 512), (128, 256), (128, 128), (64, 128)):
         hand = HandCloud(g, sampler, points=hand_points)
-        chosen = []
-        start = time.perf_counter()
-        for p, c in zip(points.split(100), candidates.split(100)):  # bounded memory: B K P N distances
-            chosen.append(select_by_chamfer(hand, p, c, observed_points=observed))
-        ms = 1e3 * (time.perf_counter() - start) / args.clouds
-        error = (torch.cat(chosen) - joints).abs().mean().item()
+
+        def select():  # in chunks of 100: bounded memory for the B K P N distances
+            return torch.cat([select_by_chamfer(hand, p, c, observed_points=observed)
+                              for p, c in zip(points.split(100), candidates.split(100))])
+        ms = median_ms(select, repeats=1, warmup=0) / args.clouds
+        error = (select() - joints).abs().mean().item()
         print(f"hand {hand_points:3d} x observed {observed:3d} points: chosen {error:.4f} rad, {ms:6.2f} ms per cloud")
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import statistics
-import time
 from pathlib import Path
 
 import torch
@@ -26,16 +25,14 @@ from omegaconf import OmegaConf
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.model import GripperCVAE
 from gripper_cvae.sampling import PairSampler, seeded_generator
+from gripper_cvae.timing import median_ms
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def timed(fn, repeats: int) -> float:
-    fn()
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - start) / repeats
+    """Seconds of the median call of ``fn``."""
+    return median_ms(fn, repeats) / 1e3
 
 
 def build(spec: str, args) -> tuple[GripperCVAE, bool]:

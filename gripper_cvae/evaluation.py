@@ -20,7 +20,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +37,7 @@ from .model import GripperCVAE, load_model
 from .point_clouds import CloudSampler, SurfaceSamples
 from .sampling import PairSampler, seeded_generator
 from .sensor import Sensor
+from .timing import median_ms, threads
 from . import plotting
 
 ROWS = [
@@ -155,20 +155,9 @@ def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tens
                  autograd: bool = False) -> float:
     """Median wall time of ``run(points[:batch])`` on one thread, in milliseconds (in inference
     mode unless ``autograd``, for methods that differentiate)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        x = points[:batch]
-        times = []
-        with torch.inference_mode(not autograd):
-            run(x)
-            for _ in range(repeats):
-                start = time.perf_counter()
-                run(x)
-                times.append(time.perf_counter() - start)
-    finally:
-        torch.set_num_threads(threads)
-    return 1e3 * statistics.median(times)
+    x = points[:batch]
+    with threads(1), torch.inference_mode(not autograd):
+        return median_ms(lambda: run(x), repeats)
 
 
 def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,

@@ -169,7 +169,7 @@ def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp
     assert killed_at["epoch"] == 0 and killed_at["global_step"] % 20 == 0 and killed_at["global_step"] < 400
     resumed = run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert f"resuming from outputs/version_0/checkpoints/last.ckpt" in resumed.stdout
+    assert "resuming from outputs/version_0/checkpoints/last.ckpt" in resumed.stdout
     # the resumed run trained each remaining step of the epoch once, from where the checkpoint was
     rows = list(csv.DictReader((tmp_path / "outputs/version_1/metrics.csv").open()))
     trained = [int(r["step"]) for r in rows if r.get("train/loss")]
@@ -182,7 +182,7 @@ def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp
 def test_ckpt_path_last_without_a_run_is_a_clear_error(pincer, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["fit", *tiny(pincer, *CSV), "--ckpt_path", "last"]) == 2
-    assert f"--ckpt_path last: no last.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
+    assert "--ckpt_path last: no last.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
         capsys.readouterr().err
 
 

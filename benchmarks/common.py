@@ -1,0 +1,32 @@
+"""What the benchmark scripts share: a model with held-out clouds of its own kind.
+
+Run the scripts from the repository root (``python benchmarks/NAME.py``); their timer is
+:func:`gripper_cvae.timing.median_ms`, the one ``gripper-cvae evaluate`` uses.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from gripper_cvae.allocator import keep_freed_memory
+from gripper_cvae.evaluation import clouds_of, held_out_joints
+from gripper_cvae.model import GripperCVAE, load_model
+from gripper_cvae.pretrained import pretrained_checkpoint
+
+
+def add_model_arguments(parser: argparse.ArgumentParser, clouds: int) -> None:
+    """``--ckpt`` (default: the shipped Allegro dense model), ``--clouds`` and ``--seed``."""
+    parser.add_argument("--ckpt", help="checkpoint (default: the shipped Allegro dense model)")
+    parser.add_argument("--clouds", type=int, default=clouds, help=f"held-out clouds (default {clouds})")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def model_and_clouds(args: argparse.Namespace) -> tuple[GripperCVAE, torch.Tensor, torch.Tensor]:
+    """The model of ``args.ckpt`` and ``args.clouds`` held-out configurations ``(M, J)`` radians
+    with their clouds of the model's kind ``(M, N, 3)`` metres, as ``gripper-cvae evaluate`` draws them."""
+    keep_freed_memory()
+    model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
+    joints = held_out_joints(model.gripper, args.clouds, args.seed)
+    return model, joints, clouds_of(model, joints, args.seed)
