@@ -20,11 +20,11 @@ import statistics
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.model import GripperCVAE
 from gripper_cvae.sampling import PairSampler, seeded_generator
+from gripper_cvae.training import configured
 from gripper_cvae.timing import median_ms
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,14 +36,13 @@ def timed(fn, repeats: int) -> float:
 
 
 def build(spec: str, args) -> tuple[GripperCVAE, bool]:
+    """The model ``gripper-cvae fit --config FILE --KEY=VALUE ...`` builds (the CLI's own parser)."""
     path, *overrides = spec.split("+")
     file = Path(path) if Path(path).exists() else ROOT / path
-    cfg = OmegaConf.merge(OmegaConf.load(file), OmegaConf.from_dotlist(overrides))
-    cfg = OmegaConf.to_container(cfg, resolve=True)
-    model_args = dict(cfg.get("model") or {})
-    model_args.update(gripper=cfg.get("gripper", "allegro"), num_points=args.num_points, compile=args.compile)
-    bf16 = not args.fp32 and "bf16" in str((cfg.get("trainer") or {}).get("precision", ""))
-    return GripperCVAE(**model_args), bf16
+    cli = configured(["--config", str(file), *(f"--{o}" for o in overrides), "--data.num_points",
+                      str(args.num_points), "--model.compile", str(args.compile).lower()])
+    bf16 = not args.fp32 and "bf16" in str(cli.config.trainer.precision)
+    return cli.model, bf16
 
 
 def main() -> None:

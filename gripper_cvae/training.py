@@ -79,9 +79,7 @@ class GripperCLI(LightningCLI):
 
     def _parse_ckpt_path(self) -> None:
         sub = self.config.get("subcommand")
-        if not sub:
-            return super()._parse_ckpt_path()
-        config = self.config[sub]
+        config = self.config[sub] if sub else self.config  # no subcommand: built with run=False
         if config.get("ckpt_path") == "last":  # Lightning's own "last" looks only in this new run's folder
             config.ckpt_path = str(_last_checkpoint(Path(config.trainer.default_root_dir or "outputs"),
                                                     config.gripper or DEFAULT_GRIPPER, config.data.cloud))
@@ -104,13 +102,13 @@ class GripperCLI(LightningCLI):
         options = {k: config.model.get(k) for k in INFERENCE_OPTIONS}
         super()._parse_ckpt_path()
         for key, value in options.items():
-            self.config[sub].model[key] = value
+            (self.config[sub] if sub else self.config).model[key] = value
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
         # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only
         # when it also saves a new best, which would lose epochs on resume
         callbacks = [*callbacks, ModelCheckpoint(filename="latest-{epoch}-{step}", save_top_k=1, save_last=True)]
-        sub = self.config[self.config.subcommand]
+        sub = self.config[self.subcommand] if self.subcommand else self.config
         steps, minutes = sub.get("save_every_n_steps") or 0, sub.get("save_every_minutes") or 0
         if steps > 0 or minutes > 0:  # and within epochs, so that a kill loses at most the interval
             interval = ({"every_n_train_steps": steps} if steps > 0
@@ -187,6 +185,10 @@ def _last_checkpoint(root: Path, gripper: str, cloud: str) -> Path:
     return newest
 
 
+PARSER_KWARGS = {"prog": "gripper-cvae", "parser_mode": "omegaconf"}
+"""Config files are read by OmegaConf: ``${data.num_points}``-style interpolation works in them."""
+
+
 def run_lightning_cli(argv: list[str]) -> GripperCLI:
     os.environ.setdefault("WANDB_MODE", "offline")
     # the arguments come from gripper-cvae's own parser, which took them from sys.argv
@@ -194,4 +196,12 @@ def run_lightning_cli(argv: list[str]) -> GripperCLI:
     keep_freed_memory()
     return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
                       save_config_callback=RunConfig, save_config_kwargs={"overwrite": True},
-                      parser_kwargs={"prog": "gripper-cvae"})
+                      parser_kwargs=PARSER_KWARGS)
+
+
+def configured(args: list[str]) -> GripperCLI:
+    """The model, data module and trainer that ``gripper-cvae fit ARGS`` would build, without running
+    or logging anything: ``configured(["--config", "configs/default.yaml"]).model``."""
+    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")
+    return GripperCLI(GripperCVAE, GripperDataModule, args=args, run=False, save_config_callback=None,
+                      trainer_defaults={**TRAINER_DEFAULTS, "logger": False}, parser_kwargs=PARSER_KWARGS)

@@ -217,3 +217,15 @@ def test_one_parser_lists_every_verb_and_shares_its_options(pincer, tmp_path, mo
     with pytest.raises(SystemExit):
         main(["grippers", "list", "--no-such-option"])
     assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
+
+
+def test_configs_interpolate_and_scripts_build_what_fit_builds(pincer, tmp_path, capsys):
+    from gripper_cvae.training import configured
+
+    (tmp_path / "linked.yaml").write_text("data:\n  batch_size: 48\nmodel:\n  latent_dim: ${data.batch_size}\n")
+    with pytest.raises(SystemExit):
+        main(["fit", "--gripper", str(pincer), "--config", str(tmp_path / "linked.yaml"), "--print_config"])
+    assert "latent_dim: 48" in capsys.readouterr().out  # OmegaConf resolved the interpolation
+    cli = configured(["--config", "configs/default.yaml", "--model.latent_dim=8"])
+    assert list(cli.model.hparams.point_widths) == [32, 64] and cli.model.hparams.latent_dim == 8
+    assert cli.model.gripper.name == "allegro" and cli.trainer.logger is None
