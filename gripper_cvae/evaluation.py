@@ -172,79 +172,26 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     ``sensors`` adds a column per model, scored on the same clouds corrupted by that sensor.
     ``joint_names``: the columns of an unnamed ``joints_file`` (MultiDex, plain ``.npy``) in order.
     """
-    if not checkpoints:
-        raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
-    models = {}
-    for path in checkpoints:
-        model = load_model(path)
-        name = model.hparams.cloud if model.hparams.cloud not in models else Path(path).stem
-        models[name] = model
+    models = _load_models(checkpoints)
     gripper = next(iter(models.values())).gripper
-    for name, model in models.items():
-        if model.gripper.joint_names != gripper.joint_names:
-            raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
-                               f"'{gripper.name}'; evaluate one gripper at a time", file=checkpoints[0])
     training = held_out_joints(gripper, num_samples, seed)
     extra: dict = {"gripper": gripper.name, "checkpoints": {n: str(p) for n, p in zip(models, checkpoints)}}
     if joints_file is None:
         joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
     else:
-        external = load_joint_set(joints_file, gripper, joint_names=joint_names, robot_name=robot_name)
-        joints = external.joints
-        if external.out_of_limits:
-            per_joint = "; ".join(f"{name}: {count} (up to {excess:.4f} rad)"
-                                  for name, (count, excess) in external.out_of_limits.items())
-            log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
-                f"limits, clamped onto them: {per_joint}; also in table.json")
-        extra["dataset"] = {"name": str(joints_file), **external.statistics(gripper),
-                            "outside_limits": {k: {"count": c, "largest_excess_rad": e}
-                                               for k, (c, e) in external.out_of_limits.items()},
-                            "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
+        joints, extra["dataset"] = _external_joints(joints_file, gripper, joint_names, robot_name, log)
     extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
     table = Table(best_of=best_of, time_batch=min(TIME_BATCH, len(joints)))
-    batch = table.time_batch
-    clouds = {}
-    for name, model in models.items():
-        start = time.perf_counter()
-        points = clouds[name] = clouds_of(model, joints, seed)
-        results = score(model, points, joints, best_of, seed=seed)
-        times = {"time/batch": inference_ms(model, points, batch, 50),
-                 "time/batch1": inference_ms(model, points, 1, 200)}
-        for group, numbers in results.items():
-            table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
-        for i, sensor in enumerate(sensors):
-            seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j))
-                              for j, p in enumerate(points.split(4096))])
-            table.columns[f"{name}, {sensor.label}"] = {**score(model, seen, joints, best_of, seed=seed)[""], **times}
-        log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    clouds = {name: _model_columns(table, name, model, joints, sensors, seed, log) for name, model in models.items()}
     extra["sensors"] = [sensor.to_dict() for sensor in sensors]
     # the baseline on dense clouds where there are some: its chamfer assumes the whole hand is seen
     base = "dense" if "dense" in models else next(iter(models))
     if refine_steps and refine_clouds:
-        model, subset = models[base], clouds[base][:refine_clouds]
-        start = time.perf_counter()
-        refined = torch.cat([model.predict(p, refine=refine_steps) for p in subset.split(500)])
-        log(f"gripper-cvae: refined {len(subset)} {base} answers in {time.perf_counter() - start:.1f} s")
-
-        def run(x: torch.Tensor) -> torch.Tensor:
-            return model.predict(x, refine=refine_steps)
-        table.columns[f"{base} + refinement ({refine_steps} steps, {len(subset)} clouds)"] = {
-            **score(model, subset, joints[:len(subset)], 1, predictions=refined)[""],
-            "time/batch": inference_ms(run, subset, batch, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
-        extra["refinement"] = {"steps": refine_steps, "clouds": len(subset)}
+        extra["refinement"] = _refinement_column(table, base, models[base], clouds[base][:refine_clouds], joints,
+                                                 refine_steps, log)
     if baseline_clouds:
-        fit = ChamferFit(HandCloud(gripper, cloud_sampler(models[base], seed)), steps=baseline_steps)
-        subset = clouds[base][:baseline_clouds]
-        start = time.perf_counter()
-        fitted = fit(subset)
-        batch_ms = 1e3 * (time.perf_counter() - start) * batch / len(subset)  # per `batch` clouds
-        start = time.perf_counter()
-        fit(subset[:1])
-        single_ms = 1e3 * (time.perf_counter() - start)
-        results = score(models[base], subset, joints[:len(subset)], 1, predictions=fitted)
-        table.columns[f"chamfer fit ({models[base].hparams.cloud}, {len(subset)} clouds)"] = {
-            **results[""], "time/batch": batch_ms, "time/batch1": single_ms}
-        extra["baseline"] = {"steps": baseline_steps, "clouds": len(subset), "lr": fit.lr}
+        extra["baseline"] = _baseline_column(table, models[base], clouds[base][:baseline_clouds], joints,
+                                             baseline_steps, seed)
     folder = Path(output)
     files = table.write(folder, extra)
     figures = _figures(models[base], clouds[base], extra["checkpoints"], training,
@@ -253,6 +200,86 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     for f in files + figures:
         log(f"gripper-cvae: wrote {f}")
     return table
+
+
+def _load_models(checkpoints: list[str | Path]) -> dict[str, GripperCVAE]:
+    """Column name (the cloud kind, else the file's stem) -> model; all of one gripper."""
+    if not checkpoints:
+        raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
+    models: dict[str, GripperCVAE] = {}
+    for path in checkpoints:
+        model = load_model(path)
+        models[model.hparams.cloud if model.hparams.cloud not in models else Path(path).stem] = model
+    gripper = next(iter(models.values())).gripper
+    for model in models.values():
+        if model.gripper.joint_names != gripper.joint_names:
+            raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
+                               f"'{gripper.name}'; evaluate one gripper at a time", file=checkpoints[0])
+    return models
+
+
+def _external_joints(path: str | Path, gripper: Gripper, joint_names: list[str] | None, robot_name: str | None,
+                     log) -> tuple[torch.Tensor, dict]:
+    """A joint file's ``(M, J)`` radians, clamped, and its statistics for ``table.json``."""
+    external = load_joint_set(path, gripper, joint_names=joint_names, robot_name=robot_name)
+    if external.out_of_limits:
+        per_joint = "; ".join(f"{name}: {count} (up to {excess:.4f} rad)"
+                              for name, (count, excess) in external.out_of_limits.items())
+        log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
+            f"limits, clamped onto them: {per_joint}; also in table.json")
+    return external.joints, {"name": str(path), **external.statistics(gripper),
+                             "outside_limits": {k: {"count": c, "largest_excess_rad": e}
+                                                for k, (c, e) in external.out_of_limits.items()},
+                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
+
+
+def _model_columns(table: Table, name: str, model: GripperCVAE, joints: torch.Tensor, sensors: Sequence[Sensor],
+                   seed: int, log) -> torch.Tensor:
+    """Add the model's columns (all fingers, each finger group, each sensor); returns its clouds."""
+    start = time.perf_counter()
+    points = clouds_of(model, joints, seed)
+    times = {"time/batch": inference_ms(model, points, table.time_batch, 50),
+             "time/batch1": inference_ms(model, points, 1, 200)}
+    for group, numbers in score(model, points, joints, table.best_of, seed=seed).items():
+        table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
+    for i, sensor in enumerate(sensors):
+        seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j))
+                          for j, p in enumerate(points.split(4096))])
+        table.columns[f"{name}, {sensor.label}"] = {**score(model, seen, joints, table.best_of, seed=seed)[""],
+                                                   **times}
+    log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    return points
+
+
+def _refinement_column(table: Table, name: str, model: GripperCVAE, subset: torch.Tensor, joints: torch.Tensor,
+                       steps: int, log) -> dict:
+    """Add the column of ``model``'s answers on ``subset`` refined by ``steps`` Gauss-Newton steps."""
+    start = time.perf_counter()
+    refined = torch.cat([model.predict(p, refine=steps) for p in subset.split(500)])
+    log(f"gripper-cvae: refined {len(subset)} {name} answers in {time.perf_counter() - start:.1f} s")
+
+    def run(x: torch.Tensor) -> torch.Tensor:
+        return model.predict(x, refine=steps)
+    table.columns[f"{name} + refinement ({steps} steps, {len(subset)} clouds)"] = {
+        **score(model, subset, joints[:len(subset)], 1, predictions=refined)[""],
+        "time/batch": inference_ms(run, subset, table.time_batch, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
+    return {"steps": steps, "clouds": len(subset)}
+
+
+def _baseline_column(table: Table, model: GripperCVAE, subset: torch.Tensor, joints: torch.Tensor, steps: int,
+                     seed: int) -> dict:
+    """Add the column of :class:`ChamferFit` from mid-range on ``subset`` (timed on all cores)."""
+    fit = ChamferFit(HandCloud(model.gripper, cloud_sampler(model, seed)), steps=steps)
+    start = time.perf_counter()
+    fitted = fit(subset)
+    batch_ms = 1e3 * (time.perf_counter() - start) * table.time_batch / len(subset)  # per `time_batch` clouds
+    start = time.perf_counter()
+    fit(subset[:1])
+    single_ms = 1e3 * (time.perf_counter() - start)
+    results = score(model, subset, joints[:len(subset)], 1, predictions=fitted)
+    table.columns[f"chamfer fit ({model.hparams.cloud}, {len(subset)} clouds)"] = {
+        **results[""], "time/batch": batch_ms, "time/batch1": single_ms}
+    return {"steps": steps, "clouds": len(subset), "lr": fit.lr}
 
 
 def _figures(model: GripperCVAE, points: torch.Tensor, paths: dict[str, str], training: torch.Tensor,
