@@ -14,6 +14,7 @@ CPU it runs 2.5x-5x faster than pytorch-kinematics' ``forward_kinematics_tensor`
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -42,85 +43,33 @@ class Kinematics(torch.nn.Module):
 
     def __init__(self, urdf: yourdfpy.URDF, actuated: list[str], fixed: dict[str, float], file: Path | str):
         super().__init__()
-        joints = urdf.joint_map
-        for name in list(actuated) + list(fixed):
-            if name not in joints:
-                raise GripperError(f"joint '{name}' is not in the URDF; its joints are {sorted(joints)}", file=file)
-            if joints[name].type not in MOVABLE:
-                raise GripperError(f"joint '{name}' is {joints[name].type}, expected one of {MOVABLE}", file=file)
+        _check_joints(urdf, [*actuated, *fixed], file)
         self.joint_names = list(actuated)
         self.link_names = _links_by_depth(urdf)
-        index = {name: i for i, name in enumerate(self.link_names)}
-        child_joint = {j.child: j for j in urdf.robot.joints}
-
-        lower, upper = [], []
-        for name in self.joint_names:
-            limit = joints[name].limit
-            if limit is None or limit.lower is None or limit.upper is None or limit.lower >= limit.upper:
-                raise GripperError(
-                    f"actuated joint '{name}' has no usable <limit lower=.. upper=..> "
-                    f"(got {None if limit is None else (limit.lower, limit.upper)}); add limits to the URDF "
-                    f"or hold the joint at a value under 'joints.fixed' in gripper.yaml", file=file)
-            lower.append(limit.lower)
-            upper.append(limit.upper)
-
-        n_links, n_act = len(self.link_names), len(self.joint_names)
-        origin = np.tile(np.eye(4), (n_links, 1, 1))
-        rot_axis = np.zeros((n_links, 3))
-        trans_axis = np.zeros((n_links, 3))
-        # value of each link's joint = expand @ q + offset (zero row for fixed joints)
-        expand = np.zeros((n_links, n_act))
-        offset = np.zeros(n_links)
-        parent = np.zeros(n_links, dtype=np.int64)
-        depth = np.zeros(n_links, dtype=np.int64)
-        for i, link in enumerate(self.link_names[1:], start=1):
-            joint = child_joint[link]
-            parent[i] = index[joint.parent]
-            depth[i] = depth[parent[i]] + 1
-            if joint.origin is not None:
-                origin[i] = joint.origin
-            if joint.type not in MOVABLE:
-                continue
-            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-            axis = axis / np.linalg.norm(axis)
-            (trans_axis if joint.type == "prismatic" else rot_axis)[i] = axis
-            row, const = _joint_expression(joint.name, joints, self.joint_names, fixed, file)
-            expand[i], offset[i] = row, const
-
-        skew = np.zeros((n_links, 3, 3))
-        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -rot_axis[:, 2], rot_axis[:, 1], -rot_axis[:, 0]
-        skew = skew - skew.transpose(0, 2, 1)
-        # Each link's local frame [R | t] (3 x 4) is origin @ joint motion. With Rodrigues,
-        # R = O + sin q (O K) + (1 - cos q) (O K^2) and t = o + q (O a) for prismatic joints:
-        # four constant (L, 3, 4) terms, so the local frames cost only elementwise work.
-        const, sin_term, cos_term, lin_term = (np.zeros((n_links, 3, 4)) for _ in range(4))
-        const[:, :, :3], const[:, :, 3] = origin[:, :3, :3], origin[:, :3, 3]
-        sin_term[:, :, :3] = origin[:, :3, :3] @ skew
-        cos_term[:, :, :3] = origin[:, :3, :3] @ skew @ skew
-        lin_term[:, :, 3] = np.einsum("lij,lj->li", origin[:, :3, :3], trans_axis)
+        lower, upper = _limits(urdf, self.joint_names, file)
+        tree = _tree(urdf, self.link_names, self.joint_names, fixed, file)
         f32 = dict(dtype=torch.float32)
         self.register_buffer("lower", torch.tensor(lower, **f32))
         self.register_buffer("upper", torch.tensor(upper, **f32))
-        for name, value in (("_const", const), ("_sin", sin_term), ("_cos", cos_term), ("_lin", lin_term)):
+        for name, value in zip(("_const", "_sin", "_cos", "_lin"), _motion_terms(tree)):
             # stored component-major (3, 4, L, 1): see frames()
             self.register_buffer(name, torch.tensor(value.transpose(1, 2, 0)[..., None].copy(), **f32))
-        self.register_buffer("_expand", torch.tensor(expand.T, **f32))
-        self.register_buffer("_offset", torch.tensor(offset, **f32))
+        self.register_buffer("_expand", torch.tensor(tree.expand.T, **f32))
+        self.register_buffer("_offset", torch.tensor(tree.offset, **f32))
         # links are sorted by depth, so each level is a contiguous slice whose parents
         # lie in the previous slice
-        bounds = np.flatnonzero(np.diff(depth)) + 1
-        self._levels = [(int(a), int(b)) for a, b in zip(np.r_[0, bounds], np.r_[bounds, n_links])]
-        self.register_buffer("_parent", torch.tensor(parent))
+        bounds = np.flatnonzero(np.diff(tree.depth)) + 1
+        self._levels = [(int(a), int(b)) for a, b in zip(np.r_[0, bounds], np.r_[bounds, len(self.link_names)])]
+        self.register_buffer("_parent", torch.tensor(tree.parent))
         # for derivatives: each joint's axis in its child link's frame, and which joints move
-        # which link: ancestry (L, L) times the joint expansion (L, J)
-        ancestry = np.eye(n_links)
-        for i in range(1, n_links):
-            ancestry[i] += ancestry[parent[i]]
-        # not persistent: they are derived from the URDF, and checkpoints written before they
-        # existed still load
-        self.register_buffer("_rot_axis", torch.tensor(rot_axis, **f32), persistent=False)
-        self.register_buffer("_trans_axis", torch.tensor(trans_axis, **f32), persistent=False)
-        self.register_buffer("_moved_by", torch.tensor(np.einsum("la,aj->laj", ancestry, expand), **f32),
+        # which link: ancestry (L, L) times the joint expansion (L, J). Not persistent: they
+        # are derived from the URDF, so checkpoints need not carry them
+        ancestry = np.eye(len(self.link_names))
+        for i in range(1, len(self.link_names)):
+            ancestry[i] += ancestry[tree.parent[i]]
+        self.register_buffer("_rot_axis", torch.tensor(tree.rot_axis, **f32), persistent=False)
+        self.register_buffer("_trans_axis", torch.tensor(tree.trans_axis, **f32), persistent=False)
+        self.register_buffer("_moved_by", torch.tensor(np.einsum("la,aj->laj", ancestry, tree.expand), **f32),
                              persistent=False)
 
     @property
@@ -255,3 +204,81 @@ def _joint_expression(name: str, joints: dict, actuated: list[str], fixed: dict[
     mult = 1.0 if mimic.multiplier is None else float(mimic.multiplier)
     off = 0.0 if mimic.offset is None else float(mimic.offset)
     return mult * base_row, mult * base_const + off
+
+
+def _check_joints(urdf: yourdfpy.URDF, names: list[str], file: Path | str) -> None:
+    """Every named joint exists in the URDF and can move."""
+    joints = urdf.joint_map
+    for name in names:
+        if name not in joints:
+            raise GripperError(f"joint '{name}' is not in the URDF; its joints are {sorted(joints)}", file=file)
+        if joints[name].type not in MOVABLE:
+            raise GripperError(f"joint '{name}' is {joints[name].type}, expected one of {MOVABLE}", file=file)
+
+
+def _limits(urdf: yourdfpy.URDF, names: list[str], file: Path | str) -> tuple[list[float], list[float]]:
+    """Lower and upper limits of the actuated joints (rad or m), each a usable interval."""
+    lower, upper = [], []
+    for name in names:
+        limit = urdf.joint_map[name].limit
+        if limit is None or limit.lower is None or limit.upper is None or limit.lower >= limit.upper:
+            raise GripperError(
+                f"actuated joint '{name}' has no usable <limit lower=.. upper=..> "
+                f"(got {None if limit is None else (limit.lower, limit.upper)}); add limits to the URDF "
+                f"or hold the joint at a value under 'joints.fixed' in gripper.yaml", file=file)
+        lower.append(limit.lower)
+        upper.append(limit.upper)
+    return lower, upper
+
+
+@dataclass
+class _Tree:
+    """The URDF's link tree as arrays over links sorted by depth (``L`` links, ``J`` actuated joints)."""
+
+    origin: np.ndarray      # (L, 4, 4) each link's joint origin in its parent's frame
+    rot_axis: np.ndarray    # (L, 3) unit axis of a revolute joint, else 0
+    trans_axis: np.ndarray  # (L, 3) unit axis of a prismatic joint, else 0
+    expand: np.ndarray      # (L, J) the link's joint value = expand @ q + offset (zero row: fixed)
+    offset: np.ndarray      # (L,)
+    parent: np.ndarray      # (L,) parent link index (0 for the root)
+    depth: np.ndarray       # (L,)
+
+
+def _tree(urdf: yourdfpy.URDF, links: list[str], actuated: list[str], fixed: dict[str, float],
+          file: Path | str) -> _Tree:
+    index = {name: i for i, name in enumerate(links)}
+    child_joint = {j.child: j for j in urdf.robot.joints}
+    n = len(links)
+    tree = _Tree(np.tile(np.eye(4), (n, 1, 1)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, len(actuated))),
+                 np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64))
+    for i, link in enumerate(links[1:], start=1):
+        joint = child_joint[link]
+        tree.parent[i] = index[joint.parent]
+        tree.depth[i] = tree.depth[tree.parent[i]] + 1
+        if joint.origin is not None:
+            tree.origin[i] = joint.origin
+        if joint.type not in MOVABLE:
+            continue
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        (tree.trans_axis if joint.type == "prismatic" else tree.rot_axis)[i] = axis / np.linalg.norm(axis)
+        tree.expand[i], tree.offset[i] = _joint_expression(joint.name, urdf.joint_map, actuated, fixed, file)
+    return tree
+
+
+def _motion_terms(tree: _Tree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The four constant ``(L, 3, 4)`` terms of each link's local frame ``[R | t]`` = origin @ joint motion.
+
+    With Rodrigues, ``R = O + sin q (O K) + (1 - cos q) (O K^2)`` and ``t = o + q (O a)`` for
+    prismatic joints, so the local frames cost only elementwise work at run time.
+    """
+    n, axis = len(tree.origin), tree.rot_axis
+    skew = np.zeros((n, 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    skew = skew - skew.transpose(0, 2, 1)
+    rot = tree.origin[:, :3, :3]
+    const, sin_term, cos_term, lin_term = (np.zeros((n, 3, 4)) for _ in range(4))
+    const[:, :, :3], const[:, :, 3] = rot, tree.origin[:, :3, 3]
+    sin_term[:, :, :3] = rot @ skew
+    cos_term[:, :, :3] = rot @ skew @ skew
+    lin_term[:, :, 3] = np.einsum("lij,lj->li", rot, tree.trans_axis)
+    return const, sin_term, cos_term, lin_term
