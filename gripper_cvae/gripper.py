@@ -129,6 +129,30 @@ def _check_links(names, urdf, file, field_name):
 
 def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
     mfile = folder / MANIFEST_NAME
+    kin = Kinematics(urdf, _actuated(manifest, urdf, urdf_path, mfile), manifest.joints.fixed, urdf_path)
+    meshes, children, cloud_links = _bodies(manifest, urdf, urdf_path, kin, mfile)
+    keypoints, radius = _keypoints_and_radii(manifest, meshes, cloud_links)
+    palm = manifest.palm.link or cloud_links[0]
+    _check_links([palm], urdf, mfile, "palm.link")
+    if palm not in cloud_links:
+        raise GripperError(f"the palm link '{palm}' has no geometry or is excluded", file=mfile, field="palm.link")
+    fingers, finger_joints, groups = _fingers(manifest, urdf, kin, children, palm, cloud_links, mfile)
+    g = Gripper(name=name, folder=folder, manifest=manifest, urdf_path=urdf_path, kinematics=kin,
+                meshes=meshes, cloud_links=cloud_links, keypoints_local=torch.tensor(keypoints, dtype=torch.float32),
+                radius=torch.tensor(radius, dtype=torch.float32), palm_link=palm,
+                palm_normal=torch.zeros(3), handprint_dirs=torch.zeros(len(cloud_links), 3),
+                fingers=fingers, finger_joints=finger_joints, finger_groups=groups)
+    g.palm_normal = _unit(torch.tensor(manifest.palm.normal, dtype=torch.float32), mfile, "palm.normal") \
+        if manifest.palm.normal is not None else _derived_palm_normal(g)
+    dirs = [manifest.handprint.directions.get(ln) for ln in cloud_links]
+    g.handprint_dirs = torch.stack([
+        g.palm_normal if d is None else _unit(torch.tensor(d, dtype=torch.float32), mfile, f"handprint.directions.{ln}")
+        for d, ln in zip(dirs, cloud_links)])
+    return g
+
+
+def _actuated(manifest: Manifest, urdf, urdf_path: Path, mfile: Path) -> list[str]:
+    """``joints.actuated``, or every movable joint without ``<mimic>`` that is not held fixed."""
     joints = manifest.joints
     actuated = joints.actuated
     if actuated is None:
@@ -139,8 +163,13 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
             if j not in urdf.joint_map:
                 raise GripperError(f"joint '{j}' is not in the URDF {urdf_path.name}; its joints are "
                                    f"{sorted(urdf.joint_map)}", file=mfile, field=fname)
-    kin = Kinematics(urdf, actuated, joints.fixed, urdf_path)
+    return actuated
 
+
+def _bodies(manifest: Manifest, urdf, urdf_path: Path, kin: Kinematics, mfile: Path
+            ) -> tuple[dict[str, trimesh.Trimesh], dict[str, list[str]], list[str]]:
+    """The meshes of the included links (merged into rigid bodies under ``links.merge_fixed``),
+    the link tree ``{link: [children]}`` and the cloud links: included links with geometry."""
     links = manifest.links
     for fname, names in (("links.exclude", links.exclude), ("links.radius", links.radius),
                          ("links.keypoints", links.keypoints), ("handprint.directions", manifest.handprint.directions)):
@@ -157,18 +186,26 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
     if not cloud_links:
         raise GripperError("no link has visual geometry, so there is nothing to sample clouds from; "
                            "add <visual> geometry to the URDF or remove links from 'links.exclude'", file=urdf_path)
+    return meshes, children, cloud_links
 
+
+def _keypoints_and_radii(manifest: Manifest, meshes: dict[str, trimesh.Trimesh], cloud_links: list[str]
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Per cloud link: the keypoint ``(C, 3)`` (link frame, default the bounding-box centre) and
+    the radius ``(C,)`` (default half the median box extent), metres."""
+    links = manifest.links
     bounds = np.stack([meshes[ln].bounds for ln in cloud_links])  # (C, 2, 3)
     centre = bounds.mean(axis=1)
     extent = bounds[:, 1] - bounds[:, 0]
-    kp = np.array([links.keypoints.get(ln, centre[i]) for i, ln in enumerate(cloud_links)], dtype=float)
+    keypoints = np.array([links.keypoints.get(ln, centre[i]) for i, ln in enumerate(cloud_links)], dtype=float)
     radius = np.array([links.radius.get(ln, np.median(extent[i]) / 2) for i, ln in enumerate(cloud_links)])
+    return keypoints, radius
 
-    palm = manifest.palm.link or cloud_links[0]
-    _check_links([palm], urdf, mfile, "palm.link")
-    if palm not in cloud_links:
-        raise GripperError(f"the palm link '{palm}' has no geometry or is excluded", file=mfile, field="palm.link")
 
+def _fingers(manifest: Manifest, urdf, kin: Kinematics, children: dict[str, list[str]], palm: str,
+             cloud_links: list[str], mfile: Path
+             ) -> tuple[dict[str, list[str]], dict[str, list[int]], dict[str, list[str]]]:
+    """Finger -> its cloud links, finger -> the actuated joints that move it, group -> fingers."""
     def subtree(link):
         out, todo = [], [link]
         while todo:
@@ -188,7 +225,7 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
     expand = kin.link_joint_values(torch.eye(kin.num_joints)) - kin.link_joint_values(torch.zeros(1, kin.num_joints))
     expand = expand.T
     finger_joints = {}
-    for f, f_links in fingers.items():
+    for f in fingers:
         moving = expand[[link_idx[ln] for ln in subtree(finger_roots[f])]].abs().sum(0) > 0
         finger_joints[f] = torch.nonzero(moving).flatten().tolist()
     groups = manifest.finger_groups if manifest.finger_groups is not None else {f: [f] for f in fingers}
@@ -197,20 +234,7 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
             if f not in fingers:
                 raise GripperError(f"group '{g}' names finger '{f}'; the fingers are {sorted(fingers)}",
                                    file=mfile, field="finger_groups")
-
-    keypoints_local = torch.tensor(kp, dtype=torch.float32)
-    g = Gripper(name=name, folder=folder, manifest=manifest, urdf_path=urdf_path, kinematics=kin,
-                meshes=meshes, cloud_links=cloud_links, keypoints_local=keypoints_local,
-                radius=torch.tensor(radius, dtype=torch.float32), palm_link=palm,
-                palm_normal=torch.zeros(3), handprint_dirs=torch.zeros(len(cloud_links), 3),
-                fingers=fingers, finger_joints=finger_joints, finger_groups=groups)
-    g.palm_normal = _unit(torch.tensor(manifest.palm.normal, dtype=torch.float32), mfile, "palm.normal") \
-        if manifest.palm.normal is not None else _derived_palm_normal(g)
-    dirs = [manifest.handprint.directions.get(ln) for ln in cloud_links]
-    g.handprint_dirs = torch.stack([
-        g.palm_normal if d is None else _unit(torch.tensor(d, dtype=torch.float32), mfile, f"handprint.directions.{ln}")
-        for d, ln in zip(dirs, cloud_links)])
-    return g
+    return fingers, finger_joints, groups
 
 
 def _merge_fixed(urdf, kin: Kinematics, meshes: dict[str, trimesh.Trimesh]
