@@ -6,8 +6,9 @@ checkout imports it under the same name.
 """
 
 from .beta_schedule import BetaSchedule
+from .last_checkpoint import LastCheckpoint
 from .prediction_writer import PredictionWriter
 from .throughput import Throughput
 from .validation_plots import ValidationPlots
 
-__all__ = ["BetaSchedule", "PredictionWriter", "Throughput", "ValidationPlots"]
+__all__ = ["BetaSchedule", "LastCheckpoint", "PredictionWriter", "Throughput", "ValidationPlots"]

@@ -31,7 +31,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
 from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
-from .callbacks import BetaSchedule, PredictionWriter, Throughput, ValidationPlots
+from .callbacks import BetaSchedule, LastCheckpoint, PredictionWriter, Throughput, ValidationPlots
 from .allocator import keep_freed_memory
 from .checkpoints import read_checkpoint
 from .datamodule import GripperDataModule
@@ -105,15 +105,9 @@ class GripperCLI(LightningCLI):
             (self.config[sub] if sub else self.config).model[key] = value
 
     def _instantiate_trainer(self, config: dict, callbacks: list):
-        # last.ckpt after every epoch: Lightning's monitored checkpoint refreshes "last" only
-        # when it also saves a new best, which would lose epochs on resume
-        callbacks = [*callbacks, ModelCheckpoint(filename="latest-{epoch}-{step}", save_top_k=1, save_last=True)]
         sub = self.config[self.subcommand] if self.subcommand else self.config
         steps, minutes = sub.get("save_every_n_steps") or 0, sub.get("save_every_minutes") or 0
-        if steps > 0 or minutes > 0:  # and within epochs, so that a kill loses at most the interval
-            interval = ({"every_n_train_steps": steps} if steps > 0
-                        else {"train_time_interval": timedelta(minutes=minutes)})
-            callbacks.append(ModelCheckpoint(save_top_k=0, save_last=True, **interval))
+        callbacks = [*callbacks, LastCheckpoint(steps, timedelta(minutes=minutes) if minutes > 0 else None)]
         if config.get("enable_progress_bar") is not False:  # a rich bar unless the user turned bars off
             callbacks.append(RichProgressBar())
         return super()._instantiate_trainer(config, callbacks)

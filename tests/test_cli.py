@@ -51,6 +51,8 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
     assert "best checkpoint outputs/version_0/checkpoints/best-" in out
     last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
     assert last.is_file()
+    # one last.ckpt beside the best one: not a last-v1.ckpt from a second callback
+    assert sorted(p.name.split("-")[0] for p in last.parent.iterdir()) == ["best", "last.ckpt"]
     rows = list(csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()))
     keys = set(rows[0])
     for key in ("train/loss", "train/rmse", "train/kl", "train/beta", "train/samples_per_s", "val/joint_rad",
