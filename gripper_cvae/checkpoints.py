@@ -9,7 +9,7 @@ nothing callable. A file that asks for anything else is refused with a
 :class:`~gripper_cvae.errors.GripperError` naming the file and what it asked for; nothing
 from it runs. The checkpoints gripper-cvae writes hold only those types (tested).
 
-The loader never suggests ``weights_only=False``: a file that needs it is not one of ours.
+The messages never suggest the unrestricted loader: a file that needs it is not one of ours.
 """
 
 from __future__ import annotations

@@ -76,7 +76,7 @@ def test_a_broken_checkpoint_is_named_without_a_traceback(content, reason, tmp_p
     bad.write_bytes(content(good))
     with pytest.raises(GripperError, match=reason) as info:
         load_model(bad)
-    assert str(bad) in str(info.value) and "weights_only=False" not in str(info.value)
+    assert str(bad) in str(info.value) and "weights_only" not in str(info.value)
     assert main(["predict", "--ckpt_path", str(bad), "--data.path", "x.npy"]) == 2
     err = capsys.readouterr().err
     assert reason in err and "Traceback" not in err and "weights_only" not in err

@@ -59,7 +59,7 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
                 "val/joint_pct", "val/cartesian_mm", "val/joint_best_rad", "val/cartesian_best_mm",
                 "val/joint_left_prox_rad", "val/cartesian_right_prox_mm"):
         assert key in keys, key
-    ckpt = torch.load(last, weights_only=False)
+    ckpt = torch.load(last, weights_only=True)
     assert ckpt["global_step"] == 8 and "BetaSchedule" in str(list(ckpt["callbacks"]))
     assert main(["test", *tiny(pincer, *CSV), "--ckpt_path", str(last)]) == 0
     assert "test/joint_rad" in capsys.readouterr().out
@@ -193,7 +193,7 @@ def test_ddp_on_two_cpu_processes(pincer, tmp_path):
                                  "--trainer.devices", "2", "--trainer.accelerator", "cpu", *CSV)], tmp_path,
                    timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    ckpt = torch.load(tmp_path / "outputs/version_0/checkpoints/last.ckpt", weights_only=False)
+    ckpt = torch.load(tmp_path / "outputs/version_0/checkpoints/last.ckpt", weights_only=True)
     assert ckpt["global_step"] == 2  # 4 global batches per epoch shared by 2 ranks
     # the data module's stream position was saved for the rank that wrote the checkpoint
     assert ckpt["GripperDataModule"]["consumed"] == 2

@@ -81,7 +81,7 @@ def test_checkpoint_round_trip_and_metadata(model, tmp_path):
     trainer.fit(model, dm)
     path = tmp_path / "m.ckpt"
     trainer.save_checkpoint(path)
-    ckpt = torch.load(path, weights_only=False)
+    ckpt = torch.load(path, weights_only=True)
     assert ckpt["gripper_cvae"]["joint_names"] == ["left_base", "left_tip", "right_base"]
     assert ckpt["gripper_cvae"]["cloud"] == "dense" and ckpt["gripper_cvae"]["num_points"] == 64
     loaded = load_model(path)
@@ -98,7 +98,7 @@ def test_checkpoint_of_another_gripper_is_a_clear_error(model, tmp_path):
     trainer.save_checkpoint(tmp_path / "pincer.ckpt")
     other = GripperCVAE("barrett", **TINY)
     with pytest.raises(GripperError, match="trained on gripper 'pincer'.*--gripper pincer"):
-        other.on_load_checkpoint(torch.load(tmp_path / "pincer.ckpt", weights_only=False))
+        other.on_load_checkpoint(torch.load(tmp_path / "pincer.ckpt", weights_only=True))
     with pytest.raises(GripperError, match="checkpoint file not found"):
         load_model(tmp_path / "missing.ckpt")
 
