@@ -23,14 +23,15 @@ from pathlib import Path
 
 import torch
 
+from gripper_cvae.cli.lightning import run_lightning_cli
+from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
+from gripper_cvae.data.sampling import PairSampler
 from gripper_cvae.errors import GripperError
-from gripper_cvae.evaluation import clouds_of, held_out_joints, inference_ms, score
-from gripper_cvae.gripper import load_gripper
-from gripper_cvae.model import GripperCVAE
-from gripper_cvae.point_clouds import CloudKind, CloudSampler, SurfaceSamples
-from gripper_cvae.registry import discover
-from gripper_cvae.sampling import PairSampler
-from gripper_cvae.training import run_lightning_cli
+from gripper_cvae.evaluation.table import clouds_of, held_out_joints, inference_ms, score
+from gripper_cvae.gripper.gripper import load_gripper
+from gripper_cvae.gripper.registry import discover
+from gripper_cvae.inference.predictor import Predictor
+from gripper_cvae.model.cvae import GripperCVAE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,12 +71,13 @@ def main() -> None:
                 pass
         joints = held_out_joints(g, args.held_out)
         points = clouds_of(model, joints)
-        numbers = score(model, points, joints, best_of=1)[""]
+        predictor = Predictor(model)
+        numbers = score(predictor, points, joints, best_of=1)[""]
         k = g.kinematics
         mid = ((k.lower + k.upper) / 2 - joints).abs().mean().item()
         if args.per_joint:
             with torch.inference_mode():
-                pred = torch.cat([model.predict(p) for p in points.split(500)])
+                pred = torch.cat([predictor.predict(p) for p in points.split(500)])
             err, guess = (pred - joints).abs().mean(0), ((k.lower + k.upper) / 2 - joints).abs().mean(0)
             print(f"{name} per joint, error / mid-range guess (rad): "
                   + ", ".join(f"{n} {e:.3f}/{m:.3f}" for n, e, m in zip(k.joint_names, err, guess)), flush=True)

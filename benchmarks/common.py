@@ -11,9 +11,9 @@ import argparse
 import torch
 
 from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.evaluation import clouds_of, held_out_joints
-from gripper_cvae.model import GripperCVAE, load_model
-from gripper_cvae.pretrained import pretrained_checkpoint
+from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+from gripper_cvae.model.cvae import GripperCVAE, load_model
+from gripper_cvae.model.pretrained import pretrained_checkpoint
 
 
 def add_model_arguments(parser: argparse.ArgumentParser, clouds: int) -> None:

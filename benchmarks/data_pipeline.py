@@ -14,8 +14,8 @@ import pytorch_kinematics as pk
 import torch
 
 from gripper_cvae import load_gripper
-from gripper_cvae.point_clouds import CloudKind
-from gripper_cvae.sampling import PairSampler
+from gripper_cvae.data.point_clouds import CloudKind
+from gripper_cvae.data.sampling import PairSampler
 from gripper_cvae.timing import median_ms
 
 

@@ -16,10 +16,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
 from common import add_model_arguments, model_and_clouds
-from gripper_cvae.evaluation import inference_ms
-from gripper_cvae.export import export, onnx_session
+
+from gripper_cvae.evaluation.table import inference_ms
+from gripper_cvae.inference.export import export, onnx_session
+from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.timing import median_ms
 
 
@@ -35,7 +36,7 @@ def main() -> None:
     model, _, points = model_and_clouds(args)
     with tempfile.TemporaryDirectory() as folder:
         session = onnx_session(export(model, Path(folder) / "model.onnx"), threads=1)
-    diff = np.abs(session.run(None, {"points": points.numpy()})[0] - model.predict(points).numpy()).max()
+    diff = np.abs(session.run(None, {"points": points.numpy()})[0] - Predictor(model).predict(points).numpy()).max()
     print(f"{model.gripper.name} {model.hparams.cloud}: largest |onnxruntime - PyTorch| = {diff:.2e} rad")
     results = {(b, name): [] for b in (1, 100) for name in ("torch", "onnx")}
     for _ in range(args.rounds):

@@ -8,11 +8,11 @@ error (mm) and the time per cloud in a batch of 100 and for a single cloud (one 
 medians), with the ratio to the CVAE's own time:
 
 * the CVAE at z = 0 (``model.predict``), and its self-selected best of 16 latent samples;
-* the CVAE followed by 2-16 Gauss-Newton steps (:class:`gripper_cvae.refinement.Refiner`);
+* the CVAE followed by 2-16 Gauss-Newton steps (:class:`gripper_cvae.inference.refinement.Refiner`);
 * the Gauss-Newton steps from the true joints (the floor of their cost, with the default
   256 and with all 512 observed points);
 * the same Gauss-Newton steps from mid-range, and the Table I baseline (Adam on the chamfer
-  distance from mid-range, :class:`gripper_cvae.fitting.ChamferFit`), at several step counts:
+  distance from mid-range, :class:`gripper_cvae.inference.fitting.ChamferFit`), at several step counts:
   what the refinement replaces when there is no CVAE to start from.
 """
 
@@ -21,11 +21,12 @@ from __future__ import annotations
 import argparse
 
 import torch
-
 from common import add_model_arguments, model_and_clouds
-from gripper_cvae.evaluation import cloud_sampler, inference_ms
-from gripper_cvae.fitting import ChamferFit, HandCloud
-from gripper_cvae.refinement import Refiner
+
+from gripper_cvae.evaluation.table import cloud_sampler, inference_ms
+from gripper_cvae.inference.fitting import ChamferFit, HandCloud
+from gripper_cvae.inference.predictor import Predictor
+from gripper_cvae.inference.refinement import Refiner
 
 
 def main() -> None:
@@ -35,15 +36,16 @@ def main() -> None:
     model, joints, points = model_and_clouds(args)
     g, k = model.gripper, model.gripper.kinematics
     mid = (k.lower + k.upper)[None].expand(args.clouds, -1) / 2
-    refiner = model.refiner()
+    predictor = Predictor(model)
+    refiner = predictor.refiner()
     chamfer = HandCloud(g, cloud_sampler(model, args.seed))
 
     def sixteen(x):
-        return model.predict(x, 16, torch.Generator().manual_seed(0), select=True)
+        return predictor.predict(x, 16, torch.Generator().manual_seed(0), select=True)
 
-    methods = {"CVAE (z = 0)": model.predict, "CVAE, self-selected best of 16": sixteen}
+    methods = {"CVAE (z = 0)": predictor.predict, "CVAE, self-selected best of 16": sixteen}
     for steps in (2, 4, 8, 16):
-        methods[f"CVAE + {steps} Gauss-Newton steps"] = lambda x, s=steps: model.predict(x, refine=s)
+        methods[f"CVAE + {steps} Gauss-Newton steps"] = lambda x, s=steps: predictor.predict(x, refine=s)
     # the floor of the cost: where the steps go when they start at the answer
     methods["16 Gauss-Newton steps from the true joints"] = lambda x: refiner(x, joints[:len(x)], iterations=16)
     dense_refiner = Refiner(g, observed_points=512)

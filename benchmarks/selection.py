@@ -4,7 +4,7 @@ Usage: python benchmarks/selection.py [--ckpt PATH] [--clouds 500] [--k 16]
 
 On ``--clouds`` held-out clouds of the checkpoint's kind (default: the shipped Allegro dense
 model), decodes K latent samples per cloud once, then picks one per cloud with
-:func:`gripper_cvae.fitting.select_by_chamfer` for several sizes of the hand cloud and of the
+:func:`gripper_cvae.inference.fitting.select_by_chamfer` for several sizes of the hand cloud and of the
 observed cloud, printing the chosen samples' mean joint error and the selection's time per
 cloud on one thread; beside them the z = 0 answer and the oracle best of the same K.
 """
@@ -14,10 +14,11 @@ from __future__ import annotations
 import argparse
 
 import torch
-
 from common import add_model_arguments, model_and_clouds
-from gripper_cvae.fitting import HandCloud, select_by_chamfer
-from gripper_cvae.point_clouds import CloudSampler, SurfaceSamples
+
+from gripper_cvae.data.point_clouds import CloudSampler
+from gripper_cvae.inference.fitting import HandCloud, select_by_chamfer
+from gripper_cvae.inference.predictor import OWN_SEED, Predictor
 from gripper_cvae.timing import median_ms
 
 
@@ -29,12 +30,13 @@ def main() -> None:
     model, joints, points = model_and_clouds(args)
     torch.set_num_threads(1)
     g = model.gripper
-    candidates = model.predict(points, args.k, torch.Generator().manual_seed(0))
+    predictor = Predictor(model)
+    candidates = predictor.predict(points, args.k, torch.Generator().manual_seed(0))
     oracle = (candidates - joints[:, None]).abs().mean(-1).min(1).values.mean().item()
     print(f"{g.name} {model.hparams.cloud}, {args.clouds} clouds, K = {args.k}: z = 0 "
-          f"{(model.predict(points) - joints).abs().mean().item():.4f} rad, oracle best of K {oracle:.4f} rad")
-    # the sampler predict(select=True) uses: a surface sample independent of the clouds'
-    sampler = CloudSampler(g, SurfaceSamples(g, 1), model.hparams.cloud, model.hparams.num_points, seed=1)
+          f"{(predictor.predict(points) - joints).abs().mean().item():.4f} rad, oracle best of K {oracle:.4f} rad")
+    # the sampler Predictor.predict(select=True) uses: a surface sample independent of the clouds'
+    sampler = CloudSampler(g, predictor.surface(), model.hparams.cloud, model.hparams.num_points, seed=OWN_SEED)
     for hand_points, observed in ((256, 512), (128, 256), (128, 128), (64, 128)):
         hand = HandCloud(g, sampler, points=hand_points)
 

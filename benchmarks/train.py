@@ -22,9 +22,9 @@ from pathlib import Path
 import torch
 
 from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.model import GripperCVAE
-from gripper_cvae.sampling import PairSampler, seeded_generator
-from gripper_cvae.training import configured
+from gripper_cvae.cli.lightning import configured
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.timing import median_ms
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,8 +1,8 @@
 """Lightning callbacks of gripper-cvae, importable as ``gripper_cvae.callbacks``.
 
-This folder sits at the top of the repository and is linked into the package
-(``gripper_cvae/callbacks`` is a symlink to it), so the wheel ships it and an editable
-checkout imports it under the same name.
+This folder sits at the top of the repository; the wheel ships it inside the package
+(pyproject.toml, ``force-include``) and in a source checkout ``gripper_cvae/__init__.py``
+maps the same name onto this folder.
 """
 
 from .beta_schedule import BetaSchedule

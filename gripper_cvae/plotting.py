@@ -1,5 +1,5 @@
-"""Figures (matplotlib, headless): the hand per cloud kind (``gripper-cvae grippers show``),
-a model's answers (validation, evaluation) and datasets (the paper's Figures 3 to 5)."""
+"""Figures (matplotlib, headless) shared by the validation callback, ``evaluate`` and
+``grippers show``: a model's answers, datasets (the paper's Figures 3 to 5), beta over training."""
 
 from __future__ import annotations
 
@@ -7,46 +7,10 @@ from pathlib import Path
 
 import torch
 
-from .gripper import Gripper, load_gripper
-from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
-from .sampling import PairSampler, seeded_generator
+from .gripper.gripper import Gripper
 
 
-def show_gripper(spec: str | Path, output: Path | None = None, num_points: int = 512, configs: int = 3,
-                 seed: int = 0) -> Path:
-    """Write a grid of 3-D scatter plots: rows = collision-free configurations (the first
-    is q = 0), columns = the three cloud kinds, keypoints in black. Returns the PNG path."""
-    plt = _pyplot()
-    g = load_gripper(spec)
-    surface = SurfaceSamples(g)
-    q = torch.cat([g.q_zero[None], PairSampler(g, num_points=num_points).sample(configs - 1, seeded_generator(seed))
-                   ["joints"]]) if configs > 1 else g.q_zero[None]
-    frames = g.cloud_frames(q)
-    kp = g.keypoints(frames)
-    fig = plt.figure(figsize=(4 * len(CloudKind), 4 * len(q)))
-    for col, kind in enumerate(CloudKind):
-        pts = CloudSampler(g, surface, kind, num_points)(frames, seeded_generator(seed, col))
-        for row in range(len(q)):
-            ax = fig.add_subplot(len(q), len(CloudKind), row * len(CloudKind) + col + 1, projection="3d")
-            p, k = pts[row].numpy() * 1e3, kp[row].numpy() * 1e3
-            ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=2, c=p[:, 2], cmap="viridis")
-            ax.scatter(k[:, 0], k[:, 1], k[:, 2], s=12, c="black")
-            ax.set_title(f"{kind.value}, {'q = 0' if row == 0 else f'config {row}'}", fontsize=9)
-            ax.set_box_aspect((1, 1, 1))
-            lo, hi = p.min(0), p.max(0)
-            mid, half = (lo + hi) / 2, (hi - lo).max() / 2
-            ax.set(xlim=(mid[0] - half, mid[0] + half), ylim=(mid[1] - half, mid[1] + half),
-                   zlim=(mid[2] - half, mid[2] + half), xlabel="x mm", ylabel="y mm", zlabel="z mm")
-    fig.suptitle(f"{g.name}: {g.num_joints} joints, {num_points} points per cloud")
-    fig.tight_layout()
-    output = output or Path(f"{g.name}.png")
-    fig.savefig(output, dpi=80)
-    plt.close(fig)
-    return output
-
-
-# ---- figures of a model's answers and of datasets (validation callback, evaluate) -----------
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,7 +21,7 @@ def _pyplot():
 
 def keypoint_figure(gripper: Gripper, points: torch.Tensor, true: torch.Tensor, pred: torch.Tensor, clouds: int = 2):
     """Clouds ``(B, N, 3)`` metres with true and predicted keypoints (FK of ``(B, J)`` radians)."""
-    plt = _pyplot()
+    plt = pyplot()
     kp_true, kp_pred = gripper.keypoints_of(true).cpu() * 1e3, gripper.keypoints_of(pred).cpu() * 1e3
     clouds = min(clouds, len(points))
     fig = plt.figure(figsize=(5 * clouds, 5))
@@ -74,7 +38,7 @@ def keypoint_figure(gripper: Gripper, points: torch.Tensor, true: torch.Tensor, 
 
 def joint_error_figure(gripper: Gripper, errors: torch.Tensor):
     """Bars of the mean absolute error ``(J,)`` radians of each joint."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(6, 0.4 * len(errors)), 3))
     ax.bar(range(len(errors)), errors.cpu().numpy())
     ax.set_xticks(range(len(errors)), gripper.joint_names, rotation=90, fontsize=7)
@@ -85,7 +49,7 @@ def joint_error_figure(gripper: Gripper, errors: torch.Tensor):
 
 def joint_distribution_figure(gripper: Gripper, sets: dict[str, torch.Tensor]):
     """The paper's Figure 4: histogram of each normalised joint, one colour per set of ``(M, J)`` radians."""
-    plt = _pyplot()
+    plt = pyplot()
     j = gripper.num_joints
     cols = min(j, 4)
     rows = -(-j // cols)
@@ -107,7 +71,7 @@ def joint_distribution_figure(gripper: Gripper, sets: dict[str, torch.Tensor]):
 
 def workspace_figure(gripper: Gripper, sets: dict[str, torch.Tensor], max_points: int = 5000):
     """The paper's Figure 5: fingertip keypoints of the first finger of each finger group, per set."""
-    plt = _pyplot()
+    plt = pyplot()
     tips = {group: gripper.fingers[fingers[0]][-1] for group, fingers in gripper.finger_groups.items()}
     fig = plt.figure(figsize=(5 * len(tips), 5))
     for col, (group, link) in enumerate(tips.items()):
@@ -126,7 +90,7 @@ def workspace_figure(gripper: Gripper, sets: dict[str, torch.Tensor], max_points
 
 def beta_figure(values: list[float], unit: str):
     """The paper's Figure 3: beta over training, one value per epoch or step."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3))
     ax.plot(range(len(values)), values)
     ax.set(xlabel=unit, ylabel="beta", yscale="log" if min(values) > 0 else "linear", title="beta schedule")
@@ -137,5 +101,5 @@ def beta_figure(values: list[float], unit: str):
 def save(fig, path: Path) -> Path:
     """Write ``fig`` as PNG and close it."""
     fig.savefig(path, dpi=90)
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path

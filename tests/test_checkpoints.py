@@ -10,11 +10,11 @@ import torch
 
 from gripper_cvae import GripperError
 from gripper_cvae.checkpoints import read_checkpoint, read_torch_file
-from gripper_cvae.cli import main
-from gripper_cvae.evaluation import beta_over_training
-from gripper_cvae.joint_sets import load_joint_set
-from gripper_cvae.model import load_model
-from gripper_cvae.pretrained import pretrained_checkpoint
+from gripper_cvae.cli.main import main
+from gripper_cvae.data.joint_sets import load_joint_set
+from gripper_cvae.evaluation.table import beta_over_training
+from gripper_cvae.model.cvae import load_model
+from gripper_cvae.model.pretrained import pretrained_checkpoint
 
 
 class WritesAFile:
@@ -93,7 +93,7 @@ def test_a_torch_file_that_is_not_a_checkpoint_is_named(tmp_path):
 
 def test_checkpoints_written_by_fit_and_the_shipped_ones_load_restricted(pincer, tmp_path, monkeypatch):
     """What gripper-cvae writes holds only what the restricted unpickler admits."""
-    from test_cli import CSV, tiny
+    from tests.helpers import CSV, tiny
 
     monkeypatch.chdir(tmp_path)
     assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0

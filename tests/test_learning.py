@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from gripper_cvae.cli import main
-from gripper_cvae.datamodule import GripperDataModule
-from gripper_cvae.registry import discover
+from gripper_cvae.cli.main import main
+from gripper_cvae.data.datamodule import GripperDataModule
+from gripper_cvae.gripper.registry import discover
 
 pytestmark = pytest.mark.slow
 

@@ -19,6 +19,6 @@ def test_wheel_carries_the_builtin_grippers(tmp_path):
     assert any(f.suffix == ".ckpt" for f in shipped)  # the pretrained models travel too
     for f in shipped:
         assert f"gripper_cvae/_builtin_grippers/{f.relative_to(ROOT / 'grippers').as_posix()}" in names
-    assert "gripper_cvae/registry.py" in names
-    for f in (ROOT / "callbacks").glob("*.py"):  # callbacks/ is linked into the package
+    assert "gripper_cvae/gripper/registry.py" in names
+    for f in (ROOT / "callbacks").glob("*.py"):  # callbacks/ ships inside the package
         assert f"gripper_cvae/callbacks/{f.name}" in names

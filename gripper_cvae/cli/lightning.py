@@ -1,0 +1,247 @@
+"""``gripper-cvae fit|validate|test|predict``: LightningCLI with the project's defaults.
+
+* ``--gripper NAME|PATH`` is given once and sets both ``data.gripper`` and
+  ``model.gripper``; ``data.cloud`` and ``data.num_points`` flow into the model too.
+* Logging: W&B in offline mode under ``outputs/`` (``wandb sync outputs/wandb/offline-run-*``
+  uploads later); ``--trainer.logger CSVLogger`` or ``TensorBoardLogger`` swap it, and
+  ``WANDB_MODE=disabled`` turns W&B off.
+* Checkpoints: best (lowest ``val/joint_rad``) and ``last.ckpt`` after every epoch and every
+  ``--save_every_minutes`` (default 5) or ``--save_every_n_steps`` within one, so a killed run
+  loses at most that much. ``--ckpt_path last`` takes the newest ``last.ckpt`` under the
+  output folder for the same gripper and cloud kind (fit resumes it), and says which; it
+  fails when there is none.
+* Every checkpoint is read with ``torch.load(weights_only=True)`` (:mod:`gripper_cvae.checkpoints`);
+  with ``--ckpt_path`` and no ``--gripper``, the checkpoint's own gripper is used.
+* Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B;
+  ``predict`` writes ``.npy`` + ``.csv`` joints.
+* ``predict`` answers through a :class:`~gripper_cvae.inference.Predictor`
+  (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps).
+* Only LightningCLI's public hooks are overridden: ``add_arguments_to_parser``,
+  ``parse_arguments``, ``instantiate_trainer``, ``before_predict``, ``after_fit``.
+* Each run's config is written into its own run folder (beside its ``checkpoints/``), and a
+  predict run's beside its predictions (``clouds.joints.config.yaml``), never to a shared file.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+from datetime import timedelta
+from pathlib import Path
+from typing import Optional
+
+from jsonargparse import lazy_instance
+from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
+from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
+from lightning.pytorch.loggers import WandbLogger
+
+from ..allocator import keep_freed_memory
+from ..callbacks import BetaSchedule, LastCheckpoint, PredictionWriter, Throughput, ValidationPlots
+from ..checkpoints import read_checkpoint
+from ..data.datamodule import GripperDataModule
+from ..errors import GripperError
+from ..gripper.registry import find, gripper_name
+from ..inference.predictor import Predictor
+from ..model.cvae import GripperCVAE
+from ..model.pretrained import pretrained_checkpoint
+
+DEFAULT_GRIPPER = "allegro"
+
+TRAINER_DEFAULTS = {
+    "default_root_dir": "outputs",
+    # offline through WANDB_MODE (set below unless the user set it), so WANDB_MODE=disabled works
+    "logger": lazy_instance(WandbLogger, project="gripper-cvae", save_dir="outputs"),
+}
+
+
+RETIRED_HPARAMS = ("select_of", "refine_steps")
+"""Hyperparameters older checkpoints hold that are now :class:`Predictor` options."""
+
+
+class GripperCLI(LightningCLI):
+    def add_arguments_to_parser(self, parser) -> None:
+        parser.add_argument("--gripper", type=Optional[str], default=None,
+                            help=f"built-in gripper name or gripper folder path (sets data and model); default: "
+                                 f"the checkpoint's gripper with --ckpt_path, else {DEFAULT_GRIPPER}")
+        parser.add_argument("--save_every_minutes", type=float, default=5.0,
+                            help="also write last.ckpt every this many minutes of training within an epoch "
+                                 "(0: only at epoch ends)")
+        parser.add_argument("--save_every_n_steps", type=int, default=0,
+                            help="write last.ckpt every this many training steps instead (0: use minutes)")
+
+        parser.link_arguments("gripper", "data.gripper")
+        parser.link_arguments("gripper", "model.gripper")
+        parser.link_arguments("data.cloud", "model.cloud")
+        parser.link_arguments("data.num_points", "model.num_points")
+        # always-on callbacks, each configurable as --<name>.<option> (e.g. --beta.end 0.01)
+        parser.add_lightning_class_args(BetaSchedule, "beta")
+        parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
+        parser.set_defaults({"checkpoint.monitor": "val/joint_rad", "checkpoint.mode": "min",
+                             "checkpoint.filename": "best-{epoch}-{step}"})
+        parser.add_lightning_class_args(Throughput, "throughput")
+        parser.add_lightning_class_args(PredictionWriter, "predictions")
+        parser.add_lightning_class_args(ValidationPlots, "plots")
+        # after the monitored checkpoint, so that trainer.checkpoint_callback stays the monitored one
+        parser.add_lightning_class_args(LastCheckpoint, "last")
+        parser.link_arguments("save_every_n_steps", "last.every_n_train_steps")
+        parser.link_arguments("save_every_minutes", "last.train_time_interval", compute_fn=_minutes)
+
+        # --predictor.select_of and --predictor.refine_steps (used by predict); built in before_predict
+        parser.add_class_arguments(Predictor, "predictor", skip={"model"}, instantiate=False)
+
+    def parse_arguments(self, parser, args) -> None:
+        """Lightning's parsing, then ``--ckpt_path`` resolved before Lightning reads it: ``last``,
+        the shipped model when ``predict`` has none, the checkpoint's own gripper."""
+        super().parse_arguments(parser, args)
+        sub = self.config.get("subcommand")
+        config = self.config[sub] if sub else self.config  # no subcommand: built with run=False
+        if config.get("ckpt_path") == "last":  # Lightning's own "last" looks only in this new run's folder
+            config.ckpt_path = str(_last_checkpoint(Path(config.trainer.default_root_dir or "outputs"),
+                                                    config.gripper or DEFAULT_GRIPPER, config.data.cloud))
+        # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind, set
+        # before Lightning reads the checkpoint's hyperparameters to build the model
+        if sub == "predict" and not config.get("ckpt_path"):
+            config.ckpt_path = str(pretrained_checkpoint(config.gripper or DEFAULT_GRIPPER, config.data.cloud))
+        ckpt = config.get("ckpt_path")
+        if ckpt and ckpt not in ("last", "best", "hpc", "registry"):
+            # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it
+            hparams = read_checkpoint(ckpt)["hyper_parameters"]
+            _refuse_retired(hparams, ckpt)
+            if config.gripper is None and hparams.get("gripper"):
+                config.gripper = str(hparams["gripper"])  # the checkpoint knows its gripper
+        if "weights_only" in config and config.weights_only is None:
+            config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
+        config.gripper = config.gripper or DEFAULT_GRIPPER
+        config.data.gripper = config.model.gripper = config.gripper
+
+    def instantiate_trainer(self, **kwargs):
+        """The trainer, with a rich progress bar unless the user turned bars off."""
+        trainer = (self.config_init[self.subcommand] if self.subcommand else self.config_init).get("trainer", {})
+        if trainer.get("enable_progress_bar") is False:
+            return super().instantiate_trainer(**kwargs)
+        given = trainer.get("callbacks") or []
+        return super().instantiate_trainer(callbacks=[*(given if isinstance(given, list) else [given]),
+                                                      RichProgressBar()], **kwargs)
+
+    def before_predict(self) -> None:
+        options = (self.config_init[self.subcommand] if self.subcommand else self.config_init)["predictor"]
+        self.model.predictor = Predictor(self.model, **options.as_dict())
+
+    def after_fit(self) -> None:
+        trainer = self.trainer
+        if trainer.global_rank != 0:
+            return
+        best = trainer.checkpoint_callback  # the monitored one, configured as --checkpoint.*
+        last = [c for c in trainer.checkpoint_callbacks if c.save_last][-1:]
+        if best is not None:
+            print(f"gripper-cvae: best checkpoint {best.best_model_path or '(none yet)'}")
+        if last:
+            print(f"gripper-cvae: last checkpoint {last[0].last_model_path or '(none yet)'}")
+        for logger in trainer.loggers:
+            run_dir = logger.experiment.dir if isinstance(logger, WandbLogger) else getattr(logger, "log_dir", None)
+            if run_dir:
+                print(f"gripper-cvae: {type(logger).__name__} run in {run_dir}")
+
+
+class RunConfig(SaveConfigCallback):
+    """Writes a run's config into the run's own folder: ``<save_dir>/<name>/<version>/config.yaml``,
+    beside its ``checkpoints/``; for ``predict``, beside the predictions once they are written."""
+
+    def setup(self, trainer, pl_module, stage: str) -> None:
+        if self.already_saved or stage == "predict":
+            return
+        if trainer.is_global_zero:  # the other ranks' loggers have no run (W&B creates it on rank 0)
+            self._write(run_folder(trainer) / self.config_filename)
+            self.already_saved = True
+        self.already_saved = trainer.strategy.broadcast(self.already_saved)
+
+    def on_predict_end(self, trainer, pl_module) -> None:
+        writer = next((c for c in trainer.callbacks if isinstance(c, PredictionWriter) and c.written), None)
+        if writer is not None and trainer.is_global_zero:
+            npy = writer.written[0]
+            self._write(npy.with_name(npy.name.removesuffix(".npy") + "." + self.config_filename))
+
+    def _write(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.parser.save(self.config, str(path), skip_none=False, overwrite=True, multifile=self.multifile)
+
+
+def _minutes(minutes: float) -> timedelta | None:
+    """``--save_every_minutes`` -> LastCheckpoint's interval (0: only at epoch ends)."""
+    return timedelta(minutes=minutes) if minutes and minutes > 0 else None
+
+
+def _refuse_retired(hparams: dict, ckpt: str) -> None:
+    """A checkpoint of an older gripper-cvae with ``select_of``/``refine_steps`` hyperparameters:
+    Lightning would lay them over the command line and fail; say what to do instead."""
+    retired = [k for k in RETIRED_HPARAMS if k in hparams]
+    if retired:
+        drop = "; ".join(f"c['hyper_parameters'].pop('{k}')" for k in retired)
+        raise GripperError(
+            f"holds the hyperparameters {', '.join(retired)} of an older gripper-cvae; they are options of the "
+            f"predictor now (--predictor.select_of, --predictor.refine_steps). Python's load_model reads it as it "
+            f"is; for the command line remove them once: python -c \"import torch; p='{ckpt}'; "
+            f"c=torch.load(p, weights_only=True); {drop}; torch.save(c, p)\"", file=ckpt)
+
+
+def run_folder(trainer) -> Path:
+    """The folder of this run: where Lightning's ModelCheckpoint puts ``checkpoints/`` (same rule)."""
+    if not trainer.loggers:
+        return Path(trainer.default_root_dir)
+    logger = trainer.loggers[0]
+    version = logger.version if isinstance(logger.version, str) else f"version_{logger.version}"
+    return Path(logger.save_dir or trainer.default_root_dir, str(logger.name or ""), version)
+
+
+def _last_checkpoint(root: Path, gripper: str, cloud: str) -> Path:
+    """The newest ``last*.ckpt`` under ``root`` trained on ``gripper`` with ``cloud`` clouds."""
+    name = gripper_name(find(gripper))
+    found = []
+    for path in root.rglob("last*.ckpt"):
+        try:
+            meta = read_checkpoint(path).get("gripper_cvae", {})
+        except GripperError:
+            continue  # a broken file is not a run to resume
+        if meta.get("gripper") == name and meta.get("cloud") == cloud:
+            found.append(path)
+    if not found:
+        raise GripperError(f"--ckpt_path last: no last.ckpt of gripper '{name}' with {cloud} clouds under '{root}' "
+                           f"to resume; start a new run without --ckpt_path, or pass the checkpoint's path")
+    newest = max(found, key=lambda p: p.stat().st_mtime)
+    print(f"gripper-cvae: resuming from {newest}")
+    return newest
+
+
+PARSER_KWARGS = {"prog": "gripper-cvae", "parser_mode": "omegaconf"}
+"""Config files are read by OmegaConf: ``${data.num_points}``-style interpolation works in them."""
+
+
+def run_lightning_cli(argv: list[str]) -> GripperCLI:
+    os.environ.setdefault("WANDB_MODE", "offline")
+    # the arguments come from gripper-cvae's own parser, which took them from sys.argv
+    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")
+    keep_freed_memory()
+    try:
+        return GripperCLI(GripperCVAE, GripperDataModule, args=argv, trainer_defaults=TRAINER_DEFAULTS,
+                          save_config_callback=RunConfig, save_config_kwargs={"overwrite": True},
+                          parser_kwargs=PARSER_KWARGS)
+    finally:
+        _finish_wandb_run()
+
+
+def _finish_wandb_run() -> None:
+    """End the W&B run the command started, failed or not: a second command in the same process
+    (Python, a notebook) would otherwise log into this one, and its child processes would connect
+    to this one's service."""
+    wandb = sys.modules.get("wandb")  # only loaded if a WandbLogger was made
+    if wandb is not None and wandb.run is not None:
+        wandb.finish()
+
+
+def configured(args: list[str]) -> GripperCLI:
+    """The model, data module and trainer that ``gripper-cvae fit ARGS`` would build, without running
+    or logging anything: ``configured(["--config", "configs/default.yaml"]).model``."""
+    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")
+    return GripperCLI(GripperCVAE, GripperDataModule, args=args, run=False, save_config_callback=None,
+                      trainer_defaults={**TRAINER_DEFAULTS, "logger": False}, parser_kwargs=PARSER_KWARGS)

@@ -1,0 +1,82 @@
+"""The ``gripper-cvae`` command.
+
+``gripper-cvae --help`` lists every verb; ``--assets DIR`` works with each, before or after it.
+
+``gripper-cvae fit|validate|test|predict ...`` LightningCLI: ``--config``, ``--print_config``,
+                                        ``--gripper NAME|PATH`` (sets data and model together)
+``gripper-cvae grippers list``            name, actuated joints, asset source, cached?
+``gripper-cvae grippers check NAME|PATH`` load a gripper, print its facts and problems
+``gripper-cvae grippers show NAME|PATH``  PNG of the hand at a few configurations
+``gripper-cvae grippers new PATH --urdf FILE`` a starter folder with every default derived from the URDF
+``gripper-cvae evaluate [--ckpt PATH ...]`` the paper's Table I (Markdown, CSV, JSON, figures, W&B)
+``gripper-cvae export [--ckpt_path PATH] --format onnx|torch-export`` the inference path for controllers
+
+One module per verb: :mod:`.lightning` (the Lightning four), :mod:`.grippers`, :mod:`.evaluate`,
+:mod:`.export`; each non-Lightning one adds its own sub-parser (``add_parser``).
+
+A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
+traceback and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from ..errors import GripperError
+from . import evaluate, export, grippers
+
+LIGHTNING_VERBS = {
+    "fit": "train a model (gripper-cvae fit --help lists LightningCLI's options)",
+    "validate": "the validation metrics of a checkpoint",
+    "test": "the test metrics of a checkpoint",
+    "predict": "joints for clouds in a file (--data.path clouds.npy)",
+}
+"""Verbs run by :func:`~gripper_cvae.cli.lightning.run_lightning_cli`; the rest are argparse verbs."""
+
+
+def _common_options(parser: argparse.ArgumentParser, default=None) -> None:
+    """Options every verb takes, before or after the verb's name."""
+    parser.add_argument("--assets", metavar="DIR", default=default,
+                        help="folder with downloaded asset wheels or unpacked copies, for machines without "
+                             "package-index access (same as GRIPPER_CVAE_ASSETS)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The one ``gripper-cvae`` parser: every verb, and the options all verbs share."""
+    parser = argparse.ArgumentParser(prog="gripper-cvae", allow_abbrev=False,
+                                     description="Joint configurations of multi-fingered grippers from point "
+                                                 "clouds: train, evaluate, predict, export, manage grippers.")
+    _common_options(parser)
+    common = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    _common_options(common, default=argparse.SUPPRESS)  # a value given before the verb is kept
+    sub = parser.add_subparsers(dest="command", required=True, metavar="VERB")
+    for verb, text in LIGHTNING_VERBS.items():  # their own options are LightningCLI's, passed through
+        sub.add_parser(verb, help=text, add_help=False, parents=[common], allow_abbrev=False)
+    for verb in (grippers, evaluate, export):
+        verb.add_parser(sub, common)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args, rest = parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))
+    if args.command not in LIGHTNING_VERBS and rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    if args.assets:
+        os.environ["GRIPPER_CVAE_ASSETS"] = args.assets
+    try:
+        if args.command in LIGHTNING_VERBS:
+            from .lightning import run_lightning_cli
+
+            run_lightning_cli([args.command, *rest])
+            return 0
+        return args.fn(args)
+    except GripperError as exc:
+        print(f"gripper-cvae: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,275 @@
+"""``GripperDataModule``: on-the-fly or fixed-size (cloud, joints) data for any gripper.
+
+Batches are the unit of data: batch ``i`` of a stream is a pure function of
+``(seed, stream, i)``, generated in whichever dataloader worker receives index ``i``.
+The index stream lives in the main process (:class:`StreamSampler`), so
+
+* every DDP rank and worker gets different batches (rank ``r`` of ``W`` takes global
+  indices ``r, r + W, r + 2W, ...``), reproducibly from one seed, whatever the number
+  of workers;
+* a run resumed from a checkpoint continues the stream where it stopped (the number of
+  batches consumed is part of the checkpoint), instead of replaying it.
+
+Modes:
+
+* on the fly (``num_samples=None``): a fresh batch every training step;
+  ``batches_per_epoch`` batches form an epoch.
+* fixed size (``num_samples=M``): ``M`` pairs generated once and split
+  ``1 - holdout_fraction`` / ``holdout_fraction`` (the paper: M = 30,000, 80/20); the
+  held-out part is the validation and the test set; training batches are reshuffled
+  every epoch.
+
+Validation and test sets are fixed and seeded in both modes. Each batch is a dict with
+``points`` ``(B, N, 3)`` metres and ``joints`` ``(B, J)`` radians.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Iterator, Literal
+
+import lightning as L
+import torch
+from torch.utils.data import DataLoader, Dataset, DistributedSampler
+
+from ..errors import GripperError
+from ..gripper.gripper import Gripper, load_gripper
+from .input_checks import UNITS
+from .point_clouds import CloudKind
+from .sampling import PairSampler, seeded_generator
+from .sensor import Sensor
+
+TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE = range(6)  # random streams (seeded_generator keys)
+
+
+class OnTheFlyBatches(Dataset):
+    """Map-style dataset whose item ``i`` is training batch ``i``, generated on demand."""
+
+    def __init__(self, sampler: PairSampler, batch_size: int, seed: int):
+        self.sampler, self.batch_size, self.seed = sampler, batch_size, seed
+
+    def __len__(self) -> int:  # unbounded stream; the index sampler decides what is drawn
+        return 2**62
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return self.sampler.sample(self.batch_size, seeded_generator(self.seed, TRAIN, index))
+
+
+class ShuffledBatches(Dataset):
+    """Item ``i`` is batch ``i % per_epoch`` of epoch ``i // per_epoch`` of fixed tensors, reshuffled per epoch.
+
+    ``per_epoch`` is rounded down to a multiple of ``world_size`` so that the ranks'
+    interleaved indices (see :class:`StreamSampler`) tile each epoch exactly.
+    """
+
+    def __init__(self, data: dict[str, torch.Tensor], batch_size: int, seed: int, world_size: int = 1):
+        self.data, self.batch_size, self.seed = data, batch_size, seed
+        self.size = len(data["joints"])
+        self.per_epoch = max(self.size // batch_size // world_size, 1) * world_size
+        self._perm: tuple[int, torch.Tensor] | None = None
+
+    def __len__(self) -> int:
+        return 2**62
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        epoch, i = divmod(index, self.per_epoch)
+        if self._perm is None or self._perm[0] != epoch:
+            self._perm = (epoch, torch.randperm(self.size, generator=seeded_generator(self.seed, SHUFFLE, epoch)))
+        rows = self._perm[1][i * self.batch_size:(i + 1) * self.batch_size]
+        return {k: v[rows] for k, v in self.data.items()}
+
+
+class FixedBatches(Dataset):
+    """Consecutive batches of fixed tensors (validation, test, prediction)."""
+
+    def __init__(self, data: dict[str, torch.Tensor], batch_size: int):
+        self.data, self.batch_size = data, batch_size
+
+    def __len__(self) -> int:
+        return math.ceil(len(next(iter(self.data.values()))) / self.batch_size)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        sl = slice(index * self.batch_size, (index + 1) * self.batch_size)
+        return {k: v[sl] for k, v in self.data.items()}
+
+
+class StreamSampler(DistributedSampler):
+    """Yields the global batch indices of one rank for the current epoch.
+
+    It subclasses ``DistributedSampler`` only so that Lightning recognises it as
+    already distributed and does not wrap it; rank and world size are passed in.
+
+    Args:
+        position: callable returning how many batches this rank has consumed so far.
+        per_epoch: global batches per epoch; each rank takes ``per_epoch // world_size``.
+    """
+
+    def __init__(self, position: Callable[[], int], per_epoch: int, rank: int = 0, world_size: int = 1):
+        self.position, self.rank, self.world_size = position, rank, world_size
+        self.local_per_epoch = max(per_epoch // world_size, 1)
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return self.local_per_epoch
+
+    def __iter__(self) -> Iterator[int]:
+        start = self.position()
+        stop = (start // self.local_per_epoch + 1) * self.local_per_epoch
+        for local in range(start, stop):
+            yield local * self.world_size + self.rank
+
+
+class GripperDataModule(L.LightningDataModule):
+    """(cloud, joints) batches for one gripper.
+
+    Args:
+        gripper: built-in name or folder path of the gripper plugin.
+        cloud: point cloud kind: ``dense``, ``handprint`` or ``cluster``.
+        num_points: points per cloud ``N``.
+        batch_size: pairs per batch.
+        num_samples: ``None`` for on-the-fly training data; ``M`` for the paper's fixed-size mode.
+        holdout_fraction: fixed-size mode: share of ``M`` held out for validation/test.
+        batches_per_epoch: on-the-fly mode: global training batches per epoch.
+        val_size, test_size: on-the-fly mode: pairs in the fixed validation and test sets.
+        delta: self-collision threshold (metres); default: the manifest's ``collision.delta``.
+        seed: the one seed every stream derives from.
+        num_workers: dataloader worker processes (0 = generate in the main process).
+        path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in ``units``.
+        units: ``predict`` only: ``m`` or ``mm``, the unit of the clouds in ``path``.
+        sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
+            ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.data.sensor.Sensor`).
+    """
+
+    def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
+                 batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
+                 batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
+                 delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
+                 units: Literal["m", "mm"] = "m", sensor: Sensor | None = None):
+        super().__init__()
+        if cloud not in {k.value for k in CloudKind}:
+            raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
+        gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
+        self.sensor = sensor or Sensor()
+        self.save_hyperparameters(ignore=["sensor"])
+        self.hparams["sensor"] = self.sensor.to_dict()  # plain values, for the same reason
+        self.gripper_spec = gripper
+        self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size
+        self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
+        self.batches_per_epoch, self.val_size, self.test_size = batches_per_epoch, val_size, test_size
+        self.delta, self.seed, self.num_workers, self.path = delta, seed, num_workers, path
+        if units not in UNITS:
+            raise GripperError(f"data.units must be one of {sorted(UNITS)}, got {units!r}")
+        self.units = units
+        self.consumed = 0  # training batches this rank has consumed (checkpointed)
+        self._sampler: PairSampler | None = None
+        self._train: dict[str, torch.Tensor] | None = None  # fixed-size mode only
+        self._val: dict[str, torch.Tensor] | None = None
+        self._test: dict[str, torch.Tensor] | None = None
+
+    @property
+    def gripper(self) -> Gripper:
+        return self.pair_sampler.gripper
+
+    @property
+    def pair_sampler(self) -> PairSampler:
+        if self._sampler is None:
+            self._sampler = PairSampler(load_gripper(self.gripper_spec), self.cloud, self.num_points, self.delta,
+                                        surface_seed=self.seed, sensor=self.sensor)
+        return self._sampler
+
+    def prepare_data(self) -> None:
+        load_gripper(self.gripper_spec)  # fetch and cache assets once, on one process per node
+
+    def setup(self, stage: str | None = None) -> None:
+        if self._val is not None:
+            return
+        if self.num_samples is None:
+            self._val = self._generate(self.val_size, VAL)
+            self._test = self._generate(self.test_size, TEST)
+        else:
+            data = self._generate(self.num_samples, FIXED)
+            n_train = int(round(self.num_samples * (1 - self.holdout_fraction)))
+            if n_train < self.batch_size or n_train >= self.num_samples:
+                raise ValueError(f"num_samples={self.num_samples} with holdout_fraction={self.holdout_fraction} "
+                                 f"leaves {n_train} training pairs; need at least batch_size={self.batch_size} "
+                                 f"and a non-empty held-out set")
+            self._train = {k: v[:n_train] for k, v in data.items()}
+            self._val = self._test = {k: v[n_train:] for k, v in data.items()}
+
+    def _generate(self, n: int, stream: int) -> dict[str, torch.Tensor]:
+        """``n`` pairs, generated in chunks of ``batch_size``, chunk ``i`` from ``(seed, stream, i)``."""
+        chunks = [self.pair_sampler.sample(min(self.batch_size, n - start), seeded_generator(self.seed, stream, i))
+                  for i, start in enumerate(range(0, n, self.batch_size))]
+        return {k: torch.cat([c[k] for c in chunks]) for k in chunks[0]}
+
+    def _loader(self, dataset: Dataset, sampler=None) -> DataLoader:
+        return DataLoader(dataset, batch_size=None, sampler=sampler, num_workers=self.num_workers,
+                          persistent_workers=self.num_workers > 0, worker_init_fn=_one_thread)
+
+    def train_dataloader(self) -> DataLoader:
+        self.setup("fit")
+        rank, world = (self.trainer.global_rank, self.trainer.world_size) if self.trainer else (0, 1)
+        if self._train is None:
+            dataset, per_epoch = OnTheFlyBatches(self.pair_sampler, self.batch_size, self.seed), self.batches_per_epoch
+        else:
+            dataset = ShuffledBatches(self._train, self.batch_size, self.seed, world)
+            per_epoch = dataset.per_epoch
+        return self._loader(dataset, StreamSampler(lambda: self.consumed, per_epoch, rank, world))
+
+    def val_dataloader(self) -> DataLoader:
+        self.setup("validate")
+        return self._loader(FixedBatches(self._val, self.batch_size))
+
+    def test_dataloader(self) -> DataLoader:
+        self.setup("test")
+        return self._loader(FixedBatches(self._test, self.batch_size))
+
+    def predict_dataloader(self) -> DataLoader:
+        if self.path is None:
+            raise GripperError("predict needs clouds: pass --data.path FILE.npy holding (N, P, 3) points in metres")
+        # the point count is checked by the model, against the one it was trained on
+        return DataLoader(FixedBatches({"points": load_clouds(self.path, units=self.units)}, self.batch_size),
+                          batch_size=None)
+
+    def on_after_batch_transfer(self, batch, dataloader_idx: int):
+        if self.trainer is not None and self.trainer.training:
+            self.consumed += 1
+        return batch
+
+    def state_dict(self) -> dict:
+        return {"consumed": self.consumed, "seed": self.seed}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.consumed = int(state["consumed"])
+
+
+def load_clouds(path: str | Path, num_points: int | None = None, units: str = "m") -> torch.Tensor:
+    """Read ``(N, P, 3)`` clouds in ``units`` from a ``.npy`` file, checking shape, values and (if given)
+    ``P``; returns them in metres."""
+    import numpy as np
+
+    path = Path(path)
+    if not path.is_file():
+        raise GripperError("cloud file not found; expected a .npy of shape (N, P, 3) in metres", file=path)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError) as exc:
+        raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
+    if arr.ndim != 3 or arr.shape[-1] != 3:
+        raise GripperError(f"expected clouds of shape (N, P, 3) in metres, got {arr.shape}", file=path)
+    if arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise GripperError(f"holds no clouds (shape {arr.shape}); expected (N, P, 3) with N, P >= 1", file=path)
+    if num_points is not None and arr.shape[1] != num_points:
+        raise GripperError(f"the model expects {num_points} points per cloud, the file has {arr.shape[1]}; "
+                           f"resample the clouds or use a model trained on {arr.shape[1]} points", file=path)
+    bad = ~np.isfinite(arr).all(axis=(1, 2))
+    if bad.any():
+        raise GripperError(f"{int(bad.sum())} cloud(s) contain NaN or infinite values, first at index "
+                           f"{int(np.flatnonzero(bad)[0])}", file=path)
+    return torch.from_numpy(arr.astype(np.float32)) * UNITS[units]
+
+
+def _one_thread(_worker_id: int) -> None:
+    # workers are processes of their own: one intra-op thread each avoids oversubscribing the cores
+    torch.set_num_threads(1)

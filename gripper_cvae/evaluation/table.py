@@ -1,0 +1,331 @@
+"""``gripper-cvae evaluate``: the paper's Table I for trained models, beside the fitting baseline.
+
+For each checkpoint (one per cloud kind) the same joint configurations are scored: held-out
+collision-free uniform ones (a random stream training never draws) or an external joint
+file (:mod:`gripper_cvae.data.joint_sets`, colliding configurations included), each turned into
+a cloud of the checkpoint's kind by the training sampler. Columns: every checkpoint, each
+of its finger groups, each sensor-like corruption of its clouds (:mod:`gripper_cvae.data.sensor`),
+the dense checkpoint's (else the first one's) answers refined through FK
+(:mod:`gripper_cvae.inference.refinement`), and :class:`~gripper_cvae.inference.fitting.ChamferFit` from
+mid-range on its first clouds. Rows: the paper's, the best of K latent samples chosen by
+chamfer to the cloud (no ground truth) beside the paper's best of K chosen with it, and the
+inference time at batch 100 and batch 1 (one thread, as a controller would call it).
+
+Output: ``table.md``, ``table.csv``, ``table.json`` (the raw numbers, the dataset statistics
+and the settings), the figures as PNG, and the same in an offline W&B run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import torch
+
+from .. import plotting
+from ..checkpoints import read_checkpoint
+from ..data.datamodule import EVALUATE
+from ..data.joint_sets import load_joint_set
+from ..data.point_clouds import CloudSampler, SurfaceSamples
+from ..data.sampling import PairSampler, seeded_generator
+from ..data.sensor import Sensor
+from ..errors import GripperError
+from ..gripper.gripper import Gripper
+from ..inference.fitting import ChamferFit, HandCloud, select_by_chamfer
+from ..inference.predictor import Predictor
+from ..model.cvae import GripperCVAE, load_model
+from ..timing import median_ms, threads
+
+ROWS = [
+    ("Mean joint error (rad)", "joint", "rad"),
+    ("Mean joint error (% of range)", "joint", "pct"),
+    ("Mean of lowest joint error over K samples (rad)", "joint_best", "rad"),
+    ("Mean of lowest joint error over K samples (%)", "joint_best", "pct"),
+    ("Mean joint error, best of K samples chosen without ground truth (rad)", "joint_select", "rad"),
+    ("Mean Cartesian error (mm)", "cartesian", "mm"),
+    ("Mean Cartesian error (% of largest displacement)", "cartesian", "pct"),
+    ("Mean of lowest Cartesian error over K samples (mm)", "cartesian_best", "mm"),
+    ("Mean of lowest Cartesian error over K samples (%)", "cartesian_best", "pct"),
+    ("Mean Cartesian error, best of K samples chosen without ground truth (mm)", "cartesian_select", "mm"),
+    ("Time, batch of B (ms)", "time", "batch"),
+    ("Time, batch of 1 (ms)", "time", "batch1"),
+]
+"""(row label, metric, value): the table's rows; ``rad`` and ``mm`` rows show ``mean ± std``."""
+
+TIME_BATCH = 100
+"""The batch size of the batched time row (the paper's 100), or every cloud when there are fewer."""
+
+
+@dataclass
+class Table:
+    """Table I: ``columns`` maps a column name to its numbers (``"joint/rad"``, ``"time/batch1"``, ...)."""
+
+    columns: dict[str, dict[str, float]] = field(default_factory=dict)
+    best_of: int = 8
+    time_batch: int = TIME_BATCH
+    """The batch size the ``time/batch`` row timed (100, or every cloud when there are fewer)."""
+
+    def cell(self, column: str, metric: str, value: str) -> str:
+        numbers = self.columns[column]
+        key = f"{metric}/{value}"
+        if key not in numbers:
+            return "-"
+        if value in ("rad", "mm"):
+            return f"{numbers[key]:.3f} ± {numbers[key + '_std']:.3f}"
+        if value == "pct":
+            return f"{numbers[key]:.2f}%"
+        return f"{numbers[key]:.3f}"
+
+    def rows(self) -> list[list[str]]:
+        def label(text: str) -> str:
+            return text.replace("K samples", f"K = {self.best_of} samples").replace("batch of B",
+                                                                                 f"batch of {self.time_batch}")
+        return [[label(text), *(self.cell(c, m, v) for c in self.columns)] for text, m, v in ROWS]
+
+    def markdown(self) -> str:
+        head = ["Metric", *self.columns]
+        lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
+        lines += ["| " + " | ".join(row) + " |" for row in self.rows()]
+        return "\n".join(lines) + "\n"
+
+    def write(self, folder: Path, extra: dict) -> list[Path]:
+        folder.mkdir(parents=True, exist_ok=True)
+        md, csv_path, js = folder / "table.md", folder / "table.csv", folder / "table.json"
+        md.write_text(self.markdown())
+        with csv_path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["metric", *self.columns])
+            writer.writerows(self.rows())
+        js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of, "time_batch": self.time_batch,
+                                  **extra}, indent=2))
+        return [md, csv_path, js]
+
+
+def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None = None) -> torch.Tensor:
+    """``(n, J)`` collision-free uniform configurations (radians) from the evaluation stream."""
+    return PairSampler(gripper, delta=delta, surface_seed=seed).sample(n, seeded_generator(seed, EVALUATE))["joints"]
+
+
+def cloud_sampler(model: GripperCVAE, seed: int = 0) -> CloudSampler:
+    """The sampler of the model's cloud kind and point count, as training (data seed ``seed``) built it."""
+    g = model.gripper
+    return CloudSampler(g, SurfaceSamples(g, seed), model.hparams.cloud, model.hparams.num_points, seed)
+
+
+def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0) -> torch.Tensor:
+    """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler."""
+    sampler, g = cloud_sampler(model, seed), model.gripper
+    return torch.cat([sampler(g.cloud_frames(q), seeded_generator(seed, EVALUATE, 1, i))
+                      for i, q in enumerate(joints.split(4096))])
+
+
+def score(predictor: Predictor, points: torch.Tensor, joints: torch.Tensor, best_of: int,
+          predictions: torch.Tensor | None = None, batch_size: int = 500, seed: int = 0) -> dict[str, dict[str, float]]:
+    """Metrics of ``predictions`` ``(M, J)`` radians (default: the model's answers at z = 0) and,
+    for the model, of ``best_of`` latent samples: the lowest error (``*_best``, with the ground
+    truth) and the sample chosen by chamfer to the cloud (``*_select``, without); per finger
+    group: ``{"": {"joint/rad": ...}, "thumb": {...}}``."""
+    sampled = best_of > 1 and predictions is None
+    metrics = predictor.model.metrics(answers=("mean", "best", "select") if sampled else ("mean",))
+    with torch.inference_mode():
+        for i, (p, q) in enumerate(zip(points.split(batch_size), joints.split(batch_size))):
+            pred = predictor.predict(p) if predictions is None else predictions[i * batch_size:i * batch_size + len(q)]
+            metrics["mean"].update(pred, q)
+            if sampled:
+                samples = predictor.predict(p, best_of, generator=seeded_generator(seed, EVALUATE, 2, i))
+                metrics["best"].update(samples, q)
+                metrics["select"].update(select_by_chamfer(predictor.hand_cloud(), p, samples), q)
+    groups: dict[str, dict[str, float]] = {"": {}, **{g: {} for g in predictor.model.gripper.finger_groups}}
+    for collection in metrics.values():
+        for key, value in collection.compute().items():
+            name = next(n for n in collection.keys() if key.startswith(n + "_"))  # joint, cartesian_best, ...
+            rest = key[len(name) + 1:]
+            group = next((g for g in groups if g and rest.startswith(g + "_")), "")
+            groups[group][f"{name}/{rest[len(group) + 1:] if group else rest}"] = float(value)
+    return groups
+
+
+def inference_ms(run: Callable[[torch.Tensor], torch.Tensor], points: torch.Tensor, batch: int, repeats: int,
+                 autograd: bool = False) -> float:
+    """Median wall time of ``run(points[:batch])`` on one thread, in milliseconds (in inference
+    mode unless ``autograd``, for methods that differentiate)."""
+    x = points[:batch]
+    with threads(1), torch.inference_mode(not autograd):
+        return median_ms(lambda: run(x), repeats)
+
+
+def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = None, num_samples: int = 5000,
+             best_of: int = 16, baseline_clouds: int = 100, baseline_steps: int = 100, refine_steps: int = 8,
+             refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
+             output: str | Path = "outputs/evaluate", robot_name: str | None = None,
+             joint_names: list[str] | None = None, log=print) -> Table:
+    """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
+
+    ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
+    refined by that many Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of
+    ``sensors`` adds a column per model, scored on the same clouds corrupted by that sensor.
+    ``joint_names``: the columns of an unnamed ``joints_file`` (MultiDex, plain ``.npy``) in order.
+    """
+    models = _load_models(checkpoints)
+    gripper = next(iter(models.values())).model.gripper
+    training = held_out_joints(gripper, num_samples, seed)
+    extra: dict = {"gripper": gripper.name, "checkpoints": {n: str(p) for n, p in zip(models, checkpoints)}}
+    if joints_file is None:
+        joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
+    else:
+        joints, extra["dataset"] = _external_joints(joints_file, gripper, joint_names, robot_name, log)
+    extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
+    table = Table(best_of=best_of, time_batch=min(TIME_BATCH, len(joints)))
+    clouds = {name: _model_columns(table, name, model, joints, sensors, seed, log) for name, model in models.items()}
+    extra["sensors"] = [sensor.to_dict() for sensor in sensors]
+    # the baseline on dense clouds where there are some: its chamfer assumes the whole hand is seen
+    base = "dense" if "dense" in models else next(iter(models))
+    if refine_steps and refine_clouds:
+        extra["refinement"] = _refinement_column(table, base, models[base], clouds[base][:refine_clouds], joints,
+                                                 refine_steps, log)
+    if baseline_clouds:
+        extra["baseline"] = _baseline_column(table, models[base], clouds[base][:baseline_clouds], joints,
+                                             baseline_steps, seed)
+    folder = Path(output)
+    files = table.write(folder, extra)
+    figures = _figures(models[base], clouds[base], extra["checkpoints"], training,
+                       joints if joints_file else None, folder)
+    _log_wandb(table, extra, figures, folder)
+    for f in files + figures:
+        log(f"gripper-cvae: wrote {f}")
+    return table
+
+
+def _load_models(checkpoints: list[str | Path]) -> dict[str, Predictor]:
+    """Column name (the cloud kind, else the file's stem) -> the model's predictor; all of one gripper."""
+    if not checkpoints:
+        raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
+    models: dict[str, Predictor] = {}
+    for path in checkpoints:
+        model = load_model(path)
+        models[model.hparams.cloud if model.hparams.cloud not in models else Path(path).stem] = Predictor(model)
+    gripper = next(iter(models.values())).model.gripper
+    for model in (p.model for p in models.values()):
+        if model.gripper.joint_names != gripper.joint_names:
+            raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
+                               f"'{gripper.name}'; evaluate one gripper at a time", file=checkpoints[0])
+    return models
+
+
+def _external_joints(path: str | Path, gripper: Gripper, joint_names: list[str] | None, robot_name: str | None,
+                     log) -> tuple[torch.Tensor, dict]:
+    """A joint file's ``(M, J)`` radians, clamped, and its statistics for ``table.json``."""
+    external = load_joint_set(path, gripper, joint_names=joint_names, robot_name=robot_name)
+    if external.out_of_limits:
+        per_joint = "; ".join(f"{name}: {count} (up to {excess:.4f} rad)"
+                              for name, (count, excess) in external.out_of_limits.items())
+        log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
+            f"limits, clamped onto them: {per_joint}; also in table.json")
+    return external.joints, {"name": str(path), **external.statistics(gripper),
+                             "outside_limits": {k: {"count": c, "largest_excess_rad": e}
+                                                for k, (c, e) in external.out_of_limits.items()},
+                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
+
+
+def _model_columns(table: Table, name: str, predictor: Predictor, joints: torch.Tensor, sensors: Sequence[Sensor],
+                   seed: int, log) -> torch.Tensor:
+    """Add the model's columns (all fingers, each finger group, each sensor); returns its clouds."""
+    start = time.perf_counter()
+    model = predictor.model
+    points = clouds_of(model, joints, seed)
+    times = {"time/batch": inference_ms(model, points, table.time_batch, 50),
+             "time/batch1": inference_ms(model, points, 1, 200)}
+    for group, numbers in score(predictor, points, joints, table.best_of, seed=seed).items():
+        table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
+    for i, sensor in enumerate(sensors):
+        seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j))
+                          for j, p in enumerate(points.split(4096))])
+        table.columns[f"{name}, {sensor.label}"] = {**score(predictor, seen, joints, table.best_of, seed=seed)[""],
+                                                   **times}
+    log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")
+    return points
+
+
+def _refinement_column(table: Table, name: str, predictor: Predictor, subset: torch.Tensor, joints: torch.Tensor,
+                       steps: int, log) -> dict:
+    """Add the column of the model's answers on ``subset`` refined by ``steps`` Gauss-Newton steps."""
+    start = time.perf_counter()
+    refined = torch.cat([predictor.predict(p, refine=steps) for p in subset.split(500)])
+    log(f"gripper-cvae: refined {len(subset)} {name} answers in {time.perf_counter() - start:.1f} s")
+
+    def run(x: torch.Tensor) -> torch.Tensor:
+        return predictor.predict(x, refine=steps)
+    table.columns[f"{name} + refinement ({steps} steps, {len(subset)} clouds)"] = {
+        **score(predictor, subset, joints[:len(subset)], 1, predictions=refined)[""],
+        "time/batch": inference_ms(run, subset, table.time_batch, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
+    return {"steps": steps, "clouds": len(subset)}
+
+
+def _baseline_column(table: Table, predictor: Predictor, subset: torch.Tensor, joints: torch.Tensor, steps: int,
+                     seed: int) -> dict:
+    """Add the column of :class:`ChamferFit` from mid-range on ``subset`` (timed on all cores)."""
+    model = predictor.model
+    fit = ChamferFit(HandCloud(model.gripper, cloud_sampler(model, seed)), steps=steps)
+    start = time.perf_counter()
+    fitted = fit(subset)
+    batch_ms = 1e3 * (time.perf_counter() - start) * table.time_batch / len(subset)  # per `time_batch` clouds
+    start = time.perf_counter()
+    fit(subset[:1])
+    single_ms = 1e3 * (time.perf_counter() - start)
+    results = score(predictor, subset, joints[:len(subset)], 1, predictions=fitted)
+    table.columns[f"chamfer fit ({model.hparams.cloud}, {len(subset)} clouds)"] = {
+        **results[""], "time/batch": batch_ms, "time/batch1": single_ms}
+    return {"steps": steps, "clouds": len(subset), "lr": fit.lr}
+
+
+def _figures(predictor: Predictor, points: torch.Tensor, paths: dict[str, str], training: torch.Tensor,
+             external: torch.Tensor | None, folder: Path) -> list[Path]:
+    """The paper's Figures 3-5 (beta for every checkpoint in ``paths``) and three of ``points``
+    with their true and predicted keypoints, as PNG."""
+    gripper = predictor.model.gripper
+    sets = {"training distribution": training}
+    if external is not None:
+        sets["evaluated set"] = external
+    joints = external if external is not None else training
+    with torch.inference_mode():
+        pred = predictor.predict(points[:3])
+    figures = {"joint_distribution": plotting.joint_distribution_figure(gripper, sets),
+               "workspace": plotting.workspace_figure(gripper, sets),
+               "keypoints": plotting.keypoint_figure(gripper, points[:3], joints[:3], pred, clouds=3)}
+    for name, path in paths.items():
+        schedule = beta_over_training(path)
+        if schedule:
+            figures[f"beta_{name}"] = plotting.beta_figure(*schedule)
+    return [plotting.save(fig, folder / f"{name}.png") for name, fig in figures.items()]
+
+
+def beta_over_training(checkpoint: str | Path) -> tuple[list[float], str] | None:
+    """beta at every epoch (or step) a checkpoint was trained for, from the BetaSchedule
+    state in it, and the unit; ``None`` for checkpoints without one."""
+    from ..callbacks import BetaSchedule
+
+    ckpt = read_checkpoint(checkpoint)
+    state = next((v for k, v in ckpt.get("callbacks", {}).items() if "BetaSchedule" in k and "settings" in v), None)
+    if state is None:
+        return None
+    schedule = BetaSchedule(**state["settings"])
+    length = ckpt["global_step"] if schedule.unit == "step" else ckpt["epoch"]
+    return [schedule.value(x) for x in range(length + 1)], schedule.unit
+
+
+def _log_wandb(table: Table, extra: dict, figures: list[Path], folder: Path) -> None:
+    """The table, its numbers and the figures in a W&B run under ``folder`` (offline unless WANDB_MODE says)."""
+    import wandb
+
+    run = wandb.init(project="gripper-cvae", job_type="evaluate", dir=str(folder), config=extra,
+                     mode=os.environ.get("WANDB_MODE", "offline"))
+    run.log({"table_1": wandb.Table(columns=["metric", *table.columns], data=table.rows()),
+             **{f"{column}/{key}": value for column, numbers in table.columns.items()
+                for key, value in numbers.items()},
+             **{f"figures/{path.stem}": wandb.Image(str(path)) for path in figures}})
+    run.finish()

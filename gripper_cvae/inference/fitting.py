@@ -1,0 +1,106 @@
+"""Matching joints to a cloud through differentiable FK: the chamfer distance and what uses it.
+
+* :class:`HandCloud`: the gripper's own cloud at given joints, differentiable in the joints.
+* :class:`ChamferFit`: the numerical route the CVAE replaces (the Table I baseline): Adam on
+  the normalised joints from mid-range (or from given joints, e.g. the CVAE's answer),
+  minimising the chamfer distance between the observed cloud and the hand's cloud; joints
+  projected into their limits after every step; all clouds of a batch fitted at once.
+* :func:`select_by_chamfer`: of K candidate configurations per cloud, the one whose hand
+  cloud best matches the observed cloud, without ground truth.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from ..data.point_clouds import CloudSampler
+from ..data.sampling import seeded_generator
+from ..gripper.gripper import Gripper
+from ..transforms import transform_points
+
+
+def chamfer(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Symmetric chamfer distance: ``(B, N, 3)`` and ``(B, M, 3)`` metres -> ``(B,)`` mean squared metres."""
+    # |a|^2 + |b|^2 - 2 a.b with the product fused into one batched GEMM, instead of an
+    # (B, N, M, 3) difference tensor
+    squares = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :]
+    d = torch.baddbmm(squares, a, b.transpose(1, 2), alpha=-2).clamp_min(0)
+    return d.min(dim=2).values.mean(-1) + d.min(dim=1).values.mean(-1)
+
+
+class HandCloud:
+    """The gripper's cloud of one kind at given joints, differentiable in them.
+
+    Args:
+        gripper: the gripper.
+        clouds: the sampler of the kind; its link-frame points are moved by FK.
+        points: every ``N / points``-th slot of the sampler, so the points are spread over
+            the links like an observed cloud; the chamfer costs ``B * N * points`` distances.
+        seed: seed of the surface points drawn in each slot.
+    """
+
+    def __init__(self, gripper: Gripper, clouds: CloudSampler, points: int = 256, seed: int = 0):
+        self.gripper = gripper
+        slots = torch.linspace(0, clouds.num_points - 1, min(points, clouds.num_points)).round().long()
+        self.local = clouds.sample_local(1, seeded_generator(seed, 7))[0, slots]  # (P, 3) link-frame points
+        self.link = clouds.slot_link[slots]  # (P,) cloud-link index of each point
+
+    def to(self, device: torch.device | str) -> HandCloud:
+        """Move the points to ``device`` (the gripper's kinematics moves with its model); returns self."""
+        self.local, self.link = self.local.to(device), self.link.to(device)
+        return self
+
+    def __call__(self, q: torch.Tensor) -> torch.Tensor:
+        """``(B, J)`` radians -> ``(B, P, 3)`` metres in the root frame."""
+        # a gather of each point's link frame: fine for a few hundred points, and differentiable
+        return transform_points(self.gripper.cloud_frames(q), self.local, self.link)
+
+
+class ChamferFit:
+    """Fit joints to clouds by Adam on the chamfer distance through differentiable FK.
+
+    Args:
+        hand: the gripper's differentiable cloud of the observed clouds' kind.
+        steps: Adam steps.
+        lr: Adam learning rate on joints normalised to [0, 1].
+    """
+
+    def __init__(self, hand: HandCloud, steps: int = 100, lr: float = 0.05):
+        self.hand, self.steps, self.lr = hand, steps, lr
+
+    def __call__(self, points: torch.Tensor, init: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, N, 3)`` metres, optional start ``(B, J)`` radians (default mid-range) -> ``(B, J)`` radians."""
+        k = self.hand.gripper.kinematics
+        start = torch.full((points.shape[0], k.num_joints), 0.5) if init is None else k.normalise(init)
+        u = start.detach().clone().clamp_(0.0, 1.0).requires_grad_(True)
+        optimiser = torch.optim.Adam([u], lr=self.lr)
+        for _ in range(self.steps):
+            loss = chamfer(self.hand(k.denormalise(u)), points).sum()
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            with torch.no_grad():
+                u.clamp_(0.0, 1.0)
+        return k.denormalise(u.detach())
+
+
+def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,
+                      observed_points: int = 128) -> torch.Tensor:
+    """For each cloud, the candidate whose hand cloud is nearest (chamfer) to it.
+
+    Args:
+        hand: the gripper's differentiable cloud; a few dozen points rank candidates well.
+        points: ``(B, N, 3)`` observed clouds, metres.
+        candidates: ``(B, K, J)`` radians, e.g. K latent samples of the CVAE.
+        observed_points: at most this many observed points (an even stride) enter the chamfer.
+
+    Returns:
+        ``(B, J)`` radians.
+    """
+    b, k, j = candidates.shape
+    points = points[:, ::max(1, -(-points.shape[1] // observed_points))]
+    with torch.no_grad():
+        model = hand(candidates.reshape(b * k, j))
+        observed = points[:, None].expand(-1, k, -1, -1).reshape(b * k, *points.shape[1:])
+        pick = chamfer(model, observed).view(b, k).argmin(dim=1)
+    return candidates[torch.arange(b, device=candidates.device), pick]

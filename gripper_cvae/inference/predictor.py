@@ -1,0 +1,177 @@
+"""``Predictor``: joint configurations from point clouds with a trained model.
+
+The :class:`~gripper_cvae.model.GripperCVAE` is the network and its training loop; what is
+done with it at inference lives here, as a Lightning Trainer drives a module from outside:
+
+1. the clouds are checked (shape, finite values, units and frame against the training
+   clouds: :class:`~gripper_cvae.data.input_checks.InputRange`) and converted to metres;
+2. the decoder answers at the prior mean (z = 0) or at K prior samples, clamped onto the
+   URDF limits (the clamped values are counted in :attr:`Predictor.last_clamped`);
+3. optionally, of the K samples the one whose own cloud best matches the input is kept
+   (:func:`~gripper_cvae.inference.fitting.select_by_chamfer`, no ground truth);
+4. optionally, a few Gauss-Newton steps through FK refine the answer
+   (:class:`~gripper_cvae.inference.refinement.Refiner`).
+
+``Predictor(model)(batch, batch_idx)`` is what ``GripperCVAE.predict_step`` returns when it
+is the model's :attr:`~gripper_cvae.model.GripperCVAE.predictor` (``gripper-cvae predict``
+sets it from ``--predictor.select_of`` and ``--predictor.refine_steps``).
+"""
+
+from __future__ import annotations
+
+import torch
+
+from ..data.input_checks import UNITS, InputRange
+from ..data.point_clouds import CloudSampler, SurfaceSamples
+from ..errors import GripperError
+from ..model.cvae import GripperCVAE
+from .fitting import HandCloud, select_by_chamfer
+from .refinement import Refiner
+
+OWN_SEED = 1
+"""Seed of the predictor's own surface sample and clouds: not the training data's (0), as
+with a real sensor's points."""
+
+
+class Predictor:
+    """Answers a trained model gives to clouds, with its input checks, selection and refinement.
+
+    Args:
+        model: a trained :class:`~gripper_cvae.model.GripperCVAE` (its mode is left as it is;
+            :func:`~gripper_cvae.model.load_model` returns it in eval mode).
+        select_of: for each predict batch (``gripper-cvae predict``), decode this many latent
+            samples and keep the one that best matches the cloud (0 or 1: the prior mean).
+        refine_steps: for each predict batch, Gauss-Newton steps after that (0: none).
+
+    >>> from gripper_cvae.model import GripperCVAE
+    >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
+    ...                                   decoder_widths=(16,), latent_dim=4).eval())
+    >>> points = predictor.own_clouds(3)                      # (3, 512, 3) metres
+    >>> predictor.predict(points).shape, predictor.predict(points, 5).shape
+    (torch.Size([3, 16]), torch.Size([3, 5, 16]))
+    >>> predictor.predict(points * 1000)
+    Traceback (most recent call last):
+    ...
+    gripper_cvae.errors.GripperError: cloud 0 (and 2 more) is ... m across ...: this looks like millimetres: pass `--data.units mm` (Python: units="mm")
+    """
+
+    def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0):
+        if select_of < 0 or refine_steps < 0:
+            raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
+        self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
+        self.last_clamped: torch.Tensor | None = None  # (J,) values clamped onto the limits by the last call
+        self._surface: SurfaceSamples | None = None  # read once for the three below
+        self._hand: HandCloud | None = None
+        self._refiner: Refiner | None = None
+
+    @torch.no_grad()
+    def predict(self, points, num_samples: int = 1, generator: torch.Generator | None = None,
+                select: bool = False, refine: int = 0, units: str = "m") -> torch.Tensor:
+        """Joint configurations for ``(B, N, 3)`` clouds, in radians, within the URDF limits.
+
+        Clouds unlike the training clouds (another unit, another frame) are refused with a
+        :class:`~gripper_cvae.errors.GripperError` (:meth:`training_range`). Answers are
+        clamped onto the joint limits; :attr:`last_clamped` holds how many values of each
+        joint the last call clamped, ``(J,)``.
+
+        Args:
+            points: ``(B, N, 3)`` clouds in the gripper's root frame, in ``units`` (a tensor
+                or anything :func:`torch.as_tensor` takes, e.g. a NumPy array).
+            num_samples: 1 decodes the prior mean (z = 0) and returns ``(B, J)``; ``K > 1``
+                decodes K prior samples and returns ``(B, K, J)``, or ``(B, J)`` with ``select``.
+            generator: random stream of the latent samples.
+            select: of the K samples, keep the one whose cloud (through FK) best matches the
+                input (chamfer; no ground truth needed).
+            refine: Gauss-Newton steps from the answer (0: none); needs a ``(B, J)`` answer.
+            units: ``m`` or ``mm``, the unit of ``points``.
+        """
+        points = self.check_points(points, units)
+        model, k = self.model, self.model.kinematics
+        raw = model.decode_joints(model.decoder_points(model.normalise_points(points)), num_samples, generator,
+                                  clamp=False)
+        q = raw.clamp(k.lower, k.upper)
+        self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
+        if select and num_samples > 1:
+            q = select_by_chamfer(self.hand_cloud(), points, q)
+        if refine:
+            if q.dim() != 2:
+                raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
+                                   f"(got num_samples={num_samples})")
+            q = self.refiner()(points, q, iterations=refine)
+        return q
+
+    def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
+        """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,
+        "clamped": (J,) counts}``, with ``select_of`` and ``refine_steps``."""
+        k = self.select_of
+        # batch i's latent samples come from seed i: the same command gives the same joints
+        generator = torch.Generator(device=self.model.device).manual_seed(batch_idx) if k > 1 else None
+        joints = self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
+                              refine=self.refine_steps)
+        return {"joints": joints, "clamped": self.last_clamped}
+
+    def check_points(self, points, units: str = "m") -> torch.Tensor:
+        """``(B, N, 3)`` clouds in ``units`` -> metres on the model's device, refused with a
+        :class:`~gripper_cvae.errors.GripperError` unless they look like the training clouds."""
+        if units not in UNITS:
+            raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
+        points = torch.as_tensor(points, dtype=torch.float32, device=self.model.device) * UNITS[units]
+        n = self.model.hparams.num_points
+        if points.dim() != 3 or points.shape[-1] != 3:
+            raise GripperError(f"clouds must have shape (B, {n}, 3) in metres, got {tuple(points.shape)}")
+        if points.shape[0] == 0:
+            raise GripperError(f"no clouds given: expected (B, {n}, 3) with B >= 1, got {tuple(points.shape)}")
+        if points.shape[1] != n:
+            raise GripperError(f"this model was trained on {n}-point clouds, got {points.shape[1]} points per cloud; "
+                               f"resample the clouds to {n} points")
+        if not torch.isfinite(points).all():
+            bad = (~torch.isfinite(points)).any(-1).any(-1).nonzero().flatten().tolist()
+            raise GripperError(f"clouds contain NaN or infinite values (cloud indices {bad[:10]})")
+        self.training_range().check(points)
+        return points
+
+    def training_range(self) -> InputRange:
+        """Extent and centre statistics of the training clouds (:class:`InputRange`).
+
+        Fit records them from the validation set (drawn like the training data, sensor
+        included) and checkpoints keep them (:attr:`GripperCVAE.input_range`); for a model
+        without them (built in code, or a checkpoint written before they were recorded) they
+        come from 512 clouds of its own kind at uniform configurations, once.
+        """
+        model = self.model
+        if model.input_range is None:
+            model.input_range = InputRange.of(self.own_clouds(512))
+        return model.input_range
+
+    def own_clouds(self, n: int) -> torch.Tensor:
+        """``(n, N, 3)`` metres: clouds of the model's kind at uniform configurations, from the
+        predictor's own surface sample and random stream (seed :data:`OWN_SEED`)."""
+        model, g = self.model, self.model.gripper
+        generator = torch.Generator(device=model.device).manual_seed(OWN_SEED)
+        sampler = CloudSampler(g, self.surface(), model.hparams.cloud, model.hparams.num_points,
+                               seed=OWN_SEED).to(model.device)
+        u = torch.rand(n, g.num_joints, generator=generator, device=model.device)
+        return sampler(g.cloud_frames(model.kinematics.denormalise(u)), generator)
+
+    def hand_cloud(self) -> HandCloud:
+        """The gripper's own cloud of the model's kind, for selection (built once)."""
+        if self._hand is None:
+            model = self.model
+            sampler = CloudSampler(model.gripper, self.surface(), model.hparams.cloud, model.hparams.num_points,
+                                   seed=OWN_SEED)
+            # 64 points x 128 observed ones rank 16 samples about as well as 256 x 512 (within 1%)
+            # at a sixteenth of the cost (measured in docs/inference.md)
+            self._hand = HandCloud(model.gripper, sampler, points=64).to(model.device)
+        return self._hand
+
+    def refiner(self) -> Refiner:
+        """The :class:`~gripper_cvae.inference.refinement.Refiner` of :meth:`predict` (built once)."""
+        if self._refiner is None:
+            self._refiner = Refiner(self.model.gripper, surface=self.surface()).to(self.model.device)
+        return self._refiner
+
+    def surface(self) -> SurfaceSamples:
+        """The predictor's own surface sample of the gripper (seed :data:`OWN_SEED`, read once)."""
+        if self._surface is None:
+            self._surface = SurfaceSamples(self.model.gripper, OWN_SEED)
+        return self._surface

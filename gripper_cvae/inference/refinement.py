@@ -1,0 +1,179 @@
+"""Refinement: a few Gauss-Newton steps from the CVAE's answer to the joints that fit the cloud.
+
+The cost, for observed points ``p_i`` matched to points ``m_i(q)`` of the gripper's own
+surface (moved by differentiable FK) with outward normals ``n_i(q)``::
+
+    E(q) = mean_i w_i (n_i . (p_i - m_i))^2                    point-to-plane distance
+         + limit_weight * sum_j (max(q_j - upper_j, 0) + max(lower_j - q_j, 0))^2
+         + collision_weight * sum_pairs max(delta - |k_a(q) - k_b(q)|, 0)^2
+
+the last term being the self-collision cost of the data's filter (:mod:`gripper_cvae.gripper.collision`)
+on the keypoints (an articulated ICP: point-to-plane lets a point slide along the surface,
+so a step is not held back by matches that are a few millimetres off). ``w_i`` drops matches farther than ``max_distance`` (outliers, points of
+other objects). Matches are found coarse to fine: the nearest of ``model_points`` evenly
+spread surface points, then the nearest of that point's ``neighbours`` on a fine surface
+sample. The model's surface is its own sample (seed 1), independent of the clouds' (seed 0),
+as a real sensor's points are.
+
+The Jacobian comes from the exact frame derivatives of the FK
+(:meth:`~gripper_cvae.gripper.kinematics.Kinematics.frame_derivatives`) and the per-link sums
+``sum_i a_i a_i^T`` of the point terms, so a step costs ``O(B N)`` point work plus small
+``(B, C, 12, J)`` products, with no per-point Jacobians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ..data.point_clouds import SurfaceSamples
+from ..gripper.collision import SelfCollision
+from ..gripper.gripper import Gripper
+from ..transforms import link_frames, transform_normals, transform_points
+
+
+class Refiner:
+    """Gauss-Newton refinement of joint configurations against clouds.
+
+    Args:
+        gripper: the gripper.
+        iterations: Gauss-Newton steps.
+        match_every: new matches every this many steps (the first step always matches).
+        model_points: surface points searched first for each observed point (``M``).
+        neighbours: fine surface points searched around that first match (``K``).
+        observed_points: at most this many observed points per cloud enter the cost (an even
+            stride through the cloud); fewer is faster.
+        max_distance: matches farther apart than this (metres) are ignored.
+        limit_weight: weight of the joint-limit penalty (per squared radian).
+        collision_weight: weight of the self-collision penalty (per squared metre).
+        damping: Levenberg-Marquardt damping, relative to the diagonal of ``J^T J``.
+        surface: the model's own surface sample (default: ``SurfaceSamples(gripper, 1)``, not
+            the training clouds' seed 0).
+    """
+
+    def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
+                 neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
+                 limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
+                 surface: SurfaceSamples | None = None):
+        self.gripper, self.iterations, self.match_every = gripper, int(iterations), max(int(match_every), 1)
+        self.observed_points, self.max_distance = int(observed_points), float(max_distance)
+        self.limit_weight, self.collision_weight, self.damping = limit_weight, collision_weight, damping
+        self.collision = SelfCollision(gripper)
+        surface = SurfaceSamples(gripper, 1) if surface is None else surface
+        points = torch.from_numpy(surface.points)
+        normals = torch.from_numpy(surface.normals)
+        link = torch.from_numpy(surface.link).long()
+        # fine samples with a homogeneous 1: a frame [R | t] (3, 4) moves them as one product
+        self.fine = torch.cat([points, torch.ones(len(points), 1)], 1)  # (S, 4)
+        self.fine_normal, self.fine_link = normals, link
+        coarse, table = _coarse_to_fine(surface, model_points, neighbours)
+        self.coarse, self.table = torch.from_numpy(coarse), torch.from_numpy(table)  # (M,), (M, K)
+        self._keypoint = torch.cat([gripper.keypoints_local, torch.ones(len(gripper.cloud_links), 1)], 1)  # (C, 4)
+
+    def to(self, device: torch.device | str) -> Refiner:
+        """Move the surface tables to ``device`` (the gripper's kinematics moves with its model); returns self."""
+        for name in ("fine", "fine_normal", "fine_link", "coarse", "table", "_keypoint"):
+            setattr(self, name, getattr(self, name).to(device))
+        self.collision.to(device)
+        return self
+
+    def __call__(self, points: torch.Tensor, init: torch.Tensor, iterations: int | None = None) -> torch.Tensor:
+        """Refine ``init`` ``(B, J)`` radians against ``(B, N, 3)`` clouds (metres) -> ``(B, J)`` radians,
+        inside the joint limits; ``iterations`` overrides the constructor's."""
+        k = self.gripper.kinematics
+        stride = max(1, -(-points.shape[1] // self.observed_points))
+        p = points[:, ::stride].to(torch.float32)
+        q = init.detach().to(torch.float32).clone()
+        with torch.no_grad():
+            for step in range(self.iterations if iterations is None else iterations):
+                frames, d_frames = self._frames_and_derivatives(q)
+                if step % self.match_every == 0:
+                    match = self._match(p, frames)
+                q = q + self._step(q, p, match, frames, d_frames)
+        return torch.maximum(torch.minimum(q, k.upper), k.lower)
+
+    # ---- the pieces ----------------------------------------------------------------------
+    def _frames_and_derivatives(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Cloud-link frames ``(B, C, 3, 4)`` and their derivatives ``(B, C, 12, J)`` per joint."""
+        frames, d = self.gripper.kinematics.frame_derivatives(q, self.gripper.cloud_link_index)
+        return frames, d.flatten(3).transpose(2, 3)
+
+    def _match(self, p: torch.Tensor, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Surface sample index ``(B, N)`` of each observed point's match and its weight ``(B, N)``."""
+        coarse_link = self.fine_link[self.coarse]
+        coarse = transform_points(frames, self.fine[self.coarse, :3], coarse_link)  # (B, M, 3)
+        # |m|^2 - 2 p.m ranks the coarse points as |p - m|^2 does, in one fused pass over (B, N, M)
+        d = torch.baddbmm((coarse * coarse).sum(-1)[:, None, :], p, coarse.transpose(1, 2), alpha=-2)
+        candidates = self.table[d.argmin(-1)]  # (B, N, K) fine indices, all on one link
+        link = self.fine_link[candidates[..., 0]]  # (B, N)
+        world = transform_points(frames, self.fine[candidates, :3], link)  # (B, N, K, 3)
+        dist = (world - p[:, :, None]).square().sum(-1)
+        best = dist.argmin(-1, keepdim=True)
+        index = candidates.gather(-1, best).squeeze(-1)
+        weight = (dist.gather(-1, best).squeeze(-1) < self.max_distance ** 2).to(p.dtype)
+        return index, weight
+
+    def _step(self, q: torch.Tensor, p: torch.Tensor, match: tuple[torch.Tensor, torch.Tensor],
+              frames: torch.Tensor, d_frames: torch.Tensor) -> torch.Tensor:
+        """The damped Gauss-Newton step ``(B, J)`` of E at ``q``."""
+        index, weight = match
+        b, n = index.shape
+        link = self.fine_link[index]  # (B, N)
+        pose = link_frames(frames, link)  # (B, N, 3, 4): gathered once for the point and its normal
+        local = self.fine[index]  # (B, N, 4)
+        m = transform_points(pose, local[..., :3])  # (B, N, 3)
+        normal = transform_normals(pose, self.fine_normal[index])
+        r = ((p - m) * normal).sum(-1)  # (B, N) point-to-plane residuals, metres
+        # d r_i = -a_i . d vec(F_link): a_i = n_i (x) [local_i, 1], 12 numbers per point
+        a = (normal[..., :, None] * local[..., None, :]).reshape(b, n, 12)
+        share = weight / weight.sum(-1, keepdim=True).clamp_min(1)
+        onehot = p.new_zeros(b, n, frames.shape[1]).scatter_(2, link[..., None], 1.0)
+        onehot = onehot * share[..., None]  # (B, N, C)
+        moments = (onehot.transpose(1, 2) @ (a[..., :, None] * a[..., None, :]).reshape(b, n, 144))
+        hessian = torch.einsum("bcxj,bcxy,bcyk->bjk", d_frames, moments.view(b, -1, 12, 12), d_frames)
+        gradient = -torch.einsum("bcxj,bcx->bj", d_frames, onehot.transpose(1, 2) @ (a * r[..., None]))
+        h_l, g_l = self._limit_terms(q)
+        h_c, g_c = self._collision_terms(frames, d_frames)
+        hessian = hessian + torch.diag_embed(h_l) + h_c
+        gradient = gradient + g_l + g_c
+        diag = hessian.diagonal(dim1=1, dim2=2)
+        hessian = hessian + torch.diag_embed(self.damping * diag + 1e-12)
+        return -torch.linalg.solve(hessian, gradient[..., None]).squeeze(-1)
+
+    def _limit_terms(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Gauss-Newton diagonal ``(B, J)`` and gradient ``(B, J)`` of the joint-limit penalty."""
+        k = self.gripper.kinematics
+        over, under = q - k.upper, k.lower - q
+        active = ((over > 0) | (under > 0)).to(q.dtype)
+        excess = torch.relu(over) - torch.relu(under)  # signed: d excess / dq = 1 where active
+        return self.limit_weight * active, self.limit_weight * excess
+
+    def _collision_terms(self, frames: torch.Tensor, d_frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Gauss-Newton matrix ``(B, J, J)`` and gradient ``(B, J)`` of the self-collision penalty."""
+        b, c, _, j = d_frames.shape
+        kp = transform_points(frames, self._keypoint[:, :3])  # (B, C, 3)
+        d_kp = (d_frames.view(b, c, 3, 4, j) * self._keypoint[None, :, None, :, None]).sum(3)  # (B, C, 3, J)
+        pairs, delta = self.collision.pairs, self.collision.delta
+        diff = kp[:, pairs[:, 0]] - kp[:, pairs[:, 1]]  # (B, P, 3)
+        dist = diff.norm(dim=-1).clamp_min(1e-9)
+        r = torch.relu(delta - dist)  # (B, P) metres of overlap
+        jac = -((diff / dist[..., None])[..., None] * (d_kp[:, pairs[:, 0]] - d_kp[:, pairs[:, 1]])).sum(2)  # (B, P, J)
+        jac = jac * (r > 0)[..., None]
+        w = self.collision_weight
+        return w * jac.transpose(1, 2) @ jac, w * (jac * r[..., None]).sum(1)
+
+
+def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(M,)`` coarse surface indices spread over the links by area, and ``(M, K)`` for each the
+    indices of its ``K`` nearest surface samples on the same link (itself first)."""
+    share = surface.area / surface.area.sum()
+    coarse, table = [], []
+    for link in range(len(surface.area)):
+        ids = np.flatnonzero(surface.link == link)
+        # the samples of a link are in farthest-point order: any prefix is evenly spread
+        head = ids[:min(len(ids), max(8, int(round(model_points * share[link]))))]
+        pts = torch.from_numpy(surface.points[ids])
+        near = torch.cdist(torch.from_numpy(surface.points[head]), pts).topk(min(neighbours, len(ids)), largest=False)
+        table.append(np.pad(ids[near.indices.numpy()], ((0, 0), (0, neighbours - near.indices.shape[1])), mode="edge"))
+        coarse.append(head)
+    return np.concatenate(coarse), np.concatenate(table)

@@ -1,0 +1,291 @@
+"""``GripperCVAE``: the paper's conditional VAE from a point cloud to joint configurations.
+
+* Encoder (training only): PointNet(cloud) ++ MLP(normalised joints) -> latent mean and
+  log-variance of ``q(z | cloud, joints)``.
+* Decoder: a second PointNet(cloud) ++ z -> MLP -> normalised joints in ``[0, 1]`` units.
+* Prior ``N(0, I)``; inference uses ``z = 0`` (the prior mean) or K prior samples.
+* Loss: RMSE between normalised joints (the paper's Equation 4) + beta * KL, with beta
+  set by :class:`~gripper_cvae.callbacks.BetaSchedule` (constant without it).
+
+The joint count, limits and keypoints come from the gripper, so one class serves every
+gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Literal
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import Timer
+from torch import nn
+
+from ..checkpoints import read_checkpoint
+from ..data.input_checks import InputRange
+from ..errors import GripperError
+from ..gripper.gripper import Gripper, load_gripper
+from .metrics import configuration_errors, largest_displacement
+from .networks import PointNet, mlp
+
+RMSE_EPS = 1e-10
+"""Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
+
+
+def budget_fraction(trainer: L.Trainer) -> float:
+    """How much of the training budget is spent, in [0, 1]: the largest of
+    ``global_step / max_steps``, epochs over ``max_epochs`` and elapsed over ``max_time``.
+
+    Every part is restored on resume (the step counter and Lightning's ``Timer`` state), so
+    a schedule built on it continues where it stopped.
+    """
+    fractions = []
+    if math.isfinite(trainer.estimated_stepping_batches):
+        fractions.append(trainer.global_step / max(trainer.estimated_stepping_batches, 1))
+    timer = next((c for c in trainer.callbacks if isinstance(c, Timer)), None)
+    if timer is not None and timer.time_remaining("train") is not None:
+        elapsed, left = timer.time_elapsed("train"), timer.time_remaining("train")
+        fractions.append(elapsed / max(elapsed + left, 1e-9))
+    if not fractions:
+        raise GripperError("lr_schedule cosine needs a training budget: set trainer.max_steps, "
+                           "trainer.max_epochs or trainer.max_time")
+    return min(max(fractions), 1.0)
+
+
+class GripperCVAE(L.LightningModule):
+    """CVAE from point clouds to joint configurations.
+
+    Args:
+        gripper: built-in name or folder of the gripper plugin (linked to the data's by the CLI).
+        cloud: cloud kind the model is trained on (recorded in checkpoints).
+        num_points: points per cloud (recorded in checkpoints and checked at predict time).
+        latent_dim: size of z.
+        point_widths: per-point MLP widths of each PointNet; the last is its feature size.
+        joint_widths: MLP widths on the normalised joints (encoder).
+        decoder_widths: hidden widths of the decoder MLP.
+        lr: Adam learning rate.
+        lr_schedule: ``constant``; ``plateau``: halve the learning rate when ``val/joint_rad`` has
+            not improved for ``lr_patience`` validations (ReduceLROnPlateau); ``cosine``: a cosine
+            from ``lr`` to 0 over the training budget (:func:`budget_fraction`: ``max_steps``,
+            ``max_epochs`` or ``max_time``, whichever ends training first).
+        lr_patience: validations without improvement before ``plateau`` halves the learning rate.
+        beta: KL weight when no BetaSchedule callback drives it.
+        best_of: K latent samples for the best-of-K validation metrics (0 disables them).
+        shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
+        compile: ``torch.compile`` the PointNets and MLPs (CPU and GPU; the first steps pay
+            the compilation).
+
+    Inference beyond ``forward`` (input checks, latent samples, selection, refinement) is
+    :class:`~gripper_cvae.inference.Predictor`'s; ``predict_step`` answers through the one in
+    :attr:`predictor`, which the CLI sets (``--predictor.select_of``, ``--predictor.refine_steps``).
+    """
+
+    def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
+                 point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
+                 decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
+                 lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
+                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
+        super().__init__()
+        if lr_schedule not in ("constant", "plateau", "cosine"):
+            raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
+        gripper = str(gripper)
+        self.save_hyperparameters()
+        self.gripper: Gripper = load_gripper(gripper)
+        self.kinematics = self.gripper.kinematics
+        j, z = self.gripper.num_joints, latent_dim
+        self.encoder_points = PointNet(list(point_widths))
+        self.encoder_joints = mlp([j, *joint_widths], last_activation=True)
+        self.encoder_latent = mlp([point_widths[-1] + joint_widths[-1], decoder_widths[0], 2 * z])
+        self.decoder_points = self.encoder_points if shared_pointnet else PointNet(list(point_widths))
+        self.decoder = mlp([point_widths[-1] + z, *decoder_widths, j])
+        if compile:
+            for name in ("encoder_points", "encoder_joints", "encoder_latent", "decoder_points", "decoder"):
+                getattr(self, name).compile()
+        # clouds are a few centimetres across: rescale to unit size around the hand's centre
+        kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0]
+        self.register_buffer("_centre", kp.mean(0))
+        self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
+        self.beta = float(beta)
+        self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
+        self.val_metrics = self.metrics("val/")
+        self.test_metrics = self.metrics("test/")
+        self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
+        self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
+
+    def metrics(self, prefix: str = "", answers: tuple[str, ...] | None = None) -> nn.ModuleDict:
+        """Fresh :func:`~gripper_cvae.model.metrics.configuration_errors` for each kind of answer
+        (default: ``mean``, and ``best`` when the ``best_of`` hyperparameter is set), their
+        names prefixed with ``prefix``."""
+        answers = answers or (("mean", "best") if self.hparams.best_of else ("mean",))
+        return nn.ModuleDict({a: configuration_errors(self.gripper, self._extent, a).clone(prefix=prefix)
+                              for a in answers})
+
+    # ---- the network -------------------------------------------------------------------
+    @property
+    def centre(self) -> torch.Tensor:
+        """``(3,)`` metres: the keypoints' mean at the zero configuration, where clouds are centred."""
+        return self._centre
+
+    def normalise_points(self, points: torch.Tensor) -> torch.Tensor:
+        """``(B, N, 3)`` metres -> the PointNets' input: unit size around the hand's centre."""
+        return (points - self._centre) * self._scale
+
+    def features(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Cloud features for the encoder and the decoder: ``(B, N, 3)`` metres -> two ``(B, F)``.
+
+        A shared PointNet runs once and serves both.
+        """
+        p = self.normalise_points(points)
+        dec = self.decoder_points(p)
+        return (dec if self.hparams.shared_pointnet else self.encoder_points(p)), dec
+
+    def encode(self, features: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Encoder features ``(B, F)`` and joints ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
+        mu, logvar = self.encoder_latent(torch.cat([features, self.encoder_joints(joints_norm)], -1)).chunk(2, -1)
+        return mu, logvar
+
+    def decode(self, features: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Decoder features ``(B, F)`` and z ``(B, Z)`` or ``(B, K, Z)`` -> joints in [0, 1],
+        ``(B, J)`` or ``(B, K, J)``."""
+        if z.dim() == 3:
+            features = features[:, None].expand(-1, z.shape[1], -1)
+        return self.decoder(torch.cat([features, z], dim=-1))
+
+    def decode_joints(self, features: torch.Tensor, num_samples: int = 1, generator: torch.Generator | None = None,
+                      clamp: bool = True, z: torch.Tensor | None = None) -> torch.Tensor:
+        """Radians from decoder features ``(B, F)``: at the prior mean ``(B, J)``, at K prior samples
+        ``(B, K, J)``, or at the given ``z`` ``(B, Z)``; clamped onto the URDF limits unless
+        ``clamp`` is False (the decoder is not bounded)."""
+        if z is None and num_samples == 1:
+            z = features.new_zeros(features.shape[0], self.hparams.latent_dim)
+        elif z is None:
+            z = torch.randn(features.shape[0], num_samples, self.hparams.latent_dim, generator=generator,
+                            device=features.device).to(features.dtype)
+        q = self.kinematics.denormalise(self.decode(features, z))
+        return q.clamp(self.kinematics.lower, self.kinematics.upper) if clamp else q
+
+    def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
+        """Joints from clouds: ``(B, N, 3)`` metres [and ``(B, Z)``, default 0] -> ``(B, J)`` radians
+        within the URDF limits. No input checks: :class:`~gripper_cvae.inference.Predictor` has them."""
+        return self.decode_joints(self.decoder_points(self.normalise_points(points)), z=z)
+
+    # ---- training ----------------------------------------------------------------------
+    def losses(self, batch: dict[str, torch.Tensor],
+               features: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum.
+
+        ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
+        """
+        enc, dec = self.features(batch["points"]) if features is None else features
+        target = self.kinematics.normalise(batch["joints"])
+        mu, logvar = self.encode(enc, target)
+        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
+        pred = self.decode(dec, z)
+        # the epsilon keeps the root's gradient finite where a prediction is exact: in bf16 a
+        # gripper with one joint reaches exact predictions, and 1 / sqrt(0) would poison the step
+        rmse = (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt().mean()
+        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
+        return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}
+
+    def training_step(self, batch, batch_idx):
+        out = self.losses(batch)
+        bs = len(batch["joints"])
+        self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
+        self.log("train/beta", self.beta, batch_size=bs)
+        self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"], batch_size=bs)
+        return out["loss"]
+
+    def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
+        features = self.features(batch["points"])
+        out = self.losses(batch, features)
+        bs = len(batch["joints"])
+        self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
+        pred = self.decode_joints(features[1])
+        metrics["mean"].update(pred, batch["joints"])
+        if "best" in metrics:
+            metrics["best"].update(self.decode_joints(features[1], self.hparams.best_of), batch["joints"])
+        return pred
+
+    def _log_metrics(self, metrics: nn.ModuleDict):
+        for collection in metrics.values():
+            self.log_dict(collection.compute(), sync_dist=True)
+            collection.reset()
+
+    def validation_step(self, batch, batch_idx):
+        return self._evaluate(batch, self.val_metrics, "val")
+
+    def on_validation_epoch_end(self):
+        self._log_metrics(self.val_metrics)
+
+    def test_step(self, batch, batch_idx):
+        return self._evaluate(batch, self.test_metrics, "test")
+
+    def on_test_epoch_end(self):
+        self._log_metrics(self.test_metrics)
+
+    def predict_step(self, batch, batch_idx):
+        """``{"joints": (B, J) radians, "clamped": (J,) counts}`` from :attr:`predictor`."""
+        if self.predictor is None:
+            raise GripperError("GripperCVAE answers predict through a Predictor: set model.predictor = "
+                               "Predictor(model) (from gripper_cvae.inference) before trainer.predict; "
+                               "`gripper-cvae predict` does")
+        return self.predictor(batch, batch_idx)
+
+    def on_fit_start(self) -> None:
+        data = self.trainer.datamodule
+        if self.input_range is None and hasattr(data, "val_dataloader"):
+            with torch.no_grad():
+                points = torch.cat([b["points"] for b in data.val_dataloader()])
+            self.input_range = InputRange.of(points)
+
+    def on_train_batch_start(self, batch, batch_idx) -> None:
+        if self.hparams.lr_schedule == "cosine":
+            lr = self.hparams.lr * 0.5 * (1 + math.cos(math.pi * budget_fraction(self.trainer)))
+            for group in self.trainer.optimizers[0].param_groups:
+                group["lr"] = lr
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        if self.hparams.lr_schedule != "plateau":
+            return optimizer
+        plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": plateau, "monitor": "val/joint_rad"}}
+
+    # ---- checkpoints -------------------------------------------------------------------
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint["gripper_cvae"] = {"gripper": self.gripper.name, "joint_names": self.gripper.joint_names,
+                                      "cloud": self.hparams.cloud, "num_points": self.hparams.num_points,
+                                      "beta": self.beta}
+        if self.input_range is not None:  # fit records it; a model built in code has none
+            checkpoint["gripper_cvae"]["input_range"] = self.input_range.to_dict()
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        # metrics hold nothing to restore; older checkpoints carry their scale buffers under old names
+        for key in [k for k in checkpoint.get("state_dict", {}) if k.startswith(("val_metrics.", "test_metrics."))]:
+            del checkpoint["state_dict"][key]
+        meta = checkpoint.get("gripper_cvae", {})
+        if meta and meta["joint_names"] != self.gripper.joint_names:
+            raise GripperError(
+                f"the checkpoint was trained on gripper '{meta['gripper']}' ({len(meta['joint_names'])} joints), "
+                f"but this model is for '{self.gripper.name}' ({self.gripper.num_joints} joints); pass "
+                f"--gripper {meta['gripper']} or another checkpoint")
+        self.beta = float(meta.get("beta", self.beta))
+        if "input_range" in meta:
+            self.input_range = InputRange.from_dict(meta["input_range"])
+        if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
+            self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
+
+
+def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:
+    """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians."""
+    path = Path(ckpt_path)
+    read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file before Lightning reads it
+    try:
+        model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=True)
+    except GripperError:
+        raise
+    except (RuntimeError, KeyError, TypeError, ValueError) as exc:
+        raise GripperError(f"does not hold a model its own hyperparameters describe ({type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0][:300]})", file=path) from None
+    return model.eval()

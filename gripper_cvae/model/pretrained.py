@@ -1,0 +1,37 @@
+"""Models shipped inside a gripper's plugin folder: ``<gripper>/pretrained/<cloud kind>.ckpt``.
+
+A gripper folder may carry trained checkpoints, one per cloud kind (the built-in Allegro
+ships dense, handprint and cluster; docs/pretrained.md is their model card). ``gripper-cvae
+predict --gripper allegro`` uses the dense one when no ``--ckpt_path`` is given, and
+``gripper-cvae evaluate --gripper allegro`` evaluates all of them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..data.point_clouds import CloudKind
+from ..errors import GripperError
+from ..gripper.registry import find
+
+FOLDER = "pretrained"
+
+
+def pretrained_checkpoints(gripper: str | Path) -> dict[str, Path]:
+    """Cloud kind -> checkpoint shipped with the gripper, in CloudKind order (empty when it ships none)."""
+    folder = find(gripper) / FOLDER
+    found = {p.stem: p for p in folder.glob("*.ckpt")} if folder.is_dir() else {}
+    kinds = [k.value for k in CloudKind]
+    return dict(sorted(found.items(), key=lambda item: (kinds.index(item[0]) if item[0] in kinds else len(kinds),
+                                                        item[0])))
+
+
+def pretrained_checkpoint(gripper: str | Path, cloud: str = "dense") -> Path:
+    """The shipped checkpoint of one cloud kind; a clear error when there is none."""
+    shipped = pretrained_checkpoints(gripper)
+    if cloud not in shipped:
+        folder = find(gripper) / FOLDER
+        raise GripperError(f"gripper '{gripper}' ships no pretrained '{cloud}' model (found {sorted(shipped)} in "
+                           f"{folder}); train one with `gripper-cvae fit --gripper {gripper}` and pass "
+                           f"--ckpt_path")
+    return shipped[cloud]

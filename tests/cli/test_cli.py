@@ -1,0 +1,219 @@
+"""The `gripper-cvae` LightningCLI: fit/validate/test/predict, logging, checkpoints, faults, DDP."""
+
+from __future__ import annotations
+
+import csv
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from gripper_cvae.cli.main import main
+from tests.helpers import CSV, pincer_clouds, run_cli, tiny
+
+
+def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV)]) == 0
+    out = capsys.readouterr().out
+    assert "best checkpoint outputs/version_0/checkpoints/best-" in out
+    last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    assert last.is_file()
+    # one last.ckpt beside the best one: not a last-v1.ckpt from a second callback
+    assert sorted(p.name.split("-")[0] for p in last.parent.iterdir()) == ["best", "last.ckpt"]
+    rows = list(csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()))
+    keys = set(rows[0])
+    for key in ("train/loss", "train/rmse", "train/kl", "train/beta", "train/samples_per_s", "val/joint_rad",
+                "val/joint_pct", "val/cartesian_mm", "val/joint_best_rad", "val/cartesian_best_mm",
+                "val/joint_left_prox_rad", "val/cartesian_right_prox_mm"):
+        assert key in keys, key
+    ckpt = torch.load(last, weights_only=True)
+    assert ckpt["global_step"] == 8 and "BetaSchedule" in str(list(ckpt["callbacks"]))
+    assert main(["test", *tiny(pincer, *CSV), "--ckpt_path", str(last)]) == 0
+    assert "test/joint_rad" in capsys.readouterr().out
+    # each run's config lies in its own folder, none in a shared one
+    assert "max_epochs: 2" in (tmp_path / "outputs/version_0/config.yaml").read_text()
+    assert f"ckpt_path: {last}" in (tmp_path / "outputs/version_1/config.yaml").read_text()
+    assert not (tmp_path / "outputs/config.yaml").exists()
+
+
+def test_print_config_links_the_gripper(pincer, capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--gripper", str(pincer), "--print_config"])
+    out = capsys.readouterr().out
+    assert f"gripper: {pincer}" in out and "beta:" in out and "WandbLogger" in out
+
+
+def test_default_logger_writes_an_offline_wandb_run(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_epochs", "1")], tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    runs = glob.glob(str(tmp_path / "outputs/wandb/offline-run-*/run-*.wandb"))
+    assert len(runs) == 1
+    data = Path(runs[0]).read_bytes()
+    for key in (b"train/loss", b"train/beta", b"val/joint_rad", b"val/cartesian_mm"):
+        assert key in data, key  # the logged history is in the run file, ready for `wandb sync`
+    assert "WandbLogger run in outputs/wandb/offline-run-" in proc.stdout
+    images = glob.glob(str(tmp_path / "outputs/wandb/offline-run-*/files/media/images/val/*.png"))
+    assert {Path(p).name.split("_")[0] for p in images} >= {"keypoints", "joint"}
+
+
+def test_wandb_disabled_still_trains(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_steps", "2")], tmp_path, env={"WANDB_MODE": "disabled"},
+                   timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not (tmp_path / "outputs/wandb").exists() or not glob.glob(str(tmp_path / "outputs/wandb/offline-run-*"))
+
+
+def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "4", *CSV)]) == 0
+    ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
+    np.save(tmp_path / "clouds.npy", pincer_clouds(pincer, 10).numpy())
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy"]) == 0
+    joints = np.load(tmp_path / "clouds.joints.npy")
+    assert joints.shape == (10, 3)
+    rows = list(csv.reader((tmp_path / "clouds.joints.csv").open()))
+    assert rows[0] == ["left_base", "left_tip", "right_base"] and len(rows) == 11
+    # self-selected best of 4 latent samples, then 2 refinement steps: the Python API's answer
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy",
+                 "--predictor.select_of", "4", "--predictor.refine_steps", "2"]) == 0
+    from gripper_cvae import Predictor, load_model
+    expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy"), 4, torch.Generator().manual_seed(0),
+                                                   select=True, refine=2)
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected.numpy(), atol=1e-5)
+    capsys.readouterr()
+    np.save(tmp_path / "bad.npy", np.full((2, 64, 3), np.nan, dtype=np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "bad.npy"]) == 2
+    assert "NaN" in capsys.readouterr().err
+    config = (tmp_path / "clouds.joints.config.yaml").read_text()  # beside the joints it made
+    assert "select_of: 4" in config
+    # the checkpoint knows its gripper: no --gripper needed, and the answers are the same
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", "clouds.npy", *CSV]) == 0
+    expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).numpy()
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected, atol=1e-5)
+    config = (tmp_path / "clouds.joints.config.yaml").read_text()
+    assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
+    assert "trained on gripper 'pincer'" in capsys.readouterr().err
+    np.save(tmp_path / "short.npy", np.zeros((2, 32, 3), dtype=np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "short.npy"]) == 2
+    assert "64-point clouds" in capsys.readouterr().err
+    assert (tmp_path / "clouds.joints.config.yaml").read_text() == config  # failed runs write no config
+    # inference options are the predictor's, not the model's: checkpoints do not carry them
+    state = torch.load(ckpt, weights_only=True)
+    assert not {"select_of", "refine_steps"} & set(state["hyper_parameters"])
+    state["hyper_parameters"]["select_of"] = 4  # as an older gripper-cvae wrote them
+    torch.save(state, tmp_path / "older.ckpt")
+    assert main(["predict", "--ckpt_path", str(tmp_path / "older.ckpt"), "--data.path", "clouds.npy", *CSV]) == 2
+    err = capsys.readouterr().err
+    assert "older.ckpt: holds the hyperparameters select_of of an older gripper-cvae" in err
+    assert "--predictor.select_of" in err and "Traceback" not in err
+    assert torch.equal(Predictor(load_model(tmp_path / "older.ckpt")).predict(np.load(tmp_path / "clouds.npy")),
+                       Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")))
+
+
+def test_predict_without_a_checkpoint_uses_the_shipped_allegro_model(tmp_path, monkeypatch):
+    from gripper_cvae import load_gripper
+    from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+    from gripper_cvae import Predictor, load_model
+    from gripper_cvae.model.pretrained import pretrained_checkpoint
+
+    monkeypatch.chdir(tmp_path)
+    g = load_gripper("allegro", log=lambda *_: None)
+    model = load_model(pretrained_checkpoint("allegro", "dense"))
+    joints = held_out_joints(g, 4)
+    points = clouds_of(model, joints)
+    np.save(tmp_path / "clouds.npy", points.numpy())
+    assert main(["predict", "--gripper", "allegro", "--data.path", "clouds.npy", *CSV]) == 0
+    pred = np.load(tmp_path / "clouds.joints.npy")
+    assert pred.shape == (4, 16)
+    assert np.allclose(pred, Predictor(model).predict(points).numpy(), atol=1e-5)
+    assert np.abs(pred - joints.numpy()).mean() < 0.2  # a trained model, not the mid-range guess (~0.4 rad)
+
+
+def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp_path):
+    # one long epoch, last.ckpt every 20 steps within it
+    args = ["fit", *tiny(pincer, "--trainer.max_epochs", "1", "--data.batches_per_epoch", "400",
+                         "--save_every_n_steps", "20", *CSV)]
+    assert run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600).returncode == 2  # nothing to resume yet
+    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli.main", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if last.is_file() and torch.load(last, weights_only=True)["global_step"] >= 40:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, "training ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = torch.load(last, weights_only=True)
+    assert killed_at["epoch"] == 0 and killed_at["global_step"] % 20 == 0 and killed_at["global_step"] < 400
+    resumed = run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "resuming from outputs/version_0/checkpoints/last.ckpt" in resumed.stdout
+    # the resumed run trained each remaining step of the epoch once, from where the checkpoint was
+    rows = list(csv.DictReader((tmp_path / "outputs/version_1/metrics.csv").open()))
+    trained = [int(r["step"]) for r in rows if r.get("train/loss")]
+    assert trained == list(range(killed_at["global_step"], 400))
+    done = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=True)
+    assert done["global_step"] == 400
+    assert done["GripperDataModule"]["consumed"] == 400  # the on-the-fly stream continued, not replayed
+
+
+def test_ckpt_path_last_without_a_run_is_a_clear_error(pincer, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, *CSV), "--ckpt_path", "last"]) == 2
+    assert "--ckpt_path last: no last.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
+        capsys.readouterr().err
+
+
+def test_ddp_on_two_cpu_processes(pincer, tmp_path):
+    proc = run_cli(["fit", *tiny(pincer, "--trainer.max_epochs", "1", "--trainer.strategy", "ddp",
+                                 "--trainer.devices", "2", "--trainer.accelerator", "cpu", *CSV)], tmp_path,
+                   timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ckpt = torch.load(tmp_path / "outputs/version_0/checkpoints/last.ckpt", weights_only=True)
+    assert ckpt["global_step"] == 2  # 4 global batches per epoch shared by 2 ranks
+    # the data module's stream position was saved for the rank that wrote the checkpoint
+    assert ckpt["GripperDataModule"]["consumed"] == 2
+
+
+def test_one_parser_lists_every_verb_and_shares_its_options(pincer, tmp_path, monkeypatch, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    listed = capsys.readouterr().out
+    for verb in ("fit", "validate", "test", "predict", "evaluate", "export", "grippers"):
+        assert f"    {verb} " in listed, verb
+    # --assets before or after any verb, the Lightning ones included
+    for args in (["--assets", str(tmp_path), "grippers", "list"], ["grippers", "list", "--assets", str(tmp_path)],
+                 ["fit", "--assets", str(tmp_path), "--gripper", str(pincer), "--print_config"]):
+        monkeypatch.delenv("GRIPPER_CVAE_ASSETS", raising=False)
+        try:
+            main(args)
+        except SystemExit:  # --print_config ends the run after printing
+            pass
+        assert os.environ["GRIPPER_CVAE_ASSETS"] == str(tmp_path), args
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["grippers", "list", "--no-such-option"])
+    assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
+
+
+def test_configs_interpolate_and_scripts_build_what_fit_builds(pincer, tmp_path, capsys):
+    from gripper_cvae.cli.lightning import configured
+
+    (tmp_path / "linked.yaml").write_text("data:\n  batch_size: 48\nmodel:\n  latent_dim: ${data.batch_size}\n")
+    with pytest.raises(SystemExit):
+        main(["fit", "--gripper", str(pincer), "--config", str(tmp_path / "linked.yaml"), "--print_config"])
+    assert "latent_dim: 48" in capsys.readouterr().out  # OmegaConf resolved the interpolation
+    cli = configured(["--config", "configs/default.yaml", "--model.latent_dim=8"])
+    assert list(cli.model.hparams.point_widths) == [32, 64] and cli.model.hparams.latent_dim == 8
+    assert cli.model.gripper.name == "allegro" and cli.trainer.logger is None

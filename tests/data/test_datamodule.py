@@ -1,0 +1,109 @@
+"""GripperDataModule: reproducible, distinct per rank and worker, resumable, fixed-size mode."""
+
+from __future__ import annotations
+
+import lightning as L
+import torch
+
+from gripper_cvae.data.datamodule import StreamSampler
+from tests.helpers import Recorder, fingerprint, make_dm
+
+
+def first_batches(dm, n):
+    dm.setup("fit")
+    it = iter(dm.train_dataloader())
+    return [fingerprint(next(it)) for _ in range(n)]
+
+
+def test_batches_have_the_documented_shapes(pincer):
+    dm = make_dm(pincer)
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["points"].shape == (16, 64, 3) and batch["joints"].shape == (16, 3)
+    g = dm.gripper
+    assert torch.all(batch["joints"] >= g.kinematics.lower) and torch.all(batch["joints"] <= g.kinematics.upper)
+    val = list(dm.val_dataloader())
+    assert [len(b["joints"]) for b in val] == [16, 16, 8]
+    assert sum(len(b["joints"]) for b in dm.test_dataloader()) == 24
+
+
+def test_same_seed_same_stream_other_seed_other_stream(pincer):
+    assert first_batches(make_dm(pincer), 3) == first_batches(make_dm(pincer), 3)
+    assert first_batches(make_dm(pincer), 3) != first_batches(make_dm(pincer, seed=4), 3)
+    a, b = make_dm(pincer), make_dm(pincer)
+    a.setup(), b.setup()
+    assert torch.equal(a._val["points"], b._val["points"])
+    assert not torch.equal(a._val["joints"][:24], a._test["joints"])  # validation and test are distinct sets
+
+
+def test_workers_draw_the_same_stream_as_the_main_process(pincer):
+    assert first_batches(make_dm(pincer, num_workers=2), 4) == first_batches(make_dm(pincer), 4)
+
+
+def test_ranks_draw_distinct_batches(pincer):
+    ranks = [list(StreamSampler(lambda: 0, 8, rank=r, world_size=2)) for r in range(2)]
+    assert ranks == [[0, 2, 4, 6], [1, 3, 5, 7]]
+    dm = make_dm(pincer)
+    dm.setup()
+    dataset = dm.train_dataloader().dataset
+    prints = [fingerprint(dataset[i]) for i in range(8)]
+    assert len(set(prints)) == 8
+
+
+def test_sampler_continues_from_the_consumed_position():
+    pos = {"n": 6}
+    sampler = StreamSampler(lambda: pos["n"], 4)
+    assert list(sampler) == [6, 7]  # the rest of epoch 1
+    pos["n"] = 8
+    assert list(sampler) == [8, 9, 10, 11]
+
+
+def fit(pincer, tmp_path, max_steps, ckpt_path=None, callbacks=()):
+    model, dm = Recorder(), make_dm(pincer)
+    trainer = L.Trainer(max_steps=max_steps, accelerator="cpu", logger=False, enable_progress_bar=False,
+                        enable_model_summary=False, limit_val_batches=0, default_root_dir=tmp_path,
+                        callbacks=list(callbacks), enable_checkpointing=bool(callbacks))
+    trainer.fit(model, dm, ckpt_path=ckpt_path)
+    return model.seen
+
+
+def test_resume_mid_epoch_continues_the_stream(pincer, tmp_path):
+    full = fit(pincer, tmp_path / "full", 7)
+    ckpt = L.pytorch.callbacks.ModelCheckpoint(dirpath=tmp_path / "ckpt", every_n_train_steps=3, save_top_k=-1)
+    first = fit(pincer, tmp_path / "a", 3, callbacks=[ckpt])
+    resumed = fit(pincer, tmp_path / "b", 7, ckpt_path=str(tmp_path / "ckpt" / "epoch=0-step=3.ckpt"))
+    assert first == full[:3]
+    assert resumed == full[3:]  # neither replayed nor skipped
+    assert len(set(full)) == 7
+
+
+def test_fixed_size_mode_splits_80_20_and_reshuffles(pincer):
+    dm = make_dm(pincer, num_samples=100, batch_size=10)
+    dm.setup("fit")
+    assert len(dm._train["joints"]) == 80 and len(dm._val["joints"]) == 20
+    assert dm._test is dm._val
+    loader = dm.train_dataloader()
+    epoch0 = [b["joints"] for b in loader]
+    assert len(epoch0) == 8
+    assert torch.equal(torch.cat(epoch0).sort(0).values, dm._train["joints"].sort(0).values)  # each pair once
+    dm.consumed = 8
+    epoch1 = [b["joints"] for b in loader]
+    assert not torch.equal(epoch0[0], epoch1[0])  # reshuffled
+
+
+def test_ddp_ranks_train_on_distinct_interleaved_batches(pincer, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).with_name("ddp_stream.py")
+    subprocess.run([sys.executable, str(script), str(pincer), str(tmp_path)], check=True, capture_output=True,
+                   timeout=300)
+    seen = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
+    dm = make_dm(pincer)
+    dm.setup()
+    dataset = dm.train_dataloader().dataset
+    for rank in range(2):
+        assert seen[rank] == [fingerprint(dataset[i * 2 + rank]) for i in range(3)]
+    assert not set(seen[0]) & set(seen[1])

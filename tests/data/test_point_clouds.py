@@ -1,0 +1,122 @@
+"""The three cloud kinds: points on the meshes, palm-facing handprints, clusters within R."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from gripper_cvae import load_gripper
+from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples, cluster_centres
+
+
+@pytest.fixture(scope="module", params=["allegro", "barrett"])
+def setup(request):
+    g = load_gripper(request.param)
+    return g, SurfaceSamples(g)
+
+
+def posed(g, n=6, seed=0):
+    q = g.kinematics.denormalise(torch.rand(n, g.num_joints, generator=torch.Generator().manual_seed(seed)))
+    return g.cloud_frames(q)
+
+
+@pytest.mark.parametrize("kind", list(CloudKind))
+def test_every_point_lies_on_its_link_mesh(setup, kind):
+    g, surface = setup
+    cs = CloudSampler(g, surface, kind, 256)
+    frames = posed(g, 3)
+    pts = cs(frames, torch.Generator().manual_seed(0))
+    assert pts.shape == (3, 256, 3)
+    for c, link in enumerate(g.cloud_links):
+        slots = (cs.slot_link == c).nonzero().flatten()
+        if len(slots) == 0:
+            continue
+        for b in range(3):
+            local = (pts[b, slots] - frames[b, c, :, 3]) @ frames[b, c, :, :3]  # back into the link frame
+            _, dist, _ = trimesh.proximity.closest_point(g.meshes[link], local.double().numpy())
+            assert dist.max() < 1e-4, (link, dist.max())
+
+
+def test_handprint_points_face_the_palm_side(setup):
+    g, surface = setup
+    cs = CloudSampler(g, surface, CloudKind.HANDPRINT, 512)
+    rot0 = g.cloud_frames(g.q_zero[None])[..., :3]
+    # every pool sample's normal at q = 0 faces its link's handprint direction
+    pool = cs.pool.numpy()
+    owner = cs.slot_link.numpy()
+    for c in np.unique(owner):
+        link_pts = surface.points[surface.link == c]
+        link_nrm = surface.normals[surface.link == c]
+        starts, sizes = cs.cell_start[cs.slot_link == c], cs.cell_size[cs.slot_link == c].long()
+        rows = torch.cat([torch.arange(s, s + n) for s, n in zip(starts.tolist(), sizes.tolist())]).numpy()
+        for p in pool[rows]:
+            normal = link_nrm[np.linalg.norm(link_pts - p, axis=1).argmin()]
+            world = rot0[0, c].numpy() @ normal
+            assert world @ g.handprint_dirs[c].numpy() > 0
+    dense = CloudSampler(g, surface, CloudKind.DENSE, 512)
+    assert len(cs.pool) < 0.6 * len(dense.pool)  # roughly the inner half of the hand
+
+
+def test_cluster_points_lie_within_r_of_their_centre(setup):
+    g, surface = setup
+    cs = CloudSampler(g, surface, CloudKind.CLUSTER, 252)
+    local = cs.sample_local(4, torch.Generator().manual_seed(0))
+    counts = torch.bincount(cs.slot_link, minlength=len(g.cloud_links))
+    assert counts.max() - counts.min() <= 1  # shared evenly between links
+    centres = torch.tensor(cluster_centres(g, surface))
+    for c in range(len(g.cloud_links)):
+        pts = local[:, cs.slot_link == c].reshape(-1, 3)
+        radius = g.manifest.clouds.cluster_ratio * g.radius[c]
+        assert (pts - centres[c]).norm(dim=-1).max() <= radius + 1e-6
+
+
+def test_same_seed_same_clouds_other_seed_other_clouds(setup):
+    g, surface = setup
+    cs = CloudSampler(g, surface, CloudKind.DENSE, 512)
+    frames = posed(g, 4)
+    a = cs(frames, torch.Generator().manual_seed(7))
+    b = cs(frames, torch.Generator().manual_seed(7))
+    c = cs(frames, torch.Generator().manual_seed(8))
+    assert torch.equal(a, b)
+    assert not torch.allclose(a, c)
+    assert torch.equal(torch.tensor(SurfaceSamples(g).points), torch.tensor(surface.points))  # cached, stable
+
+
+def test_dense_points_are_evenly_spread(setup):
+    g, surface = setup
+    cs = CloudSampler(g, surface, CloudKind.DENSE, 512)
+    pts = cs(posed(g, 1), torch.Generator().manual_seed(0))[0]
+    d = torch.cdist(pts, pts) + torch.eye(512)
+    # one point per Voronoi cell: no two points coincide, unlike i.i.d. draws from the pool
+    assert (d.min(dim=1).values > 1e-4).float().mean() > 0.98
+
+
+def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, monkeypatch):
+    """While one process holds the cache file's lock, another neither samples nor writes; once
+    it is released, the other finishes and leaves one file, no temporary."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from filelock import FileLock
+
+    monkeypatch.setenv("GRIPPER_CVAE_CACHE", str(tmp_path / "cache"))
+    g = load_gripper(pincer, log=lambda *_: None)
+    reference = SurfaceSamples(g, 7)  # the counts, and the points the other process must find
+    path = SurfaceSamples.cache_file(g, 7, np.bincount(reference.link))
+    assert path.is_file()
+    path.unlink()
+    code = ("import sys, numpy as np; from gripper_cvae import load_gripper; "
+            "from gripper_cvae.data.point_clouds import SurfaceSamples; "
+            "np.save(sys.argv[2], SurfaceSamples(load_gripper(sys.argv[1], log=lambda *_: None), 7).points)")
+    with FileLock(str(path.with_suffix(".lock"))):
+        proc = subprocess.Popen([sys.executable, "-c", code, str(pincer), str(tmp_path / "points.npy")],
+                                env={**os.environ}, stderr=subprocess.PIPE, text=True)
+        time.sleep(4)
+        assert proc.poll() is None and not path.exists()  # waiting on the lock
+    assert proc.wait(timeout=300) == 0, proc.stderr.read()[-2000:]
+    assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, path.with_suffix(".lock").name])
+    assert np.array_equal(np.load(tmp_path / "points.npy"), reference.points)

@@ -1,0 +1,112 @@
+"""What tests share besides fixtures: the two-finger test gripper, tiny CLI runs, data helpers.
+
+Fixtures live in ``conftest.py`` (``pincer``: this gripper written to a temporary folder).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import lightning as L
+import torch
+
+from gripper_cvae.data.datamodule import GripperDataModule
+
+FINGER = """
+  <link name="{f}_prox"><visual><origin xyz="0 0 0.02"/><geometry><box size="0.015 0.015 0.04"/></geometry></visual></link>
+  <link name="{f}_dist"><visual><origin xyz="0 0 0.015"/><geometry><cylinder radius="0.007" length="0.03"/></geometry></visual></link>
+  <joint name="{f}_base" type="revolute">
+    <parent link="palm"/><child link="{f}_prox"/><origin xyz="{x} 0 0.04"/><axis xyz="-1 0 0"/>
+    <limit lower="-0.3" upper="1.2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="{f}_tip" type="revolute">
+    <parent link="{f}_prox"/><child link="{f}_dist"/><origin xyz="0 0 0.04"/><axis xyz="-1 0 0"/>
+    <limit lower="0" upper="1.5" effort="1" velocity="1"/>{mimic}
+  </joint>"""
+
+MIMIC = '\n    <mimic joint="left_tip" multiplier="0.5" offset="0.1"/>'
+
+
+def pincer_urdf(palm_geometry: str = '<box size="0.08 0.02 0.08"/>') -> str:
+    fingers = FINGER.format(f="left", x=-0.025, mimic="") + FINGER.format(f="right", x=0.025, mimic=MIMIC)
+    return (f'<?xml version="1.0"?>\n<robot name="pincer">\n  <link name="palm"><visual><geometry>{palm_geometry}'
+            f'</geometry></visual></link>{fingers}\n</robot>\n')
+
+
+MANIFEST = """\
+description: two-finger test gripper
+model:
+  urdf: pincer.urdf
+palm:
+  normal: [0, 1, 0]
+collision:
+  delta: 0.02
+clouds:
+  surface_points: 3000
+  min_points_per_link: 200
+"""
+
+
+def write_gripper(folder: Path, manifest: str = MANIFEST, urdf: str | None = None) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "gripper.yaml").write_text(manifest)
+    (folder / "pincer.urdf").write_text(pincer_urdf() if urdf is None else urdf)
+    return folder
+
+
+# ---- the command line on the test gripper ------------------------------------------------
+def tiny(pincer, *extra: str) -> list[str]:
+    return ["--gripper", str(pincer), "--model.point_widths", "[16, 32]", "--model.joint_widths", "[32]",
+            "--model.decoder_widths", "[64]", "--model.latent_dim", "4", "--model.best_of", "4",
+            "--data.num_points", "64", "--data.batch_size", "32", "--data.batches_per_epoch", "4",
+            "--data.val_size", "64", "--data.test_size", "64", "--trainer.enable_model_summary", "false",
+            "--trainer.log_every_n_steps", "1", *extra]
+
+
+def pincer_clouds(pincer, n: int, seed: int = 1) -> torch.Tensor:
+    """``(n, 64, 3)`` clouds of the test gripper at random collision-free configurations."""
+    from gripper_cvae import load_gripper
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+
+    sampler = PairSampler(load_gripper(pincer, log=lambda *_: None), num_points=64)
+    return sampler.sample(n, seeded_generator(seed))["points"]
+
+
+CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs"]
+
+
+def run_cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_SILENT": "true", **kw.pop("env", {})}
+    return subprocess.run([sys.executable, "-m", "gripper_cvae.cli.main", *args], cwd=cwd, capture_output=True,
+                          text=True, env=env, **kw)
+
+
+# ---- data ------------------------------------------------------------------------------
+def fingerprint(batch) -> float:
+    return round(float(batch["joints"].sum()) + float(batch["points"].sum()), 4)
+
+
+def make_dm(pincer, **kw):
+    args = dict(gripper=pincer, cloud="dense", num_points=64, batch_size=16, batches_per_epoch=4, val_size=40,
+                test_size=24, seed=3)
+    args.update(kw)
+    return GripperDataModule(**args)
+
+
+class Recorder(L.LightningModule):
+    """A real module with one parameter; it records the batches it trains on."""
+
+    def __init__(self):
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(3))
+        self.seen = []
+
+    def training_step(self, batch, batch_idx):
+        self.seen.append(fingerprint(batch))
+        return ((batch["joints"] - self.w) ** 2).mean()
+
+    def configure_optimizers(self):
+        return torch.optim.SGD(self.parameters(), lr=0.1)
