@@ -10,9 +10,10 @@
 ``gripper-cvae grippers new PATH --urdf FILE`` a starter folder with every default derived from the URDF
 ``gripper-cvae evaluate [--ckpt PATH ...]`` the paper's Table I (Markdown, CSV, JSON, figures, W&B)
 ``gripper-cvae export [--ckpt_path PATH] --format onnx|torch-export`` the inference path for controllers
+``gripper-cvae view [CLOUDS] [--gripper NAME]`` 3D viewer in the browser (clouds and predicted hands, or a gripper)
 
 One module per verb: :mod:`.lightning` (the Lightning four), :mod:`.grippers`, :mod:`.evaluate`,
-:mod:`.export`; each non-Lightning one adds its own sub-parser (``add_parser``).
+:mod:`.export`, :mod:`.view`; each non-Lightning one adds its own sub-parser (``add_parser``).
 
 A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
 traceback and exits with status 2.
@@ -25,7 +26,7 @@ import os
 import sys
 
 from ..errors import GripperError
-from . import evaluate, export, grippers
+from . import evaluate, export, grippers, view
 
 LIGHTNING_VERBS = {
     "fit": "train a model (gripper-cvae fit --help lists LightningCLI's options)",
@@ -54,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="VERB")
     for verb, text in LIGHTNING_VERBS.items():  # their own options are LightningCLI's, passed through
         sub.add_parser(verb, help=text, add_help=False, parents=[common], allow_abbrev=False)
-    for verb in (grippers, evaluate, export):
+    for verb in (grippers, evaluate, export, view):
         verb.add_parser(sub, common)
     return parser
 

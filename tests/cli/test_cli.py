@@ -190,7 +190,7 @@ def test_one_parser_lists_every_verb_and_shares_its_options(pincer, tmp_path, mo
         main(["--help"])
     assert info.value.code == 0
     listed = capsys.readouterr().out
-    for verb in ("fit", "validate", "test", "predict", "evaluate", "export", "grippers"):
+    for verb in ("fit", "validate", "test", "predict", "evaluate", "export", "grippers", "view"):
         assert f"    {verb} " in listed, verb
     # --assets before or after any verb, the Lightning ones included
     for args in (["--assets", str(tmp_path), "grippers", "list"], ["grippers", "list", "--assets", str(tmp_path)],

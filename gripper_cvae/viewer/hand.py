@@ -1,0 +1,95 @@
+"""What the viewer and the Rerun recording draw of a gripper: its link meshes posed by FK,
+its keypoints, and the distance from cloud points to its surface.
+
+Rotations go to viser's quaternions through ``viser.transforms.SO3`` (a kept Lie-group
+library that ships with viser), not hand-written conversions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ..data.point_clouds import SurfaceSamples
+from ..gripper.gripper import Gripper
+from ..transforms import transform_points
+
+HAND_COLOUR = (90, 170, 240)
+"""RGB of the predicted hand's meshes (the browser test looks for it)."""
+
+TRUTH_COLOUR = (70, 200, 110)
+"""RGB of the ground-truth hand's meshes."""
+
+
+def link_poses(gripper: Gripper, q: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    """``(J,)`` radians -> each cloud link's rotation as ``(C, 4)`` quaternions ``wxyz`` and its
+    origin ``(C, 3)`` metres in the root frame."""
+    import viser.transforms as tf
+
+    frames = gripper.cloud_frames(torch.as_tensor(q, dtype=torch.float32)[None])[0].numpy().astype(np.float64)
+    return tf.SO3.from_matrix(frames[:, :, :3]).wxyz, frames[:, :, 3]
+
+
+class HandMeshes:
+    """The gripper's link meshes in a viser scene under ``name``, posed by :meth:`pose`.
+
+    Args:
+        scene: ``server.scene`` of a ``viser.ViserServer``.
+        gripper: the gripper.
+        name: scene path of the hand.
+        colour: RGB of every link.
+        opacity: ``None`` for opaque.
+    """
+
+    def __init__(self, scene, gripper: Gripper, name: str = "/hand", colour=HAND_COLOUR,
+                 opacity: float | None = None):
+        self.gripper = gripper
+        self.links = [scene.add_mesh_simple(f"{name}/{ln}", np.asarray(gripper.meshes[ln].vertices, np.float32),
+                                            np.asarray(gripper.meshes[ln].faces, np.uint32), color=colour,
+                                            opacity=opacity)
+                      for ln in gripper.cloud_links]
+
+    def pose(self, q: torch.Tensor) -> None:
+        """Move every link to its FK pose at ``(J,)`` radians."""
+        wxyz, position = link_poses(self.gripper, q)
+        for handle, w, p in zip(self.links, wxyz, position):
+            handle.wxyz, handle.position = w, p
+
+    @property
+    def visible(self) -> bool:
+        return self.links[0].visible
+
+    @visible.setter
+    def visible(self, value: bool) -> None:
+        for handle in self.links:
+            handle.visible = value
+
+
+class SurfaceDistance:
+    """Distance from cloud points to the gripper's surface at a configuration.
+
+    The surface is a sample of the link meshes (the predictor's own one, seed 1), moved by FK;
+    a point's distance is to its nearest sample, so it is accurate to about the sample spacing
+    (a few millimetres on the Allegro).
+    """
+
+    def __init__(self, gripper: Gripper, surface: SurfaceSamples | None = None):
+        self.gripper = gripper
+        surface = surface or SurfaceSamples(gripper, 1)
+        self.local = torch.from_numpy(surface.points)
+        self.link = torch.from_numpy(surface.link).long()
+
+    def __call__(self, points: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """``(N, 3)`` metres and ``(J,)`` radians -> ``(N,)`` metres."""
+        frames = self.gripper.cloud_frames(torch.as_tensor(q, dtype=torch.float32)[None])
+        surface = transform_points(frames, self.local, self.link)[0]
+        return torch.cdist(torch.as_tensor(points, dtype=torch.float32), surface).amin(dim=1)
+
+
+def distance_colours(distance: torch.Tensor, full_scale: float = 0.01) -> np.ndarray:
+    """``(N,)`` metres -> ``(N, 3)`` uint8 RGB: green on the surface, through yellow, to red at
+    ``full_scale`` and beyond (matplotlib's ``RdYlGn`` colour map, reversed)."""
+    from matplotlib import colormaps
+
+    scaled = (torch.as_tensor(distance).clamp(0, full_scale) / full_scale).numpy()
+    return (colormaps["RdYlGn_r"](scaled)[:, :3] * 255).astype(np.uint8)

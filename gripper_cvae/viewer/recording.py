@@ -1,0 +1,63 @@
+"""A Rerun recording (``.rrd``) of clouds over time with the hand predicted for each.
+
+The link meshes are logged once (static) under ``hand/<link>``; every cloud then logs its
+points under ``cloud``, each link's FK pose as a ``Transform3D`` of ``hand/<link>``, and the
+joints as scalars under ``joints/<name>`` (radians), on the ``cloud`` timeline (its index) and,
+where the source knows it, the ``time`` timeline (seconds since the epoch). ``rerun out.rrd``
+replays it; :func:`read_recording` reads it back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..inference.predictor import Predictor
+from .hand import HAND_COLOUR
+
+
+def write_recording(predictor: Predictor, clouds: Iterable[tuple[torch.Tensor, float | None]],
+                    path: str | Path) -> int:
+    """Log ``(points (P, 3) metres, time in seconds or None)`` pairs and each one's predicted hand
+    to ``path``; returns how many clouds were logged."""
+    import rerun as rr
+
+    g, path = predictor.model.gripper, Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("gripper-cvae")
+    rec.save(str(path))
+    for ln in g.cloud_links:
+        mesh = g.meshes[ln]
+        rec.log(f"hand/{ln}", rr.Mesh3D(vertex_positions=np.asarray(mesh.vertices, np.float32),
+                                        triangle_indices=np.asarray(mesh.faces, np.uint32),
+                                        albedo_factor=[*(c / 255 for c in HAND_COLOUR), 1.0]), static=True)
+    count = 0
+    for index, (points, seconds) in enumerate(clouds):
+        q = predictor.predict(points[None])[0]
+        rec.set_time("cloud", sequence=index)
+        if seconds is not None:
+            rec.set_time("time", timestamp=seconds)
+        rec.log("cloud", rr.Points3D(points.numpy()))
+        frames = g.cloud_frames(q[None])[0].numpy()
+        for ln, frame in zip(g.cloud_links, frames):
+            rec.log(f"hand/{ln}", rr.Transform3D(translation=frame[:, 3], mat3x3=frame[:, :3]))
+        for name, value in zip(g.joint_names, q.tolist()):
+            rec.log(f"joints/{name}", rr.Scalars(value))
+        count += 1
+    rec.flush()
+    rec.disconnect()
+    return count
+
+
+def read_recording(path: str | Path) -> dict[str, list]:
+    """Entity path -> the Arrow record batches Rerun's own reader (``rerun.chunk.RrdReader``)
+    finds for it in ``path``."""
+    from rerun.chunk import RrdReader
+
+    found: dict[str, list] = {}
+    for chunk in RrdReader(str(path)).stream().to_chunks():
+        found.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    return found

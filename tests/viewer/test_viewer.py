@@ -1,0 +1,252 @@
+"""The viewer (viser page) and the Rerun recording: scene state, a real headless browser, ``.rrd`` round trip."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from gripper_cvae import GripperError, load_gripper
+from gripper_cvae.cli.main import main
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.gripper.collision import SelfCollision
+from gripper_cvae.gripper.registry import discover
+from gripper_cvae.inference import Predictor
+from gripper_cvae.model import GripperCVAE
+from gripper_cvae.viewer import Clouds, Viewer, read_recording, write_recording
+from gripper_cvae.viewer.hand import HAND_COLOUR, link_poses
+from tests.helpers import pincer_urdf
+
+TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, num_points=64)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def pincer_model(pincer):
+    torch.manual_seed(0)
+    return Predictor(GripperCVAE(str(pincer), **TINY).eval())
+
+
+def pincer_clouds(predictor, n=3):
+    batch = PairSampler(predictor.model.gripper, num_points=64).sample(n, seeded_generator(0, 9))
+    return batch["points"], batch["joints"]
+
+
+def test_the_explorer_poses_the_hand_by_fk_and_reports_self_collision():
+    g = load_gripper("allegro", log=lambda *_: None)
+    viewer = Viewer(g, port=free_port())
+    try:
+        assert "**collision-free**" in viewer.status.content
+        # a configuration the collision filter rejects: the page says which pair, and moves the hand there
+        q = PairSampler(g).uniform_joints(2000, seeded_generator(0, 1))
+        colliding = q[~SelfCollision(g).free(g.keypoints_of(q))][0]
+        viewer.set_joints(colliding)
+        kp = g.keypoints_of(colliding[None])
+        c = SelfCollision(g)
+        a, b = c.pairs[(c.distances(kp)[0] < c.delta).nonzero()[0, 0]].tolist()
+        assert "**self-collision**" in viewer.status.content
+        assert f"{g.cloud_links[a]} - {g.cloud_links[b]}" in viewer.status.content
+        wxyz, position = link_poses(g, colliding)
+        for handle, w, p in zip(viewer.hand.links, wxyz, position):
+            assert np.allclose(handle.position, p, atol=1e-6) and np.allclose(handle.wxyz, w, atol=1e-6)
+        frames = g.cloud_frames(colliding[None])[0]
+        assert np.allclose(position, frames[:, :, 3].numpy(), atol=1e-6)  # the mesh origin is the link frame's
+    finally:
+        viewer.server.stop()
+
+
+def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pincer_model):
+    points, joints = pincer_clouds(pincer_model)
+    viewer = Viewer(pincer_model.model.gripper, pincer_model, Clouds({"c.npy": points}, joints), port=free_port())
+    try:
+        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1])[0], atol=1e-4)  # sliders: the answer
+        viewer.answer.value = "refined"
+        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1], refine=8)[0], atol=1e-4)
+        viewer.answer.value = "best of K, chosen without ground truth"
+        chosen = pincer_model.predict(points[:1], 16, seeded_generator(0, 0), select=True)[0]
+        assert torch.allclose(viewer.joints(), chosen, atol=1e-4)
+        viewer.answer.value = "ground truth"
+        assert torch.allclose(viewer.joints(), joints[0], atol=1e-4)
+        # at the true joints the points lie on the hand's surface: nearly all green, within 3 mm
+        assert "distance to the shown hand's surface: median" in viewer.status.content
+        def mm(text):  # the 90% quantile of the point distances the page states
+            return float(viewer.status.content.split(text)[1].split(" mm")[0])
+        near = mm("90% under ")
+        assert near < 3.0
+        viewer.index.value = 2
+        assert torch.allclose(viewer.joints(), joints[2], atol=1e-4)
+        lower, upper = (torch.tensor([getattr(s, end) for s in viewer.sliders]) for end in ("min", "max"))
+        viewer.set_joints(torch.where(joints[2] > (lower + upper) / 2, lower, upper))  # far from the truth
+        assert mm("90% under ") > near + 5
+    finally:
+        viewer.server.stop()
+    with pytest.raises(GripperError, match="joints file has 2 configurations for 3 clouds"):
+        Clouds({"c.npy": points}, joints[:2])
+
+
+@pytest.mark.parametrize("name", sorted(discover()))
+def test_the_explorer_opens_for_every_built_in_gripper(name):
+    viewer = Viewer(load_gripper(name, log=lambda *_: None), port=free_port())
+    try:
+        assert len(viewer.sliders) == viewer.gripper.num_joints and "collision" in viewer.status.content
+    finally:
+        viewer.server.stop()
+
+
+def test_the_explorer_opens_for_a_folder_made_by_grippers_new(tmp_path):
+    (tmp_path / "hand.urdf").write_text(pincer_urdf())
+    assert main(["grippers", "new", str(tmp_path / "hand"), "--urdf", str(tmp_path / "hand.urdf")]) == 0
+    viewer = Viewer(load_gripper(tmp_path / "hand", log=lambda *_: None), port=free_port())
+    try:
+        assert [s.label for s in viewer.sliders] == ["left_base", "left_tip", "right_base"]
+    finally:
+        viewer.server.stop()
+
+
+def test_a_recording_holds_every_cloud_and_its_predicted_hand(pincer_model, tmp_path):
+    points, _ = pincer_clouds(pincer_model)
+    assert write_recording(pincer_model, [(p, 1.7e9 + i) for i, p in enumerate(points)], tmp_path / "r.rrd") == 3
+    found = read_recording(tmp_path / "r.rrd")
+    g = pincer_model.model.gripper
+    assert {"/cloud", *(f"/hand/{ln}" for ln in g.cloud_links), *(f"/joints/{n}" for n in g.joint_names)} <= set(found)
+    clouds = [b for b in found["/cloud"] if "Points3D:positions" in b.schema.names]
+    logged = np.concatenate([np.stack(b.column("Points3D:positions").to_pylist()[i])
+                             for b in clouds for i in range(b.num_rows)])
+    assert np.allclose(logged.reshape(3, 64, 3), points.numpy(), atol=1e-6)
+    frames = [b.column("cloud").to_pylist() for b in clouds]
+    assert sorted(x for f in frames for x in f) == [0, 1, 2]
+    q = pincer_model.predict(points)
+    scalars = [b for b in found[f"/joints/{g.joint_names[0]}"] if "cloud" in b.schema.names]
+    values = [v for b in scalars for v in b.column(b.schema.names[-1]).to_pylist()]
+    assert np.allclose(np.ravel(values), q[:, 0].numpy(), atol=1e-6)
+
+
+def test_view_records_a_folder_of_clouds_from_the_command_line(pincer_model, tmp_path, capsys):
+    points, _ = pincer_clouds(pincer_model)
+    ckpt = tmp_path / "m.ckpt"
+    import lightning as L
+
+    trainer = L.Trainer(max_steps=0, logger=False, enable_checkpointing=False, enable_progress_bar=False)
+    trainer.strategy.connect(pincer_model.model)
+    trainer.save_checkpoint(ckpt)
+    (tmp_path / "clouds").mkdir()
+    for i in range(2):
+        np.save(tmp_path / "clouds" / f"{i}.npy", points[i:i + 1].numpy())
+    assert main(["view", str(tmp_path / "clouds"), "--ckpt_path", str(ckpt), "--rerun", str(tmp_path / "o.rrd")]) == 0
+    assert "2 clouds with their predicted hands" in capsys.readouterr().out
+    assert "/cloud" in read_recording(tmp_path / "o.rrd")
+    assert main(["view", "--rerun", str(tmp_path / "x.rrd"), "--gripper", "allegro"]) == 2
+    assert "--rerun records clouds" in capsys.readouterr().err
+
+
+# ---- a real browser --------------------------------------------------------------------------
+def chromium() -> str:
+    """The headless browser; CI (``.ci/run``) installs Debian's ``chromium`` and requires it."""
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (apt-get install chromium); .ci/run installs it")
+        pytest.skip("needs chromium (apt-get install chromium); CI runs this test")
+    return found
+
+
+def render_in_browser(viewer: Viewer, folder: Path, height: int = 480, width: int = 640):
+    """Open the page in headless chromium (software WebGL) and return ``(render, close)``, where
+    ``render()`` is the browser's own drawing of the scene, ``(H, W, 4)`` uint8."""
+    proc = subprocess.Popen([chromium(), "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                             "--enable-unsafe-swiftshader", f"--user-data-dir={folder}", "--window-size=1000,700",
+                             viewer.url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    start = time.monotonic()
+    while not viewer.server.get_clients():
+        if time.monotonic() - start > 90 or proc.poll() is not None:
+            proc.kill()
+            pytest.fail("the browser did not connect to the viewer within 90 s")
+        time.sleep(0.2)
+    client = next(iter(viewer.server.get_clients().values()))
+    time.sleep(1.0)  # the camera set on connect reaches the page
+
+    def render() -> np.ndarray:
+        return client.get_render(height, width, transport_format="png", timeout=60)
+
+    def close() -> None:
+        proc.kill()
+        proc.wait()
+    return render, close
+
+
+def on_white(image: np.ndarray) -> np.ndarray:
+    """An RGBA render over a white page, ``(H, W, 3)`` uint8."""
+    alpha = image[..., 3:4] / 255.0
+    return (image[..., :3] * alpha + 255 * (1 - alpha)).astype(np.uint8)
+
+
+def save_screenshot(image: np.ndarray, path: Path) -> None:
+    from PIL import Image
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(on_white(image)).save(path)
+
+
+def test_a_headless_browser_draws_the_hand_and_a_slider_moves_it(tmp_path):
+    """The README's screenshot is this test's render: GRIPPER_CVAE_SCREENSHOT=docs/viewer.png writes it there."""
+    from gripper_cvae.model import load_model, pretrained_checkpoint
+
+    predictor = Predictor(load_model(pretrained_checkpoint("allegro", "dense")))
+    g = predictor.model.gripper
+    batch = PairSampler(g).sample(2, seeded_generator(0, 3))
+    viewer = Viewer(g, predictor, Clouds({"clouds.npy": batch["points"]}, batch["joints"]), port=free_port())
+    render, close = render_in_browser(viewer, tmp_path / "chromium")
+    try:
+        before = render()
+        drawn = before[..., 3] > 0
+        assert drawn.mean() > 0.02, "the 3D canvas is blank"
+        rgb = before[..., :3].astype(int)
+        blue = drawn & (rgb[..., 2] > rgb[..., 0] + 30)  # the hand's meshes (HAND_COLOUR, shaded)
+        assert HAND_COLOUR[2] > HAND_COLOUR[0] + 30 and blue.sum() > 2000, "no hand in the render"
+        coloured = drawn & (np.abs(rgb[..., 1] - rgb[..., 0]) > 40)  # the cloud's green / red distance colours
+        assert coloured.sum() > 200, "no distance-coloured points in the render"
+        shot = Path(os.environ.get("GRIPPER_CVAE_SCREENSHOT", tmp_path / "viewer.png"))
+        save_screenshot(before, shot)
+        k = g.kinematics
+        bend = int(torch.argmax(k.upper - k.lower))
+        viewer.sliders[bend].value = float(k.upper[bend] if viewer.sliders[bend].value < 0 else k.lower[bend])
+        time.sleep(1.0)
+        after = render()
+        changed = (np.abs(after.astype(int) - before.astype(int)).sum(-1) > 60).mean()
+        assert changed > 0.002, f"moving a slider changed {changed:.2%} of the render"
+    finally:
+        close()
+        viewer.server.stop()
+
+
+def test_view_serves_the_page_and_prints_its_address(tmp_path):
+    import sys
+    import urllib.request
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli.main", "view", "--gripper", "allegro",
+                             "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        while not any("viewer at" in line for line in lines):
+            line = proc.stdout.readline()
+            assert line, "view exited: " + "".join(lines)
+            lines.append(line)
+        assert f"gripper-cvae: viewer at http://127.0.0.1:{port} (Ctrl+C stops it)" in "".join(lines)
+        page = urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=30).read().decode()
+        assert "<html" in page.lower()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
