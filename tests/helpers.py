@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import lightning as L
+import numpy as np
 import torch
 
 from gripper_cvae.data.datamodule import GripperDataModule
@@ -110,3 +111,52 @@ class Recorder(L.LightningModule):
 
     def configure_optimizers(self):
         return torch.optim.SGD(self.parameters(), lr=0.1)
+
+
+# ---- ROS bags -------------------------------------------------------------------------------
+def pointcloud2(typestore, points: np.ndarray, stamp: float, big_endian: bool = False, pad: int = 4):
+    """A sensor_msgs/PointCloud2 with x y z float32 and an extra intensity field, ``pad`` padding bytes a point."""
+    t = typestore.types
+    order = ">" if big_endian else "<"
+    step = 16 + pad
+    dtype = np.dtype({"names": ["x", "y", "z", "i"], "formats": [order + "f4"] * 4, "offsets": [0, 4, 8, 12],
+                      "itemsize": step})
+    data = np.zeros(len(points), dtype=dtype)
+    data["x"], data["y"], data["z"], data["i"] = points[:, 0], points[:, 1], points[:, 2], 1.0
+    field = t["sensor_msgs/msg/PointField"]
+    fields = [field(name=n, offset=o, datatype=7, count=1) for n, o in zip("xyzi", (0, 4, 8, 12))]
+    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=int(stamp),
+                                                                              nanosec=int(stamp % 1 * 1e9)),
+                                      frame_id="camera")
+    return t["sensor_msgs/msg/PointCloud2"](header=header, height=1, width=len(points), fields=fields,
+                                            is_bigendian=big_endian, point_step=step, row_step=step * len(points),
+                                            data=np.frombuffer(data.tobytes(), np.uint8), is_dense=False)
+
+
+def write_bag(path: Path, clouds: list[np.ndarray], stamps: list[float], ros: int = 2) -> Path:
+    """A ROS 1 ``.bag`` (``ros=1``, with a second, non-cloud topic) or ROS 2 bag folder of PointCloud2
+    messages on ``/camera/points``, written by rosbags; every other message big-endian."""
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_HUMBLE)
+    msgtype = "sensor_msgs/msg/PointCloud2"
+    if ros == 1:
+        from rosbags.rosbag1 import Writer
+
+        with Writer(path) as writer:
+            conn = writer.add_connection("/camera/points", msgtype, typestore=typestore)
+            other = writer.add_connection("/joint_states", "std_msgs/msg/String", typestore=typestore)
+            for i, (c, s) in enumerate(zip(clouds, stamps)):
+                writer.write(conn, int(s * 1e9), typestore.serialize_ros1(pointcloud2(typestore, c, s, i % 2 == 1),
+                                                                            msgtype))
+            writer.write(other, int(stamps[0] * 1e9), typestore.serialize_ros1(
+                typestore.types["std_msgs/msg/String"](data="x"), "std_msgs/msg/String"))
+    else:
+        from rosbags.rosbag2 import Writer
+
+        with Writer(path, version=9) as writer:
+            conn = writer.add_connection("/camera/points", msgtype, typestore=typestore)
+            for i, (c, s) in enumerate(zip(clouds, stamps)):
+                writer.write(conn, int(s * 1e9), typestore.serialize_cdr(pointcloud2(typestore, c, s, i % 2 == 1),
+                                                                           msgtype))
+    return path

@@ -1,27 +1,27 @@
 """``gripper-cvae view [CLOUDS] [--ckpt_path P | --gripper G]``: the 3D viewer in the browser.
 
-* ``view clouds.npy`` (or a folder of ``.npy`` files): each cloud with the predicted hand
-  (the checkpoint's, else the gripper's shipped model of ``--cloud``), joint sliders and
-  answer widgets; ``--joints FILE`` adds the ground truth.
+* ``view CLOUDS``: each cloud with the predicted hand (the checkpoint's, else the gripper's
+  shipped model of ``--cloud``), joint sliders and answer widgets; ``--joints FILE`` adds the
+  ground truth. ``CLOUDS`` is a ``.npy``/``.npz``/``.ply``/``.pcd`` file, a ROS bag (``--topic``
+  picks its PointCloud2 topic) or a folder of them (:mod:`gripper_cvae.data.cloud_files`).
 * ``view --gripper NAME|PATH``: the gripper explorer (hand, sliders, cloud kinds, keypoints,
   collision spheres and state), the page to open while making a gripper folder.
 * ``view CLOUDS --rerun out.rrd``: no page; every cloud and its predicted hand go into a
-  Rerun recording, in order (``rerun out.rrd`` replays it).
+  Rerun recording, in order and with its time (``rerun out.rrd`` replays it).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 
 def add_parser(sub, common: argparse.ArgumentParser) -> None:
     """Add the ``view`` verb to the top-level ``sub`` parsers."""
     view = sub.add_parser("view", help="3D viewer in the browser: clouds with predicted hands, or a gripper explorer",
                           parents=[common])
-    view.add_argument("clouds", nargs="?", help="a .npy of (N, P, 3) clouds or a folder of them; none: the "
-                                                "gripper explorer")
+    view.add_argument("clouds", nargs="?", help="a cloud file (.npy, .npz, .ply, .pcd), a ROS bag, or a folder of "
+                                                "them; none: the gripper explorer")
+    view.add_argument("--topic", help="the bag's sensor_msgs/PointCloud2 topic (needed when it has several)")
     view.add_argument("--ckpt_path", help="the model; default: the gripper's shipped model of --cloud")
     view.add_argument("--gripper", help="built-in name or folder (default: the checkpoint's, else allegro)")
     view.add_argument("--cloud", default="dense", help="which shipped model without --ckpt_path (default dense)")
@@ -34,6 +34,7 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    from ..data import cloud_files
     from ..errors import GripperError
     from ..gripper.gripper import load_gripper
     from ..inference.predictor import Predictor
@@ -50,22 +51,16 @@ def run(args) -> int:
             raise GripperError(f"the checkpoint is for gripper '{gripper.name}', not '{args.gripper}'", file=ckpt)
     else:
         gripper = load_gripper(args.gripper or "allegro")
-    clouds = read_clouds(args.clouds, args.units, args.joints, gripper) if args.clouds else None
     if args.rerun:
-        if clouds is None:
-            raise GripperError("--rerun records clouds: give a cloud file or folder")
-        stream = ((points, _mtime(label, args.clouds)) for label in clouds.labels for points in clouds.files[label])
-        count = write_recording(predictor, stream, args.rerun)
+        if not args.clouds:
+            raise GripperError("--rerun records clouds: give a cloud file, a bag or a folder")
+        count = write_recording(predictor, cloud_files.read_clouds(args.clouds, args.units, args.topic), args.rerun)
         print(f"gripper-cvae: wrote {args.rerun} ({count} clouds with their predicted hands; replay: rerun "
               f"{args.rerun})")
         return 0
+    clouds = read_clouds(args.clouds, args.units, args.joints, gripper, args.topic) if args.clouds else None
     viewer = Viewer(gripper, predictor, clouds, host=args.host, port=args.port)
     print(f"gripper-cvae: viewer at {viewer.url} (Ctrl+C stops it)", flush=True)
     viewer.serve_forever()
     return 0
 
-
-def _mtime(label: str, source: str) -> float | None:
-    """A folder's files are timed by their modification time; one file's clouds by their index only."""
-    folder = Path(source)
-    return os.path.getmtime(folder / label) if folder.is_dir() else None

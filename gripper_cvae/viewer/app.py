@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..data.cloud_files import Frame, resample
 from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from ..data.sampling import seeded_generator
 from ..errors import GripperError
@@ -35,22 +36,32 @@ ANSWERS = ("z = 0", "best of K, chosen without ground truth", "refined", "ground
 KIND_COLOURS = {CloudKind.DENSE: (230, 120, 40), CloudKind.HANDPRINT: (200, 60, 160), CloudKind.CLUSTER: (40, 40, 40)}
 
 
+DISPLAY_POINTS = 8192
+"""Clouds with more points are drawn (and coloured) through a seeded random subset of this size."""
+
+
 @dataclass
 class Clouds:
-    """Clouds to browse: label (a file) -> ``(N, P, 3)`` metres, and optional true joints ``(N, J)``
-    radians for the first label."""
+    """Clouds to browse, by source: label (a file, or a bag's topic) -> its frames, and optional true
+    joints ``(N, J)`` radians, one per frame of the first source."""
 
-    files: dict[str, torch.Tensor]
+    sources: dict[str, list[Frame]]
     joints: torch.Tensor | None = None
     labels: list[str] = field(init=False)
 
     def __post_init__(self):
-        if not self.files:
+        if not self.sources or not any(self.sources.values()):
             raise GripperError("no clouds to show")
-        self.labels = list(self.files)
-        if self.joints is not None and len(self.joints) != len(self.files[self.labels[0]]):
-            raise GripperError(f"the joints file has {len(self.joints)} configurations for "
-                               f"{len(self.files[self.labels[0]])} clouds; give one per cloud, in order")
+        self.labels = list(self.sources)
+        first = len(self.sources[self.labels[0]])
+        if self.joints is not None and len(self.joints) != first:
+            raise GripperError(f"the joints file has {len(self.joints)} configurations for {first} clouds; give "
+                               f"one per cloud, in order")
+
+    @classmethod
+    def of(cls, points: torch.Tensor, joints: torch.Tensor | None = None, label: str = "clouds") -> Clouds:
+        """From ``(N, P, 3)`` metres in memory."""
+        return cls({label: [Frame(p, f"{label}[{i}]", None) for i, p in enumerate(points)]}, joints)
 
 
 class Viewer:
@@ -114,7 +125,7 @@ class Viewer:
         gui, clouds = self.server.gui, self.clouds
         with gui.add_folder("Cloud"):
             self.file = gui.add_dropdown("file", clouds.labels, initial_value=clouds.labels[0])
-            first = clouds.files[clouds.labels[0]]
+            first = clouds.sources[clouds.labels[0]]
             self.index = gui.add_slider("index", min=0, max=max(len(first) - 1, 1), step=1, initial_value=0,
                                         disabled=len(first) == 1)
             answers = ANSWERS if clouds.joints is not None else ANSWERS[:-1]
@@ -169,11 +180,16 @@ class Viewer:
         self.update()
 
     def show_cloud(self, label: str, index: int) -> None:
-        """Draw cloud ``index`` of file ``label`` and put the hand at the chosen answer for it."""
-        points = self.clouds.files[label][index]
-        self._points = points
-        self._samples = None
-        self.server.scene.add_point_cloud("/cloud", points.numpy(), colors=(200, 200, 200), point_size=0.002,
+        """Draw cloud ``index`` of source ``label`` and put the hand at the chosen answer for it; the
+        model answers the cloud resampled to its point count (:func:`~gripper_cvae.data.cloud_files.resample`)."""
+        frame = self.clouds.sources[label][index]
+        n = self.predictor.model.hparams.num_points
+        self._model_points = resample(frame.points, n, seed=index)
+        shown = frame.points
+        if len(shown) > DISPLAY_POINTS:
+            shown = shown[torch.randperm(len(shown), generator=torch.Generator().manual_seed(index))[:DISPLAY_POINTS]]
+        self._points, self._frame = shown, frame
+        self.server.scene.add_point_cloud("/cloud", shown.numpy(), colors=(200, 200, 200), point_size=0.002,
                                           point_shape="circle")
         self.show_answer()
         self._draw_truth()
@@ -182,7 +198,7 @@ class Viewer:
         """Set the sliders to the answer the dropdown names for the current cloud."""
         if self.clouds is None:
             return
-        p, choice = self._points[None], self.answer.value
+        p, choice = self._model_points[None], self.answer.value
         k, steps = int(self.num_samples.value), int(self.refine_steps.value)
         if choice == "ground truth":
             q = self._truth()
@@ -201,7 +217,7 @@ class Viewer:
         return self.clouds.joints[int(self.index.value)]
 
     def _on_file(self) -> None:
-        n = len(self.clouds.files[self.file.value])
+        n = len(self.clouds.sources[self.file.value])
         self._quiet = True
         self.index.max, self.index.disabled = max(n - 1, 1), n == 1
         self.index.value = 0
@@ -214,7 +230,7 @@ class Viewer:
                                               visible=False)
             return
         k = int(self.num_samples.value)
-        q = self.predictor.predict(self._points[None], k, seeded_generator(0, int(self.index.value)))[0]
+        q = self.predictor.predict(self._model_points[None], k, seeded_generator(0, int(self.index.value)))[0]
         kp = self.gripper.keypoints_of(q).reshape(-1, 3).numpy()  # (K C, 3)
         hue = np.repeat(np.linspace(0, 1, k, endpoint=False), len(self.gripper.cloud_links))
         from matplotlib import colormaps
@@ -242,8 +258,11 @@ class Viewer:
                 self.server.scene.add_point_cloud("/cloud", self._points.numpy(), colors=distance_colours(distance),
                                                   point_size=0.002, point_shape="circle")
                 mm = distance * 1000
-                lines.append(f"**{len(mm)} points**, distance to the shown hand's surface: median "
-                             f"{mm.median():.1f} mm, 90% under {mm.quantile(0.9):.1f} mm (green 0, red 10 mm or more)")
+                frame = self._frame
+                dropped = f", {frame.dropped} non-finite dropped" if frame.dropped else ""
+                lines.append(f"**{frame.label}**: {len(frame.points)} points{dropped}; distance to the shown hand's "
+                             f"surface: median {mm.median():.1f} mm, 90% under {mm.quantile(0.9):.1f} mm (green 0, "
+                             f"red 10 mm or more)")
             self._draw_kinds(q)
             lines.append(self._draw_keypoints_and_collision(q))
             self.status.content = "\n\n".join(lines)
@@ -309,21 +328,16 @@ class Viewer:
 
 
 def read_clouds(path: str | Path, units: str = "m", joints: str | Path | None = None,
-                gripper: Gripper | None = None) -> Clouds:
-    """Clouds from a ``.npy`` file of ``(N, P, 3)`` or a folder of such files (sorted by name), in
-    ``units``; ``joints``: a joint file (``.npy``, ``.csv``, MultiDex ``.pt``) with one configuration
-    per cloud of a single file."""
-    from ..data.datamodule import load_clouds
+                gripper: Gripper | None = None, topic: str | None = None) -> Clouds:
+    """Clouds to browse from a file, a folder or a ROS bag
+    (:func:`~gripper_cvae.data.cloud_files.read_clouds`), grouped by the file they come from;
+    ``joints``: a joint file (``.npy``, ``.csv``, MultiDex ``.pt``) with one configuration per
+    cloud of the first file."""
+    from ..data import cloud_files
     from ..data.joint_sets import load_joint_set
 
-    path = Path(path)
-    files = sorted(path.glob("*.npy")) if path.is_dir() else [path]
-    if path.is_dir() and not files:
-        raise GripperError("holds no .npy cloud files", file=path)
-    clouds = {f.name: load_clouds(f, units=units) for f in files}
-    truth = None
-    if joints is not None:
-        if len(files) != 1:
-            raise GripperError("a joints file goes with one cloud file, not a folder", file=joints)
-        truth = load_joint_set(joints, gripper).joints
-    return Clouds(clouds, truth)
+    sources: dict[str, list[Frame]] = {}
+    for frame in cloud_files.read_clouds(path, units, topic):
+        sources.setdefault(frame.label.split("[")[0], []).append(frame)
+    truth = load_joint_set(joints, gripper).joints if joints is not None else None
+    return Clouds(sources, truth)

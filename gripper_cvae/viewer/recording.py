@@ -3,7 +3,8 @@
 The link meshes are logged once (static) under ``hand/<link>``; every cloud then logs its
 points under ``cloud``, each link's FK pose as a ``Transform3D`` of ``hand/<link>``, and the
 joints as scalars under ``joints/<name>`` (radians), on the ``cloud`` timeline (its index) and,
-where the source knows it, the ``time`` timeline (seconds since the epoch). ``rerun out.rrd``
+where the source knows it (a bag message's stamp, a file's modification time), the ``time``
+timeline (seconds since the epoch). ``rerun out.rrd``
 replays it; :func:`read_recording` reads it back.
 """
 
@@ -13,16 +14,16 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
-import torch
 
+from ..data.cloud_files import Frame, resample
 from ..inference.predictor import Predictor
 from .hand import HAND_COLOUR
 
 
-def write_recording(predictor: Predictor, clouds: Iterable[tuple[torch.Tensor, float | None]],
-                    path: str | Path) -> int:
-    """Log ``(points (P, 3) metres, time in seconds or None)`` pairs and each one's predicted hand
-    to ``path``; returns how many clouds were logged."""
+def write_recording(predictor: Predictor, clouds: Iterable[Frame], path: str | Path) -> int:
+    """Log every cloud (:class:`~gripper_cvae.data.cloud_files.Frame`: its points, any count, and its
+    time) and the hand predicted for it (the cloud resampled to the model's point count) to
+    ``path``; returns how many clouds were logged."""
     import rerun as rr
 
     g, path = predictor.model.gripper, Path(path)
@@ -35,12 +36,13 @@ def write_recording(predictor: Predictor, clouds: Iterable[tuple[torch.Tensor, f
                                         triangle_indices=np.asarray(mesh.faces, np.uint32),
                                         albedo_factor=[*(c / 255 for c in HAND_COLOUR), 1.0]), static=True)
     count = 0
-    for index, (points, seconds) in enumerate(clouds):
-        q = predictor.predict(points[None])[0]
+    n = predictor.model.hparams.num_points
+    for index, frame in enumerate(clouds):
+        q = predictor.predict(resample(frame.points, n, seed=index)[None])[0]
         rec.set_time("cloud", sequence=index)
-        if seconds is not None:
-            rec.set_time("time", timestamp=seconds)
-        rec.log("cloud", rr.Points3D(points.numpy()))
+        if frame.time is not None:
+            rec.set_time("time", timestamp=frame.time)
+        rec.log("cloud", rr.Points3D(frame.points.numpy()))
         frames = g.cloud_frames(q[None])[0].numpy()
         for ln, frame in zip(g.cloud_links, frames):
             rec.log(f"hand/{ln}", rr.Transform3D(translation=frame[:, 3], mat3x3=frame[:, :3]))

@@ -15,6 +15,7 @@ import torch
 
 from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.cli.main import main
+from gripper_cvae.data.cloud_files import Frame
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.gripper.registry import discover
@@ -22,7 +23,7 @@ from gripper_cvae.inference import Predictor
 from gripper_cvae.model import GripperCVAE
 from gripper_cvae.viewer import Clouds, Viewer, read_recording, write_recording
 from gripper_cvae.viewer.hand import HAND_COLOUR, link_poses
-from tests.helpers import pincer_urdf
+from tests.helpers import pincer_urdf, write_bag
 
 TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, num_points=64)
 
@@ -69,7 +70,7 @@ def test_the_explorer_poses_the_hand_by_fk_and_reports_self_collision():
 
 def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pincer_model):
     points, joints = pincer_clouds(pincer_model)
-    viewer = Viewer(pincer_model.model.gripper, pincer_model, Clouds({"c.npy": points}, joints), port=free_port())
+    viewer = Viewer(pincer_model.model.gripper, pincer_model, Clouds.of(points, joints), port=free_port())
     try:
         assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1])[0], atol=1e-4)  # sliders: the answer
         viewer.answer.value = "refined"
@@ -93,7 +94,7 @@ def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pin
     finally:
         viewer.server.stop()
     with pytest.raises(GripperError, match="joints file has 2 configurations for 3 clouds"):
-        Clouds({"c.npy": points}, joints[:2])
+        Clouds.of(points, joints[:2])
 
 
 @pytest.mark.parametrize("name", sorted(discover()))
@@ -117,7 +118,8 @@ def test_the_explorer_opens_for_a_folder_made_by_grippers_new(tmp_path):
 
 def test_a_recording_holds_every_cloud_and_its_predicted_hand(pincer_model, tmp_path):
     points, _ = pincer_clouds(pincer_model)
-    assert write_recording(pincer_model, [(p, 1.7e9 + i) for i, p in enumerate(points)], tmp_path / "r.rrd") == 3
+    frames = [Frame(p, f"c[{i}]", 1.7e9 + i) for i, p in enumerate(points)]
+    assert write_recording(pincer_model, frames, tmp_path / "r.rrd") == 3
     found = read_recording(tmp_path / "r.rrd")
     g = pincer_model.model.gripper
     assert {"/cloud", *(f"/hand/{ln}" for ln in g.cloud_links), *(f"/joints/{n}" for n in g.joint_names)} <= set(found)
@@ -147,6 +149,12 @@ def test_view_records_a_folder_of_clouds_from_the_command_line(pincer_model, tmp
     assert main(["view", str(tmp_path / "clouds"), "--ckpt_path", str(ckpt), "--rerun", str(tmp_path / "o.rrd")]) == 0
     assert "2 clouds with their predicted hands" in capsys.readouterr().out
     assert "/cloud" in read_recording(tmp_path / "o.rrd")
+    # a ROS 2 bag: one cloud per PointCloud2 message (any point count), on the bag's own time
+    write_bag(tmp_path / "bag", [points[0].numpy(), points[1, :40].numpy()], [1700000000.5, 1700000001.5])
+    assert main(["view", str(tmp_path / "bag"), "--ckpt_path", str(ckpt), "--rerun", str(tmp_path / "b.rrd")]) == 0
+    clouds = [b for b in read_recording(tmp_path / "b.rrd")["/cloud"] if "time" in b.schema.names]
+    times = sorted(t.timestamp() for b in clouds for t in b.column("time").to_pylist())
+    assert times == pytest.approx([1700000000.5, 1700000001.5])
     assert main(["view", "--rerun", str(tmp_path / "x.rrd"), "--gripper", "allegro"]) == 2
     assert "--rerun records clouds" in capsys.readouterr().err
 
@@ -206,7 +214,7 @@ def test_a_headless_browser_draws_the_hand_and_a_slider_moves_it(tmp_path):
     predictor = Predictor(load_model(pretrained_checkpoint("allegro", "dense")))
     g = predictor.model.gripper
     batch = PairSampler(g).sample(2, seeded_generator(0, 3))
-    viewer = Viewer(g, predictor, Clouds({"clouds.npy": batch["points"]}, batch["joints"]), port=free_port())
+    viewer = Viewer(g, predictor, Clouds.of(batch["points"], batch["joints"]), port=free_port())
     render, close = render_in_browser(viewer, tmp_path / "chromium")
     try:
         before = render()

@@ -1,0 +1,211 @@
+"""Point clouds from the files users have, and the rule that makes any cloud the model's size.
+
+:func:`read_clouds` yields one :class:`Frame` per cloud from
+
+* ``.npy`` / ``.npz``: ``(N, P, 3)`` or ``(P, 3)`` arrays (an ``.npz`` holds ``points`` or one array);
+* ``.ply`` (trimesh) and ``.pcd`` (pypcd4): one cloud each, from the ``x y z`` fields;
+* ROS bags, read by the pure-Python ``rosbags`` (ROS 1 ``.bag``, ROS 2 ``.db3`` / ``.mcap`` or
+  their folder): every ``sensor_msgs/PointCloud2`` message on ``topic`` (optional when the bag
+  has one such topic), stamped with its header time;
+* a folder of any of these files, in name order, stamped with each file's modification time.
+
+Depth cameras mark missing returns with NaN: non-finite points are dropped and counted
+(:attr:`Frame.dropped`). :func:`resample` then brings each cloud to the model's N points:
+a cloud with more points keeps the N farthest-point-sampled ones (they cover the hand evenly,
+as the training clouds' slots do); one with fewer keeps all of them and repeats randomly
+chosen ones. Both draws are seeded by the cloud's index, so a file always gives the same answer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..errors import GripperError
+from .input_checks import UNITS
+from .point_clouds import farthest_points
+
+ARRAY_SUFFIXES = (".npy", ".npz")
+SINGLE_SUFFIXES = (".ply", ".pcd")
+BAG_SUFFIXES = (".bag", ".db3", ".mcap")
+SUFFIXES = ARRAY_SUFFIXES + SINGLE_SUFFIXES + BAG_SUFFIXES
+
+
+@dataclass
+class Frame:
+    """One cloud as read: ``points`` ``(P, 3)`` metres (finite), where it came from, when.
+
+    Attributes:
+        points: ``(P, 3)`` float32 metres, non-finite points removed.
+        label: ``file`` or ``file[i]`` or ``bag:topic[i]``.
+        time: seconds since the epoch (a message's header stamp, a file's modification
+            time), or ``None`` for clouds of one array file.
+        dropped: how many non-finite points were removed.
+    """
+
+    points: torch.Tensor
+    label: str
+    time: float | None
+    dropped: int = 0
+
+
+def read_clouds(path: str | Path, units: str = "m", topic: str | None = None) -> Iterator[Frame]:
+    """Every cloud in ``path`` (a file of a kind in :data:`SUFFIXES`, a ROS 2 bag folder, or a
+    folder of such files), in ``units``, as :class:`Frame` s in order."""
+    if units not in UNITS:
+        raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
+    path = Path(path)
+    if not path.exists():
+        raise GripperError(f"not found; expected a cloud file ({', '.join(SUFFIXES)}) or a folder of them",
+                           file=path)
+    if _is_bag(path):
+        frames = _bag_frames(path, topic)
+    elif path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() in SUFFIXES or _is_bag(p))
+        if not files:
+            raise GripperError(f"holds no cloud files ({', '.join(SUFFIXES)})", file=path)
+        frames = (f for file in files for f in read_clouds(file, "m", topic))
+    else:
+        frames = _file_frames(path)
+    scale = UNITS[units]
+    for frame in frames:
+        frame.points = frame.points * scale
+        yield frame
+
+
+def resample(points: torch.Tensor, n: int, seed: int = 0) -> torch.Tensor:
+    """``(P, 3)`` -> ``(n, 3)``: farthest-point subset when ``P > n``, all points plus random repeats
+    when ``P < n`` (the rule in the module docstring), seeded by ``seed``."""
+    p = len(points)
+    if p == 0:
+        raise GripperError("a cloud with no finite points cannot be answered")
+    if p == n:
+        return points
+    rng = np.random.default_rng(seed)
+    if p < n:
+        return torch.cat([points, points[torch.from_numpy(rng.integers(p, size=n - p))]])
+    return points[torch.from_numpy(farthest_points(points.numpy(), n, rng))]
+
+
+def _finite(points: np.ndarray, label: str, time: float | None, file: Path) -> Frame:
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    keep = np.isfinite(points).all(axis=1)
+    if not keep.any():
+        raise GripperError(f"{label}: no finite points ({len(points)} points, all NaN or infinite)", file=file)
+    return Frame(torch.from_numpy(points[keep].astype(np.float32)), label, time, int((~keep).sum()))
+
+
+def _file_frames(path: Path) -> Iterator[Frame]:
+    suffix = path.suffix.lower()
+    if suffix in ARRAY_SUFFIXES:
+        arr = _read_array(path)
+        if arr.ndim == 2:
+            yield _finite(arr, path.name, path.stat().st_mtime, path)
+            return
+        for i, cloud in enumerate(arr):
+            yield _finite(cloud, f"{path.name}[{i}]", None, path)
+    elif suffix == ".ply":
+        yield _finite(_read_ply(path), path.name, path.stat().st_mtime, path)
+    elif suffix == ".pcd":
+        yield _finite(_read_pcd(path), path.name, path.stat().st_mtime, path)
+    else:
+        raise GripperError(f"is not a cloud file this tool reads; expected one of {', '.join(SUFFIXES)}", file=path)
+
+
+def _read_array(path: Path) -> np.ndarray:
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (ValueError, OSError) as exc:
+        raise GripperError(f"is not a readable {path.suffix} array ({exc})", file=path) from None
+    if isinstance(data, np.lib.npyio.NpzFile):
+        names = list(data.files)
+        if "points" not in names and len(names) != 1:
+            raise GripperError(f"holds arrays {names}; expected one named 'points' (or a single array)", file=path)
+        data = data["points" if "points" in names else names[0]]
+    if data.ndim not in (2, 3) or data.shape[-1] != 3 or data.size == 0:
+        raise GripperError(f"expected clouds of shape (N, P, 3) or (P, 3), got {data.shape}", file=path)
+    return data
+
+
+def _read_ply(path: Path) -> np.ndarray:
+    import trimesh
+
+    try:
+        geometry = trimesh.load(path, process=False)
+    except Exception as exc:  # trimesh raises many kinds on a bad file
+        raise GripperError(f"is not a readable PLY file ({type(exc).__name__}: {exc})", file=path) from None
+    vertices = getattr(geometry, "vertices", None)
+    if vertices is None or len(vertices) == 0:
+        raise GripperError("holds no vertices", file=path)
+    return np.asarray(vertices)
+
+
+def _read_pcd(path: Path) -> np.ndarray:
+    from pypcd4 import PointCloud
+
+    try:
+        cloud = PointCloud.from_path(path)
+    except Exception as exc:  # pypcd4 raises many kinds on a bad file
+        raise GripperError(f"is not a readable PCD file ({type(exc).__name__}: {exc})", file=path) from None
+    if not {"x", "y", "z"} <= set(cloud.fields):
+        raise GripperError(f"has fields {list(cloud.fields)}; expected x, y and z", file=path)
+    return cloud.numpy(("x", "y", "z"))
+
+
+# ---- ROS bags ---------------------------------------------------------------------------
+POINTCLOUD2 = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
+_DATATYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+"""PointCloud2 field datatypes (sensor_msgs/PointField) -> NumPy type codes."""
+
+
+def _is_bag(path: Path) -> bool:
+    return (path.is_file() and path.suffix.lower() in BAG_SUFFIXES) or (path.is_dir() and
+                                                                         (path / "metadata.yaml").is_file())
+
+
+def _bag_frames(path: Path, topic: str | None) -> Iterator[Frame]:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = path.parent if path.suffix.lower() in (".db3", ".mcap") and (path.parent / "metadata.yaml").is_file() \
+        else path
+    try:
+        reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as exc:  # rosbags raises its own error kinds on a bad bag
+        raise GripperError(f"is not a readable ROS bag ({type(exc).__name__}: {exc})", file=path) from None
+    try:
+        clouds = sorted({c.topic for c in reader.connections if c.msgtype in POINTCLOUD2})
+        if topic is None and len(clouds) != 1:
+            raise GripperError(f"has PointCloud2 topics {clouds}; choose one with --data.topic" if clouds
+                               else "has no sensor_msgs/PointCloud2 topic", file=path)
+        topic = topic or clouds[0]
+        if topic not in clouds:
+            raise GripperError(f"has no PointCloud2 topic {topic!r}; its PointCloud2 topics are {clouds}", file=path)
+        connections = [c for c in reader.connections if c.topic == topic]
+        for i, (connection, _, raw) in enumerate(reader.messages(connections=connections)):
+            msg = reader.deserialize(raw, connection.msgtype)
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            yield _finite(pointcloud2_xyz(msg, path), f"{path.name}:{topic}[{i}]", stamp, path)
+    finally:
+        reader.close()
+
+
+def pointcloud2_xyz(msg, file: Path | None = None) -> np.ndarray:
+    """The ``(P, 3)`` ``x y z`` of a ``sensor_msgs/PointCloud2`` message (any field layout, either
+    byte order, organised or not)."""
+    fields = {f.name: f for f in msg.fields}
+    if not {"x", "y", "z"} <= set(fields):
+        raise GripperError(f"a PointCloud2 message has fields {list(fields)}; expected x, y and z", file=file)
+    order = ">" if msg.is_bigendian else "<"
+    dtype = np.dtype({"names": ["x", "y", "z"],
+                      "formats": [order + _DATATYPES[fields[c].datatype] for c in "xyz"],
+                      "offsets": [fields[c].offset for c in "xyz"], "itemsize": msg.point_step})
+    data = np.asarray(msg.data, dtype=np.uint8)
+    rows = data.reshape(msg.height, msg.row_step)[:, :msg.width * msg.point_step]  # row padding dropped
+    points = np.frombuffer(np.ascontiguousarray(rows).tobytes(), dtype=dtype)
+    return np.stack([points["x"], points["y"], points["z"]], axis=-1).astype(np.float64)
