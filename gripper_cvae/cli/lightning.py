@@ -125,8 +125,8 @@ class GripperCLI(LightningCLI):
                                                       RichProgressBar()], **kwargs)
 
     def before_predict(self) -> None:
-        options = (self.config_init[self.subcommand] if self.subcommand else self.config_init)["predictor"]
-        self.model.predictor = Predictor(self.model, **options.as_dict())
+        """``predict_step`` answers through a Predictor with this call's ``--predictor.*`` options."""
+        self.model.predictor = Predictor(self.model, **self.config_init["predict"]["predictor"].as_dict())
 
     def after_fit(self) -> None:
         trainer = self.trainer

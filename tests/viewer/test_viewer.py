@@ -15,7 +15,7 @@ import torch
 
 from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.cli.main import main
-from gripper_cvae.data.cloud_files import Frame
+from gripper_cvae.data.cloud_files import Frame, resample
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.gripper.registry import discover
@@ -91,6 +91,16 @@ def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pin
         lower, upper = (torch.tensor([getattr(s, end) for s in viewer.sliders]) for end in ("min", "max"))
         viewer.set_joints(torch.where(joints[2] > (lower + upper) / 2, lower, upper))  # far from the truth
         assert mm("90% under ") > near + 5
+    finally:
+        viewer.server.stop()
+    # a second source with fewer points than the model's 64, picked in the file dropdown
+    sources = {**Clouds.of(points, joints, "c.npy").sources, "d.ply": [Frame(points[0, :40], "d.ply", None, 2)]}
+    viewer = Viewer(pincer_model.model.gripper, pincer_model, Clouds(sources, joints), port=free_port())
+    try:
+        viewer.file.value = "d.ply"
+        assert viewer.index.disabled and "**d.ply**: 40 points, 2 non-finite dropped" in viewer.status.content
+        expected = pincer_model.predict(resample(points[0, :40], 64, seed=0)[None])[0]
+        assert torch.allclose(viewer.joints(), expected, atol=1e-4)
     finally:
         viewer.server.stop()
     with pytest.raises(GripperError, match="joints file has 2 configurations for 3 clouds"):
