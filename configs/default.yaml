@@ -1,8 +1,12 @@
-# Default: a useful Allegro model on a 2-core CPU in about 15 minutes (on-the-fly data).
+# Default: a useful Allegro model on a 2-core CPU (on-the-fly data), bounded by steps with a
+# fixed seed so that its figure does not depend on the machine's load (docs/training.md):
+# 21,000 steps took 8.7 minutes on this project's quiet 2-core CPU; max_time only caps it.
 # gripper-cvae fit --config configs/default.yaml
 gripper: allegro
+seed_everything: 0
 trainer:
-  max_time: "00:00:15:00"
+  max_steps: 21000
+  max_time: "00:01:00:00"      # a cap for slow machines, not the budget
   precision: bf16-mixed        # bf16 autocast: faster on CPUs with AVX-512/AMX and on GPUs
   val_check_interval: 1.0
   log_every_n_steps: 10
