@@ -98,7 +98,7 @@ class Viewer:
         self.hand = HandMeshes(self.server.scene, gripper, "/hand", HAND_COLOUR)
         self._build_joint_sliders()
         if clouds is not None:
-            self._build_cloud_widgets()
+            self._build_cloud_widgets(num_samples, refine_steps)
         self._build_explorer_widgets()
         self.status = self.server.gui.add_markdown("")
         self.server.on_client_connect(self._aim_camera)
@@ -121,7 +121,7 @@ class Viewer:
                 slider.on_update(lambda _: self.update())
                 self.sliders.append(slider)
 
-    def _build_cloud_widgets(self) -> None:
+    def _build_cloud_widgets(self, num_samples: int, refine_steps: int) -> None:
         gui, clouds = self.server.gui, self.clouds
         with gui.add_folder("Cloud"):
             self.file = gui.add_dropdown("file", clouds.labels, initial_value=clouds.labels[0])
@@ -130,8 +130,8 @@ class Viewer:
                                         disabled=len(first) == 1)
             answers = ANSWERS if clouds.joints is not None else ANSWERS[:-1]
             self.answer = gui.add_dropdown("answer", answers, initial_value=answers[0])
-            self.num_samples = gui.add_number("K samples", initial_value=16, min=2, max=256, step=1)
-            self.refine_steps = gui.add_number("refinement steps", initial_value=8, min=1, max=100, step=1)
+            self.num_samples = gui.add_number("K samples", initial_value=num_samples, min=2, max=256, step=1)
+            self.refine_steps = gui.add_number("refinement steps", initial_value=refine_steps, min=1, max=100, step=1)
             self.show_samples = gui.add_checkbox("K samples' keypoints", initial_value=False)
             self.show_truth = gui.add_checkbox("ground-truth hand", initial_value=False,
                                                disabled=clouds.joints is None)
