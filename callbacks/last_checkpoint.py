@@ -32,5 +32,6 @@ class LastCheckpoint(ModelCheckpoint):
         if trainer.sanity_checking or trainer.fast_dev_run:
             return
         path = os.path.join(self.dirpath, self.CHECKPOINT_NAME_LAST + self.FILE_EXTENSION)
-        trainer.save_checkpoint(path)  # on every rank: saving is collective under DDP
+        # on every rank: saving is collective under DDP; the full state (optimizer too), to resume from
+        trainer.save_checkpoint(path, weights_only=False)
         self.last_model_path = path  # the within-epoch saves overwrite this file, not a versioned copy

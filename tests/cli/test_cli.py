@@ -19,9 +19,11 @@ from gripper_cvae.cli.main import main
 from tests.helpers import CSV, pincer_clouds, run_cli, tiny
 
 
-def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys):
+def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys, caplog):
     monkeypatch.chdir(tmp_path)
-    assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV)]) == 0
+    with caplog.at_level("INFO", logger="lightning.pytorch"):
+        assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV)]) == 0
+    assert "`weights_only` was not set" not in caplog.text  # last.ckpt says what it saves: the full state
     out = capsys.readouterr().out
     assert "best checkpoint outputs/version_0/checkpoints/best-" in out
     last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
