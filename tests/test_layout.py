@@ -66,3 +66,10 @@ def test_the_callbacks_import_from_the_top_level_folder():
 
     assert Path(callbacks.__file__).resolve().parent.name == "callbacks"
     assert {"BetaSchedule", "LastCheckpoint", "PredictionWriter", "Throughput", "ValidationPlots"} <= set(dir(callbacks))
+
+
+def test_the_command_line_parser_loads_without_lightning():
+    """``gripper-cvae --help`` and the argparse verbs start without importing Lightning (seconds on a CPU)."""
+    code = "import sys, gripper_cvae.cli; print('lightning' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split() \
+        == ["False"]

@@ -231,12 +231,16 @@ def run_lightning_cli(argv: list[str]) -> GripperCLI:
 
 
 def _finish_wandb_run() -> None:
-    """End the W&B run the command started, failed or not: a second command in the same process
-    (Python, a notebook) would otherwise log into this one, and its child processes would connect
-    to this one's service."""
+    """End the W&B run the command started, failed or not, and its service: a second command in
+    the same process (Python, a notebook) would otherwise log into this run, and a child process
+    would inherit ``WANDB_SERVICE`` and have this process's service write its files, with
+    relative paths resolved from this process's folder instead of its own."""
     wandb = sys.modules.get("wandb")  # only loaded if a WandbLogger was made
-    if wandb is not None and wandb.run is not None:
+    if wandb is None:
+        return
+    if wandb.run is not None:
         wandb.finish()
+    wandb.teardown()
 
 
 def configured(args: list[str]) -> GripperCLI:

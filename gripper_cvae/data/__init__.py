@@ -9,7 +9,8 @@
 * :mod:`.input_checks`: what the training clouds looked like, to refuse clouds unlike them.
 """
 
-from .datamodule import GripperDataModule, load_clouds
+import importlib
+
 from .input_checks import InputRange
 from .joint_sets import load_joint_set
 from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
@@ -18,3 +19,10 @@ from .sensor import Sensor
 
 __all__ = ["CloudKind", "CloudSampler", "GripperDataModule", "InputRange", "PairSampler", "Sensor",
            "SurfaceSamples", "load_clouds", "load_joint_set", "seeded_generator"]
+
+
+def __getattr__(name: str):
+    # the data module imports Lightning: loaded on first use, so that the command line starts fast
+    if name in ("GripperDataModule", "load_clouds"):
+        return getattr(importlib.import_module(".datamodule", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

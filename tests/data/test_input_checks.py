@@ -86,7 +86,10 @@ def test_the_cli_reads_mm_refuses_what_it_cannot_answer_and_keeps_older_results(
     assert main(["predict", "--data.path", "mm.npy", "--data.units", "mm"]) == 0
     import wandb
 
+    import os
+
     assert wandb.run is None  # the command's W&B run is finished: the next command gets its own
+    assert "WANDB_SERVICE" not in os.environ  # and so is its service: a child process starts its own
     out = capsys.readouterr().out
     assert np.allclose(np.load("mm.joints.npy"), predictor.predict(points[:8]).numpy(), atol=1e-5)
     assert "URDF joint limits" in out  # the clamping report
