@@ -32,6 +32,7 @@ class LastCheckpoint(ModelCheckpoint):
         if trainer.sanity_checking or trainer.fast_dev_run:
             return
         path = os.path.join(self.dirpath, self.CHECKPOINT_NAME_LAST + self.FILE_EXTENSION)
-        # on every rank: saving is collective under DDP; the full state (optimizer too), to resume from
-        trainer.save_checkpoint(path, weights_only=False)
+        # on every rank: saving is collective under DDP; the state the base class saves (save_weights_only
+        # is False: optimizer and loops too, to resume from)
+        trainer.save_checkpoint(path, self.save_weights_only)
         self.last_model_path = path  # the within-epoch saves overwrite this file, not a versioned copy
