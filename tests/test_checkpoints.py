@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -101,3 +102,24 @@ def test_checkpoints_written_by_fit_and_the_shipped_ones_load_restricted(pincer,
     assert written["gripper_cvae"]["gripper"] == "pincer"
     for kind in ("dense", "handprint", "cluster"):
         assert "state_dict" in torch.load(pretrained_checkpoint("allegro", kind), weights_only=True)
+
+
+def test_a_fit_checkpoint_records_the_commit_and_config_of_every_session(pincer, tmp_path, monkeypatch):
+    import subprocess
+
+    from tests.helpers import CSV, tiny
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
+    first = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "4", "--ckpt_path", str(first), *CSV)]) == 0
+    resumed = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=True)
+    entries = resumed["gripper_cvae"]["provenance"]
+    assert len(entries) == 2  # the first session, then the resumed one
+    assert "max_steps: 2" in entries[0]["config"] and "max_steps: 4" in entries[1]["config"]
+    repo = Path(__file__).resolve().parents[1]
+    if (repo / ".git").exists():  # a checkout: the commit is git's HEAD
+        head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert entries[1]["commit"] == head.strip()
+        assert isinstance(entries[1]["modified"], bool)
+    assert load_model(tmp_path / "outputs/version_1/checkpoints/last.ckpt").provenance == entries

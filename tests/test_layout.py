@@ -14,7 +14,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gripper_cvae"
 STACK = ["gripper", "data", "model", "inference", "evaluation", "viewer", "cli"]
 """The subpackages, lowest first: each may import the ones before it and the shared modules."""
 
-SHARED = {"errors", "transforms", "checkpoints", "timing", "allocator"}
+SHARED = {"errors", "transforms", "checkpoints", "timing", "allocator", "provenance"}
 """Modules every subpackage may use; they import no subpackage (``plotting`` and the callbacks
 draw a gripper and sit above it)."""
 

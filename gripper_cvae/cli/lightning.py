@@ -17,7 +17,8 @@
 * ``predict`` answers through a :class:`~gripper_cvae.inference.Predictor`
   (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps).
 * Only LightningCLI's public hooks are overridden: ``add_arguments_to_parser``,
-  ``parse_arguments``, ``instantiate_trainer``, ``before_predict``, ``after_fit``.
+  ``parse_arguments``, ``instantiate_trainer``, ``before_fit`` (the commit and config go into
+  the checkpoints: :mod:`gripper_cvae.provenance`), ``before_predict``, ``after_fit``.
 * Each run's config is written into its own run folder (beside its ``checkpoints/``), and a
   predict run's beside its predictions (``clouds.joints.config.yaml``), never to a shared file.
 """
@@ -45,6 +46,7 @@ from ..gripper.registry import find, gripper_name
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE
 from ..model.pretrained import pretrained_checkpoint
+from ..provenance import fit_entry
 
 DEFAULT_GRIPPER = "allegro"
 
@@ -123,6 +125,10 @@ class GripperCLI(LightningCLI):
         given = trainer.get("callbacks") or []
         return super().instantiate_trainer(callbacks=[*(given if isinstance(given, list) else [given]),
                                                       RichProgressBar()], **kwargs)
+
+    def before_fit(self) -> None:
+        """Record the code's commit and this run's full config in the model's checkpoints."""
+        self.model.provenance = [fit_entry(self.parser.dump(self.config, skip_none=False))]
 
     def before_predict(self) -> None:
         """``predict_step`` answers through a Predictor with this call's ``--predictor.*`` options."""

@@ -139,13 +139,16 @@ class GripperDataModule(L.LightningDataModule):
         units: ``predict`` only: ``m`` or ``mm``, the unit of the clouds in ``path``.
         sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
             ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.data.sensor.Sensor`).
+        uniform_share: share of the training clouds whose points are area-uniform random on each
+            link rather than evenly spread (as other samplers and sensors give them); validation
+            and test clouds stay evenly spread, so that the figures compare across configs.
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
                  batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
-                 units: Literal["m", "mm"] = "m", sensor: Sensor | None = None):
+                 units: Literal["m", "mm"] = "m", sensor: Sensor | None = None, uniform_share: float = 0.0):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
@@ -158,11 +161,18 @@ class GripperDataModule(L.LightningDataModule):
         self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
         self.batches_per_epoch, self.val_size, self.test_size = batches_per_epoch, val_size, test_size
         self.delta, self.seed, self.num_workers, self.path = delta, seed, num_workers, path
+        if not 0.0 <= uniform_share <= 1.0:
+            raise GripperError(f"data.uniform_share must be in [0, 1], got {uniform_share}")
+        if uniform_share and num_samples is not None:
+            raise GripperError("data.uniform_share applies to on-the-fly training data; the fixed-size mode "
+                               "(data.num_samples) draws its clouds once: leave uniform_share at 0")
+        self.uniform_share = uniform_share
         if units not in UNITS:
             raise GripperError(f"data.units must be one of {sorted(UNITS)}, got {units!r}")
         self.units = units
         self.consumed = 0  # training batches this rank has consumed (checkpointed)
-        self._sampler: PairSampler | None = None
+        self._sampler: PairSampler | None = None  # validation, test (evenly spread clouds)
+        self._train_sampler: PairSampler | None = None  # training, when uniform_share > 0
         self._train: dict[str, torch.Tensor] | None = None  # fixed-size mode only
         self._val: dict[str, torch.Tensor] | None = None
         self._test: dict[str, torch.Tensor] | None = None
@@ -177,6 +187,17 @@ class GripperDataModule(L.LightningDataModule):
             self._sampler = PairSampler(load_gripper(self.gripper_spec), self.cloud, self.num_points, self.delta,
                                         surface_seed=self.seed, sensor=self.sensor)
         return self._sampler
+
+    @property
+    def train_pair_sampler(self) -> PairSampler:
+        """The training stream's sampler: :attr:`pair_sampler` unless ``uniform_share`` > 0."""
+        if not self.uniform_share:
+            return self.pair_sampler
+        if self._train_sampler is None:
+            self._train_sampler = PairSampler(self.gripper, self.cloud, self.num_points, self.delta,
+                                              surface_seed=self.seed, sensor=self.sensor,
+                                              uniform_share=self.uniform_share)
+        return self._train_sampler
 
     def prepare_data(self) -> None:
         load_gripper(self.gripper_spec)  # fetch and cache assets once, on one process per node
@@ -211,7 +232,8 @@ class GripperDataModule(L.LightningDataModule):
         self.setup("fit")
         rank, world = (self.trainer.global_rank, self.trainer.world_size) if self.trainer else (0, 1)
         if self._train is None:
-            dataset, per_epoch = OnTheFlyBatches(self.pair_sampler, self.batch_size, self.seed), self.batches_per_epoch
+            dataset = OnTheFlyBatches(self.train_pair_sampler, self.batch_size, self.seed)
+            per_epoch = self.batches_per_epoch
         else:
             dataset = ShuffledBatches(self._train, self.batch_size, self.seed, world)
             per_epoch = dataset.per_epoch

@@ -5,7 +5,10 @@ farthest-point sampling, cached on disk). A cloud kind is then a fixed set of ``
 *slots*: each slot belongs to one link and owns a *cell*, a contiguous run of that
 link's surface samples (a Voronoi cell around a farthest-point seed). Drawing clouds
 picks one random sample per cell and moves it by the link's pose, so every cloud has
-exactly ``N`` evenly spread points and batches stack. The random pick is shared by a
+exactly ``N`` evenly spread points and batches stack. With ``uniform_share`` > 0, that share
+of the draws instead picks each slot's point anywhere on its link (area-uniform random
+points, clumped the way other samplers and sensors give them), so that a model trained on
+them does not rely on the even spread. The random pick is shared by a
 group of ``GROUP`` (256) clouds of one batch and drawn afresh for the next group: the
 points of a cloud still vary from draw to draw, and the transform becomes one small
 GEMM per link instead of a gather and a 3x3 product per point.
@@ -143,20 +146,31 @@ def farthest_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.
 class CloudSampler(torch.nn.Module):
     """Draws clouds of one kind from link poses.
 
+    Args:
+        gripper, surface: the gripper and its surface samples.
+        kind: ``dense``, ``handprint`` or ``cluster``.
+        num_points: ``N``, points per cloud.
+        seed: seed of the cells' farthest-point seeds.
+        uniform_share: share of the draws, in [0, 1], whose points are area-uniform random on
+            each slot's link instead of one per cell (evenly spread).
+
     Attributes:
         num_points: ``N``, points per cloud.
         slot_link: ``(N,)`` index into ``gripper.cloud_links`` of each slot's link.
     """
 
     def __init__(self, gripper: Gripper, surface: SurfaceSamples, kind: CloudKind | str, num_points: int = 512,
-                 seed: int = 0):
+                 seed: int = 0, uniform_share: float = 0.0):
         super().__init__()
+        if not 0.0 <= uniform_share <= 1.0:
+            raise GripperError(f"uniform_share must be in [0, 1], got {uniform_share}")
         self.kind = CloudKind(kind)
         self.num_points = int(num_points)
+        self.uniform_share = float(uniform_share)
         rng = np.random.default_rng(seed)
         candidates = _candidates(gripper, surface, self.kind)
         slots = _allocate(gripper, surface, candidates, self.kind, self.num_points)
-        pool, cell_start, cell_size, slot_link = [], [], [], []
+        pool, cell_start, cell_size, slot_link, link_start, link_size = [], [], [], [], [], []
         offset = 0
         for c, (cand, n) in enumerate(zip(candidates, slots)):
             if n == 0:
@@ -175,11 +189,16 @@ class CloudSampler(torch.nn.Module):
             cell_start.append(start + offset)
             cell_size.append(size)
             slot_link.append(np.full(n, c))
+            link_start.append(np.full(n, offset))
+            link_size.append(np.full(n, len(order)))
             offset += len(order)
         self.register_buffer("pool", torch.tensor(np.concatenate(pool), dtype=torch.float32))
         self.register_buffer("cell_start", torch.tensor(np.concatenate(cell_start), dtype=torch.long))
         self.register_buffer("cell_size", torch.tensor(np.concatenate(cell_size), dtype=torch.float32))
         self.register_buffer("slot_link", torch.tensor(np.concatenate(slot_link), dtype=torch.long))
+        # the run of the pool that holds each slot's whole link (its uniform draws pick from it)
+        self.register_buffer("link_start", torch.tensor(np.concatenate(link_start), dtype=torch.long))
+        self.register_buffer("link_size", torch.tensor(np.concatenate(link_size), dtype=torch.float32))
         link_of_slot = self.slot_link.tolist()
         bounds = np.flatnonzero(np.diff(link_of_slot)) + 1
         starts, stops = np.r_[0, bounds], np.r_[bounds, len(link_of_slot)]
@@ -187,9 +206,13 @@ class CloudSampler(torch.nn.Module):
         self._segments = [(link_of_slot[a], int(a), int(b)) for a, b in zip(starts, stops)]
 
     def sample_local(self, groups: int, generator: torch.Generator | None = None) -> torch.Tensor:
-        """``(groups, N, 3)`` draws of the slots' points in their links' frames (metres)."""
+        """``(groups, N, 3)`` draws of the slots' points in their links' frames (metres): one point per
+        cell, or, for a ``uniform_share`` of the draws, anywhere on the slot's link."""
         u = torch.rand(groups, self.num_points, generator=generator, device=self.pool.device)
         idx = self.cell_start + (u * self.cell_size).long()
+        if self.uniform_share:
+            anywhere = torch.rand(groups, 1, generator=generator, device=u.device) < self.uniform_share
+            idx = torch.where(anywhere, self.link_start + (u * self.link_size).long(), idx)
         return self.pool[idx]
 
     def forward(self, cloud_frames: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

@@ -34,16 +34,20 @@ class PairSampler(torch.nn.Module):
         surface_seed: seed of the once-per-gripper surface sampling and cells.
         sensor: corruptions applied to every cloud drawn (:mod:`gripper_cvae.data.sensor`), e.g. noise
             or single views; default: perfect clouds.
+        uniform_share: share of the clouds with area-uniform random points instead of evenly
+            spread ones (:class:`~gripper_cvae.data.point_clouds.CloudSampler`).
     """
 
     def __init__(self, gripper: Gripper, kind: CloudKind | str = CloudKind.DENSE, num_points: int = 512,
-                 delta: float | None = None, surface_seed: int = 0, sensor: Sensor | None = None):
+                 delta: float | None = None, surface_seed: int = 0, sensor: Sensor | None = None,
+                 uniform_share: float = 0.0):
         super().__init__()
         self.gripper = gripper
         self.sensor = sensor or Sensor()
         self.kinematics = gripper.kinematics
         self.collision = SelfCollision(gripper, delta)
-        self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, num_points, surface_seed)
+        self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, num_points, surface_seed,
+                                   uniform_share)
         # fixed at construction so that a batch depends only on its generator, never on
         # what this process drew before (workers and ranks must agree)
         self.acceptance = self.acceptance_rate(4096)

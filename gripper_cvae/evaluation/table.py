@@ -7,8 +7,9 @@ a cloud of the checkpoint's kind by the training sampler. Columns: every checkpo
 of its finger groups, each sensor-like corruption of its clouds (:mod:`gripper_cvae.data.sensor`),
 the dense checkpoint's (else the first one's) answers refined through FK
 (:mod:`gripper_cvae.inference.refinement`), and :class:`~gripper_cvae.inference.fitting.ChamferFit` from
-mid-range on its first clouds. Rows: the paper's, the best of K latent samples chosen by
-chamfer to the cloud (no ground truth) beside the paper's best of K chosen with it, and the
+mid-range on its first clouds. Rows: the paper's (its mean of the lowest error per batch of
+100 included), the per-cloud oracle (the lowest error of K latent samples, chosen with the
+ground truth) beside the best of K chosen by chamfer to the cloud (without it), and the
 inference time at batch 100 and batch 1 (one thread, as a controller would call it).
 
 Output: ``table.md``, ``table.csv``, ``table.json`` (the raw numbers, the dataset statistics
@@ -44,18 +45,24 @@ from ..timing import median_ms, threads
 ROWS = [
     ("Mean joint error (rad)", "joint", "rad"),
     ("Mean joint error (% of range)", "joint", "pct"),
-    ("Mean of lowest joint error over K samples (rad)", "joint_best", "rad"),
-    ("Mean of lowest joint error over K samples (%)", "joint_best", "pct"),
+    ("Mean of lowest joint error per batch of 100, the paper's (rad)", "joint", "batchmin_rad"),
+    ("Mean of lowest joint error per batch of 100, the paper's (%)", "joint", "batchmin_pct"),
+    ("Per-cloud oracle: lowest joint error of K samples (rad)", "joint_best", "rad"),
+    ("Per-cloud oracle: lowest joint error of K samples (%)", "joint_best", "pct"),
     ("Mean joint error, best of K samples chosen without ground truth (rad)", "joint_select", "rad"),
-    ("Mean Cartesian error (mm)", "cartesian", "mm"),
-    ("Mean Cartesian error (% of largest displacement)", "cartesian", "pct"),
-    ("Mean of lowest Cartesian error over K samples (mm)", "cartesian_best", "mm"),
-    ("Mean of lowest Cartesian error over K samples (%)", "cartesian_best", "pct"),
+    ("Mean Cartesian error, moving keypoints (mm)", "cartesian", "mm"),
+    ("Mean Cartesian error (% of each keypoint's reach)", "cartesian", "pct"),
+    ("Mean of lowest Cartesian error per batch of 100, the paper's (mm)", "cartesian", "batchmin_mm"),
+    ("Mean of lowest Cartesian error per batch of 100, the paper's (%)", "cartesian", "batchmin_pct"),
+    ("Per-cloud oracle: lowest Cartesian error of K samples (mm)", "cartesian_best", "mm"),
+    ("Per-cloud oracle: lowest Cartesian error of K samples (%)", "cartesian_best", "pct"),
     ("Mean Cartesian error, best of K samples chosen without ground truth (mm)", "cartesian_select", "mm"),
     ("Time, batch of B (ms)", "time", "batch"),
     ("Time, batch of 1 (ms)", "time", "batch1"),
 ]
-"""(row label, metric, value): the table's rows; ``rad`` and ``mm`` rows show ``mean ± std``."""
+"""(row label, metric, value): the table's rows; ``rad`` and ``mm`` rows show ``mean ± std``
+(for the per-batch rows, the spread over batches). The metrics are defined in
+:mod:`gripper_cvae.model.metrics`; docs/evaluation.md derives them from the paper."""
 
 TIME_BATCH = 100
 """The batch size of the batched time row (the paper's 100), or every cloud when there are fewer."""
@@ -75,9 +82,9 @@ class Table:
         key = f"{metric}/{value}"
         if key not in numbers:
             return "-"
-        if value in ("rad", "mm"):
+        if value.endswith(("rad", "mm")):
             return f"{numbers[key]:.3f} ± {numbers[key + '_std']:.3f}"
-        if value == "pct":
+        if value.endswith("pct"):
             return f"{numbers[key]:.2f}%"
         return f"{numbers[key]:.3f}"
 

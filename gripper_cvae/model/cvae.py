@@ -26,11 +26,18 @@ from ..checkpoints import read_checkpoint
 from ..data.input_checks import InputRange
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
-from .metrics import configuration_errors, largest_displacement
+from .metrics import configuration_errors, keypoint_reach
 from .networks import PointNet, mlp
 
 RMSE_EPS = 1e-10
 """Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
+
+
+def _rmse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Root mean square over the last dimension: ``(..., J)`` -> ``(...)``. The epsilon keeps the
+    root's gradient finite where a prediction is exact: in bf16 a gripper with one joint reaches
+    exact predictions, and 1 / sqrt(0) would poison the step."""
+    return (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt()
 
 
 def budget_fraction(trainer: L.Trainer) -> float:
@@ -75,6 +82,12 @@ class GripperCVAE(L.LightningModule):
         shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
         compile: ``torch.compile`` the PointNets and MLPs (CPU and GPU; the first steps pay
             the compilation).
+        free_nats: KL below this many nats (batch mean) is not penalised, so the posterior may
+            carry that much of what the cloud leaves open (0: the plain KL).
+        prior_weight: weight of an extra RMSE term on the answer at z = 0, which keeps the prior
+            mean a regressor when z carries information (0: none).
+        wta_samples: K prior samples per cloud whose lowest RMSE is added to the loss
+            (winner-takes-all: the samples learn to cover the answers the cloud allows; 0: none).
 
     Inference beyond ``forward`` (input checks, latent samples, selection, refinement) is
     :class:`~gripper_cvae.inference.Predictor`'s; ``predict_step`` answers through the one in
@@ -85,7 +98,8 @@ class GripperCVAE(L.LightningModule):
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
                  lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
-                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False):
+                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
+                 free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0):
         super().__init__()
         if lr_schedule not in ("constant", "plateau", "cosine"):
             raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
@@ -107,18 +121,20 @@ class GripperCVAE(L.LightningModule):
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
         self.beta = float(beta)
-        self._extent = largest_displacement(self.gripper)  # once: every Cartesian metric divides by it
+        self._reach = keypoint_reach(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.metrics("val/")
         self.test_metrics = self.metrics("test/")
         self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
         self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
+        # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
+        self.provenance: list[dict] = []
 
     def metrics(self, prefix: str = "", answers: tuple[str, ...] | None = None) -> nn.ModuleDict:
         """Fresh :func:`~gripper_cvae.model.metrics.configuration_errors` for each kind of answer
         (default: ``mean``, and ``best`` when the ``best_of`` hyperparameter is set), their
         names prefixed with ``prefix``."""
         answers = answers or (("mean", "best") if self.hparams.best_of else ("mean",))
-        return nn.ModuleDict({a: configuration_errors(self.gripper, self._extent, a).clone(prefix=prefix)
+        return nn.ModuleDict({a: configuration_errors(self.gripper, self._reach, a).clone(prefix=prefix)
                               for a in answers})
 
     # ---- the network -------------------------------------------------------------------
@@ -173,7 +189,8 @@ class GripperCVAE(L.LightningModule):
     # ---- training ----------------------------------------------------------------------
     def losses(self, batch: dict[str, torch.Tensor],
                features: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
-        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum.
+        """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum, plus the
+        ``prior_weight`` and ``wta_samples`` terms when set.
 
         ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
         """
@@ -181,12 +198,19 @@ class GripperCVAE(L.LightningModule):
         target = self.kinematics.normalise(batch["joints"])
         mu, logvar = self.encode(enc, target)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
-        pred = self.decode(dec, z)
-        # the epsilon keeps the root's gradient finite where a prediction is exact: in bf16 a
-        # gripper with one joint reaches exact predictions, and 1 / sqrt(0) would poison the step
-        rmse = (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt().mean()
+        rmse = _rmse(self.decode(dec, z), target).mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
-        return {"loss": rmse + self.beta * kl, "rmse": rmse, "kl": kl}
+        hp = self.hparams
+        out = {"rmse": rmse, "kl": kl}
+        loss = rmse + self.beta * (kl.clamp_min(hp.free_nats) if hp.free_nats else kl)
+        if hp.prior_weight:
+            out["rmse_prior"] = _rmse(self.decode(dec, torch.zeros_like(mu)), target).mean()
+            loss = loss + hp.prior_weight * out["rmse_prior"]
+        if hp.wta_samples:
+            zk = torch.randn(mu.shape[0], hp.wta_samples, mu.shape[1], device=mu.device, dtype=mu.dtype)
+            out["rmse_wta"] = _rmse(self.decode(dec, zk), target[:, None]).amin(1).mean()
+            loss = loss + out["rmse_wta"]
+        return {"loss": loss, **out}
 
     def training_step(self, batch, batch_idx):
         out = self.losses(batch)
@@ -259,6 +283,8 @@ class GripperCVAE(L.LightningModule):
                                       "beta": self.beta}
         if self.input_range is not None:  # fit records it; a model built in code has none
             checkpoint["gripper_cvae"]["input_range"] = self.input_range.to_dict()
+        if self.provenance:
+            checkpoint["gripper_cvae"]["provenance"] = self.provenance
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         # metrics hold nothing to restore; older checkpoints carry their scale buffers under old names
@@ -273,6 +299,8 @@ class GripperCVAE(L.LightningModule):
         self.beta = float(meta.get("beta", self.beta))
         if "input_range" in meta:
             self.input_range = InputRange.from_dict(meta["input_range"])
+        # a resumed fit: the earlier sessions first, then this one's entry (set before the load)
+        self.provenance = [*meta.get("provenance", []), *self.provenance]
         if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
             self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
 

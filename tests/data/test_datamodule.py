@@ -107,3 +107,22 @@ def test_ddp_ranks_train_on_distinct_interleaved_batches(pincer, tmp_path):
     for rank in range(2):
         assert seen[rank] == [fingerprint(dataset[i * 2 + rank]) for i in range(3)]
     assert not set(seen[0]) & set(seen[1])
+
+
+def test_uniform_share_changes_the_training_clouds_only(pincer):
+    plain, mixed = make_dm(pincer), make_dm(pincer, uniform_share=1.0)
+    plain.setup(), mixed.setup()
+    assert torch.equal(plain._val["points"], mixed._val["points"])  # validation stays evenly spread
+    a, b = next(iter(plain.train_dataloader())), next(iter(mixed.train_dataloader()))
+    assert torch.equal(a["joints"], b["joints"]) and not torch.equal(a["points"], b["points"])
+
+
+def test_uniform_share_out_of_range_or_with_fixed_data_is_refused(pincer):
+    import pytest
+
+    from gripper_cvae import GripperError
+
+    with pytest.raises(GripperError, match=r"data.uniform_share must be in \[0, 1\], got 1.5"):
+        make_dm(pincer, uniform_share=1.5)
+    with pytest.raises(GripperError, match="applies to on-the-fly training data"):
+        make_dm(pincer, uniform_share=0.5, num_samples=200)

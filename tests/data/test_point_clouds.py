@@ -93,6 +93,29 @@ def test_dense_points_are_evenly_spread(setup):
     assert (d.min(dim=1).values > 1e-4).float().mean() > 0.98
 
 
+def test_uniform_share_draws_that_share_of_the_clouds_anywhere_on_each_link(setup):
+    g, surface = setup
+    mixed = CloudSampler(g, surface, CloudKind.DENSE, 512, uniform_share=0.5)
+    index = {tuple(p): i for i, p in enumerate(mixed.pool.tolist())}
+    draws = mixed.sample_local(400, torch.Generator().manual_seed(0))
+    rows = torch.tensor([[index[tuple(p)] for p in cloud] for cloud in draws.tolist()])  # (400, N) pool rows
+    in_link = (rows >= mixed.link_start) & (rows < mixed.link_start + mixed.link_size.long())
+    in_cell = (rows >= mixed.cell_start) & (rows < mixed.cell_start + mixed.cell_size.long())
+    assert in_link.all()  # always on the slot's own link
+    even_draws = in_cell.all(1).float().mean().item()
+    assert 0.4 < even_draws < 0.6  # about half the draws keep one point per cell, the rest do not
+    # an area-uniform cloud is clumped: its points' nearest neighbours are closer than an even cloud's
+    frames = posed(g, 1)
+
+    def nearest(cloud: torch.Tensor) -> float:
+        return (torch.cdist(cloud, cloud) + torch.eye(len(cloud))).min(1).values.mean().item()
+
+    even = CloudSampler(g, surface, CloudKind.DENSE, 512)(frames, torch.Generator().manual_seed(0))[0]
+    anywhere = CloudSampler(g, surface, CloudKind.DENSE, 512, uniform_share=1.0)(frames,
+                                                                              torch.Generator().manual_seed(0))[0]
+    assert nearest(anywhere) < 0.9 * nearest(even)  # measured 0.83 (Allegro)
+
+
 def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, monkeypatch):
     """While one process holds the cache file's lock, another neither samples nor writes; once
     it is released, the other finishes and leaves one file, no temporary."""

@@ -142,7 +142,7 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
     assert data["outside_limits"]["left_base"]["largest_excess_rad"] == pytest.approx(0.05, abs=1e-5)
     assert 0 <= data["collision_free_share"] <= 1 and "clamped" in data["limit_rule"]
     # 30 clouds: the batched time row times (and says) a batch of 30, not "100"
-    assert "| Time, batch of 30 (ms) |" in printed and "batch of 100" not in printed
+    assert "| Time, batch of 30 (ms) |" in printed and "Time, batch of 100" not in printed
     assert json.loads((out / "table.json").read_text())["time_batch"] == 30
     # the same configurations as an unnamed array in reversed column order, named on the command line
     np.save(tmp_path / "reversed.npy", q.flip(1).numpy())

@@ -52,6 +52,35 @@ def test_loss_is_rmse_plus_beta_kl(model):
     assert a["rmse"].item() == pytest.approx(b["rmse"].item(), rel=1e-5)
 
 
+def test_free_nats_leave_the_kl_below_them_unpenalised(pincer):
+    batch = clouds(GripperCVAE(str(pincer), **TINY))
+    free = GripperCVAE(str(pincer), beta=1.0, free_nats=1e6, **TINY)
+    torch.manual_seed(0)
+    out = free.losses(batch)
+    assert out["kl"].item() > 0
+    out["loss"].backward()
+    # the loss is the RMSE plus a constant: only the reconstruction moves the encoder's latent head
+    grad = free.encoder_latent[0].weight.grad.clone()
+    free.zero_grad()
+    torch.manual_seed(0)
+    free.losses(batch)["rmse"].backward()
+    assert torch.allclose(grad, free.encoder_latent[0].weight.grad)
+
+
+def test_prior_and_winner_takes_all_terms_join_the_loss(pincer):
+    batch = clouds(GripperCVAE(str(pincer), **TINY))
+    model = GripperCVAE(str(pincer), beta=0.0, prior_weight=0.5, wta_samples=6, **TINY)
+    torch.manual_seed(0)
+    out = model.losses(batch)
+    assert out["loss"].item() == pytest.approx(out["rmse"].item() + 0.5 * out["rmse_prior"].item()
+                                               + out["rmse_wta"].item(), rel=1e-5)
+    # the z = 0 term scores the prior mean's answer
+    target = model.kinematics.normalise(batch["joints"])
+    at_zero = model.decode(model.features(batch["points"])[1], torch.zeros(len(target), 4))
+    assert out["rmse_prior"].item() == pytest.approx(((at_zero - target) ** 2).mean(-1).sqrt().mean().item(),
+                                                     rel=1e-4)
+
+
 def test_an_exact_prediction_keeps_the_gradient_finite(model):
     batch = clouds(model)
     with torch.no_grad():
