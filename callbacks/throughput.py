@@ -6,19 +6,23 @@ import time
 
 import lightning as L
 
+from gripper_cvae.model.cvae import writes_step_logs
+
 
 class Throughput(L.Callback):
-    """Logs ``train/samples_per_s``, averaged over the last ``window`` training steps."""
+    """Logs ``train/samples_per_s`` over the training steps since its last value, on the steps the
+    loggers write (:func:`~gripper_cvae.model.cvae.writes_step_logs`)."""
 
-    def __init__(self, window: int = 10):
-        self.window = window
-        self._times: list[float] = []
-        self._sizes: list[int] = []
+    def __init__(self):
+        self._since: float | None = None
+        self._samples = 0
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
-        self._times.append(time.perf_counter())
-        self._sizes.append(len(batch["joints"]))
-        self._times, self._sizes = self._times[-self.window - 1:], self._sizes[-self.window - 1:]
-        if len(self._times) > 1:
-            rate = sum(self._sizes[1:]) / (self._times[-1] - self._times[0])
-            pl_module.log("train/samples_per_s", rate, prog_bar=True, batch_size=self._sizes[-1])
+        now = time.perf_counter()
+        self._samples += len(batch["joints"])
+        if self._since is None:  # the first step includes start-up: time from its end
+            self._since, self._samples = now, 0
+        elif writes_step_logs(trainer, before_step=False) and now > self._since:
+            pl_module.log("train/samples_per_s", self._samples / (now - self._since), prog_bar=True,
+                          batch_size=len(batch["joints"]))
+            self._since, self._samples = now, 0

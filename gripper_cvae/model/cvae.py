@@ -40,6 +40,16 @@ def _rmse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt()
 
 
+def writes_step_logs(trainer: L.Trainer, before_step: bool) -> bool:
+    """Whether the loggers write this training step's values: Lightning writes step values every
+    ``log_every_n_steps`` steps (and at the last), so ``log`` calls on the other steps, about half a
+    millisecond each, are thrown away (docs/training.md, the profile). ``before_step``: asked in
+    ``training_step``, before the optimizer step has counted this step in ``global_step``."""
+    n = trainer.log_every_n_steps
+    step = trainer.global_step + (1 if before_step else 0)
+    return bool(n) and (step % n == 0 or trainer.should_stop)  # Lightning's rule (should_update_logs)
+
+
 def budget_fraction(trainer: L.Trainer) -> float:
     """How much of the training budget is spent, in [0, 1]: the largest of
     ``global_step / max_steps``, epochs over ``max_epochs`` and elapsed over ``max_time``.
@@ -214,10 +224,11 @@ class GripperCVAE(L.LightningModule):
 
     def training_step(self, batch, batch_idx):
         out = self.losses(batch)
-        bs = len(batch["joints"])
-        self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
-        self.log("train/beta", self.beta, batch_size=bs)
-        self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"], batch_size=bs)
+        if writes_step_logs(self.trainer, before_step=True):
+            bs = len(batch["joints"])
+            self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
+            self.log("train/beta", self.beta, batch_size=bs)
+            self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"], batch_size=bs)
         return out["loss"]
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):

@@ -46,6 +46,24 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
     assert not (tmp_path / "outputs/config.yaml").exists()
 
 
+def test_step_values_are_logged_only_on_the_steps_the_logger_writes(pincer, tmp_path, monkeypatch):
+    from gripper_cvae.model.cvae import GripperCVAE
+
+    monkeypatch.chdir(tmp_path)
+    calls = []
+    log = GripperCVAE.log
+    monkeypatch.setattr(GripperCVAE, "log", lambda self, name, *a, **kw: (calls.append(name), log(self, name, *a, **kw)))
+    args = tiny(pincer, "--trainer.max_steps", "9", *CSV)
+    args[args.index("--trainer.log_every_n_steps") + 1] = "3"
+    assert main(["fit", *args]) == 0
+    # no log call on the steps whose values the logger would throw away (each costs ~0.5 ms)
+    assert calls.count("train/loss") == 3 and calls.count("train/samples_per_s") == 3
+    rows = list(csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()))
+    # Lightning writes step values every third step: the rows are those steps, each with every value
+    for key in ("train/loss", "train/rmse", "train/kl", "train/beta", "train/lr", "train/samples_per_s"):
+        assert [int(r["step"]) for r in rows if r.get(key)] == [2, 5, 8], key
+
+
 def test_print_config_links_the_gripper(pincer, capsys):
     with pytest.raises(SystemExit):
         main(["fit", "--gripper", str(pincer), "--print_config"])
