@@ -130,6 +130,8 @@ class _GroupedError(Metric):
     def _batch_minima(self, values: torch.Tensor) -> None:
         """``values``: ``(2, n, B)`` per-sample errors; sample ``i`` falls in batch ``(open + i) // batch``."""
         opened, b = int(self.open_count), values.shape[-1]
+        if b == 0:
+            return
         chunk = (opened + torch.arange(b, device=values.device)) // self.batch  # 0 is the open batch
         minima = values.new_full((*values.shape[:2], int(chunk[-1]) + 1), float("inf"))
         minima.scatter_reduce_(2, chunk.expand_as(values), values, reduce="amin")

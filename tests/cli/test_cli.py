@@ -16,6 +16,7 @@ import pytest
 import torch
 
 from gripper_cvae.cli.main import main
+from gripper_cvae.gripper.registry import discover
 from tests.helpers import CSV, pincer_clouds, run_cli, tiny
 
 
@@ -138,23 +139,30 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
                        Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")))
 
 
-def test_predict_without_a_checkpoint_uses_the_shipped_allegro_model(tmp_path, monkeypatch):
-    from gripper_cvae import load_gripper
+@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "allegro" else pytest.mark.slow)
+                                  for n in sorted(discover())])
+def test_predict_and_evaluate_without_a_checkpoint_use_the_shipped_model(name, tmp_path, monkeypatch, capsys):
+    from gripper_cvae import Predictor, load_gripper, load_model
     from gripper_cvae.evaluation.table import clouds_of, held_out_joints
-    from gripper_cvae import Predictor, load_model
     from gripper_cvae.model.pretrained import pretrained_checkpoint
 
     monkeypatch.chdir(tmp_path)
-    g = load_gripper("allegro", log=lambda *_: None)
-    model = load_model(pretrained_checkpoint("allegro", "dense"))
-    joints = held_out_joints(g, 4)
+    g = load_gripper(name, log=lambda *_: None)
+    model = load_model(pretrained_checkpoint(name, "dense"))
+    joints = held_out_joints(g, 8)
     points = clouds_of(model, joints)
     np.save(tmp_path / "clouds.npy", points.numpy())
-    assert main(["predict", "--gripper", "allegro", "--data.path", "clouds.npy", *CSV]) == 0
+    assert main(["predict", "--gripper", name, "--data.path", "clouds.npy", *CSV]) == 0
     pred = np.load(tmp_path / "clouds.joints.npy")
-    assert pred.shape == (4, 16)
+    assert pred.shape == (8, g.num_joints)
     assert np.allclose(pred, Predictor(model).predict(points).numpy(), atol=1e-5)
-    assert np.abs(pred - joints.numpy()).mean() < 0.2  # a trained model, not the mid-range guess (~0.4 rad)
+    mid = (g.kinematics.lower + g.kinematics.upper).numpy() / 2
+    # a trained model, well below the mid-range guess
+    assert np.abs(pred - joints.numpy()).mean() < 0.6 * np.abs(mid - joints.numpy()).mean()
+    capsys.readouterr()
+    assert main(["evaluate", "--gripper", name, "--num-samples", "50", "--best-of", "2", "--refine-clouds", "5",
+                 "--refine-steps", "1", "--baseline-clouds", "2", "--baseline-steps", "1", "-o", "eval"]) == 0
+    assert "| Mean joint error (rad) |" in capsys.readouterr().out and (tmp_path / "eval/table.json").is_file()
 
 
 def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp_path):

@@ -1,0 +1,99 @@
+"""Training throughput of the real loop beside the model alone, in one run.
+
+Usage: python benchmarks/fit_throughput.py [--config configs/default.yaml] [--steps 3000]
+       [--alone-steps 600] [--threads 2] [FIT OPTION ...]
+
+Options it does not know go to the fit command (e.g. ``--trainer.logger false``).
+
+1. The model alone: the config's model trained for ``--alone-steps`` full steps (forward,
+   backward, Adam; bf16 autocast when the config says so) on batches made beforehand, at the
+   config's batch size.
+2. The CLI: ``gripper-cvae fit --config CONFIG --trainer.max_steps STEPS`` exactly as a user
+   runs it (its logger, W&B offline by default, its callbacks, on-the-fly data, validation
+   every epoch), timed by Lightning's own ``Timer`` over the whole training stage: every
+   step, every validation, every checkpoint.
+3. The model alone again, so that a change of the machine's load during the run shows.
+
+It prints samples/s of each and the CLI's share of the model alone's (the mean of the two
+model-alone figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from lightning.pytorch.callbacks import Timer
+
+from gripper_cvae.allocator import keep_freed_memory
+from gripper_cvae.cli.lightning import configured, run_lightning_cli
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def model_alone(config: Path, steps: int) -> float:
+    """Samples/s of the config's model trained on fixed batches (made beforehand) at its batch size."""
+    cli = configured(["--config", str(config)])
+    model, batch_size = cli.model.train(), cli.config.data.batch_size
+    bf16 = "bf16" in str(cli.config.trainer.precision)
+    sampler = PairSampler(model.gripper, cli.config.data.cloud, cli.config.data.num_points)
+    batches = [sampler.sample(batch_size, seeded_generator(0, i)) for i in range(16)]
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+    def step(batch: dict) -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+            loss = model.losses(batch)["loss"]
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+
+    for i in range(20):  # warm-up
+        step(batches[i % len(batches)])
+    start = time.perf_counter()
+    for i in range(steps):
+        step(batches[i % len(batches)])
+    return steps * batch_size / (time.perf_counter() - start)
+
+
+def cli_fit(config: Path, steps: int, extra: list[str]) -> tuple[float, int]:
+    """Samples/s of ``gripper-cvae fit`` over its whole training stage, and its batch size."""
+    with tempfile.TemporaryDirectory() as folder:
+        logger = [] if any(a.startswith("--trainer.logger") for a in extra) else ["--trainer.logger.save_dir", folder]
+        cli = run_lightning_cli(["fit", "--config", str(config), "--trainer.max_steps", str(steps),
+                                 "--trainer.default_root_dir", folder, *logger,
+                                 "--trainer.enable_progress_bar", "false", *extra])
+        timer = next(c for c in cli.trainer.callbacks if isinstance(c, Timer))
+        batch_size = cli.datamodule.batch_size
+        return cli.trainer.global_step * batch_size / timer.time_elapsed("train"), batch_size
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--config", default="configs/default.yaml")
+    parser.add_argument("--steps", type=int, default=3000, help="CLI training steps")
+    parser.add_argument("--alone-steps", type=int, default=600, help="model-alone steps, before and after")
+    parser.add_argument("--threads", type=int, default=2)
+    args, extra = parser.parse_known_args()
+    config = Path(args.config) if Path(args.config).exists() else ROOT / args.config
+    os.environ.setdefault("WANDB_SILENT", "true")
+    torch.set_num_threads(args.threads)
+    keep_freed_memory()  # as the CLI does
+    before = model_alone(config, args.alone_steps)
+    fit, batch_size = cli_fit(config, args.steps, extra)
+    torch.set_num_threads(args.threads)
+    after = model_alone(config, args.alone_steps)
+    alone = (before + after) / 2
+    print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads")
+    print(f"model alone: {before:.0f} samples/s before, {after:.0f} after")
+    print(f"gripper-cvae fit, {args.steps} steps, validation included: {fit:.0f} samples/s, "
+          f"{100 * fit / alone:.0f}% of the model alone")
+
+
+if __name__ == "__main__":
+    main()

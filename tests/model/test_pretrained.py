@@ -1,0 +1,63 @@
+"""The shipped models still score what their model cards say (within 0.005 rad, same held-out sets).
+
+The figures are read from the documents themselves, so a retrained model, a changed metric or
+a changed sampler fails here until the documents are remeasured with their commands.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
+from gripper_cvae.gripper.registry import discover
+from gripper_cvae.inference.predictor import Predictor
+from gripper_cvae.model.cvae import load_model
+from gripper_cvae.model.pretrained import pretrained_checkpoint, pretrained_checkpoints
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+TOLERANCE = 0.005  # rad
+
+
+def markdown_table(path: Path, first_header: str) -> list[dict[str, str]]:
+    """The rows of the first table in ``path`` whose header starts with ``| first_header |``."""
+    lines = path.read_text().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |"))
+    header = [c.strip() for c in lines[start].strip("|").split("|")]
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append(dict(zip(header, (c.strip() for c in line.strip("|").split("|")))))
+    return rows
+
+
+def z0_error(path: Path, n: int) -> float:
+    model = load_model(path)
+    joints = held_out_joints(model.gripper, n)
+    return score(Predictor(model), clouds_of(model, joints), joints, best_of=1)[""]["joint/rad"]
+
+
+def test_every_built_in_gripper_ships_a_dense_model_under_3_mb():
+    for name in discover():
+        path = pretrained_checkpoint(name, "dense")
+        assert path.stat().st_size < 3e6, (name, path.stat().st_size)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(discover()))
+def test_shipped_dense_models_score_their_figure_in_the_all_grippers_table(name):
+    """docs/grippers.md: `python benchmarks/all_grippers.py` (1,000 held-out configurations)."""
+    row = next(r for r in markdown_table(DOCS / "grippers.md", "gripper") if r["gripper"] == name)
+    documented = float(row["joint error (rad)"])
+    assert z0_error(pretrained_checkpoint(name, "dense"), 1000) == pytest.approx(documented, abs=TOLERANCE)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", list(pretrained_checkpoints("allegro")))
+def test_shipped_allegro_models_score_their_table_one_figure(kind):
+    """docs/pretrained.md: `gripper-cvae evaluate` (5,000 held-out configurations)."""
+    row = next(r for r in markdown_table(DOCS / "pretrained.md", "Metric") if r["Metric"] == "Mean joint error (rad)")
+    documented = float(row[kind].split("±")[0])
+    assert z0_error(pretrained_checkpoint("allegro", kind), 5000) == pytest.approx(documented, abs=TOLERANCE)
