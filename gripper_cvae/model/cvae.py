@@ -42,7 +42,7 @@ def _rmse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 def writes_step_logs(trainer: L.Trainer, before_step: bool) -> bool:
     """Whether the loggers write this training step's values: Lightning writes step values every
-    ``log_every_n_steps`` steps (and at the last), so ``log`` calls on the other steps, about half a
+    ``log_every_n_steps`` steps (and when training stops), so ``log`` calls on the other steps, about half a
     millisecond each, are thrown away (docs/training.md, the profile). ``before_step``: asked in
     ``training_step``, before the optimizer step has counted this step in ``global_step``."""
     n = trainer.log_every_n_steps
