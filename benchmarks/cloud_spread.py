@@ -6,19 +6,15 @@ Other samplers and sensors give area-uniform random points, clumped where the pr
 clouds are evenly spread (one point per cell: :mod:`gripper_cvae.data.point_clouds`). For each
 checkpoint (default: the shipped Allegro dense and cluster models) this scores the z = 0 answer
 on ``--held-out`` held-out configurations twice: as evenly spread clouds (how they are
-trained) and as area-uniform random clouds (``uniform_share=1``), the same configurations.
+trained) and as area-uniform random clouds (``uniform_share=1``), the same configurations,
+drawn as ``gripper-cvae evaluate`` draws its clouds.
 """
 
 from __future__ import annotations
 
 import argparse
 
-import torch
-
-from gripper_cvae.data.datamodule import EVALUATE
-from gripper_cvae.data.point_clouds import CloudSampler, SurfaceSamples
-from gripper_cvae.data.sampling import seeded_generator
-from gripper_cvae.evaluation.table import held_out_joints, score
+from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.model.pretrained import pretrained_checkpoint
@@ -34,15 +30,10 @@ def main() -> None:
     print("| --- | --- | --- | --- |")
     for path in paths:
         model = load_model(path)
-        g, predictor = model.gripper, Predictor(model)
-        joints = held_out_joints(g, args.held_out)
-        errors = []
-        for share in (0.0, 1.0):
-            sampler = CloudSampler(g, SurfaceSamples(g, 0), model.hparams.cloud, model.hparams.num_points, 0,
-                                   uniform_share=share)
-            points = torch.cat([sampler(g.cloud_frames(q), seeded_generator(0, EVALUATE, 1, i))
-                                for i, q in enumerate(joints.split(500))])
-            errors.append(score(predictor, points, joints, best_of=1)[""]["joint/rad"])
+        predictor = Predictor(model)
+        joints = held_out_joints(model.gripper, args.held_out)
+        errors = [score(predictor, clouds_of(model, joints, uniform_share=share), joints, best_of=1)[""]["joint/rad"]
+                  for share in (0.0, 1.0)]
         print(f"| {path} | {errors[0]:.4f} | {errors[1]:.4f} | {100 * (errors[1] / errors[0] - 1):+.1f}% |")
 
 

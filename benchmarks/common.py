@@ -1,4 +1,4 @@
-"""What the benchmark scripts share: a model with held-out clouds of its own kind.
+"""What the benchmark scripts share: a model with held-out clouds of its own kind, a training step.
 
 Run the scripts from the repository root (``python benchmarks/NAME.py``); their timer is
 :func:`gripper_cvae.timing.median_ms`, the one ``gripper-cvae evaluate`` uses.
@@ -7,6 +7,7 @@ Run the scripts from the repository root (``python benchmarks/NAME.py``); their 
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 import torch
 
@@ -30,3 +31,12 @@ def model_and_clouds(args: argparse.Namespace) -> tuple[GripperCVAE, torch.Tenso
     model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
     joints = held_out_joints(model.gripper, args.clouds, args.seed)
     return model, joints, clouds_of(model, joints, args.seed)
+
+
+def train_step(model: GripperCVAE, optimiser: torch.optim.Optimizer, batch: dict, bf16: bool) -> None:
+    """One full training step of the model alone: loss (bf16 autocast if asked), backward, optimiser."""
+    with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+        loss = model.losses(batch)["loss"]
+    optimiser.zero_grad(set_to_none=True)
+    loss.backward()
+    optimiser.step()

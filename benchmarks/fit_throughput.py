@@ -21,7 +21,6 @@ model-alone figures).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import tempfile
 import time
@@ -29,6 +28,8 @@ from pathlib import Path
 
 import torch
 from lightning.pytorch.callbacks import Timer
+
+from common import train_step
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.cli.lightning import configured, run_lightning_cli
@@ -46,18 +47,11 @@ def model_alone(config: Path, steps: int) -> float:
     batches = [sampler.sample(batch_size, seeded_generator(0, i)) for i in range(16)]
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
 
-    def step(batch: dict) -> None:
-        with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
-            loss = model.losses(batch)["loss"]
-        optimiser.zero_grad(set_to_none=True)
-        loss.backward()
-        optimiser.step()
-
     for i in range(20):  # warm-up
-        step(batches[i % len(batches)])
+        train_step(model, optimiser, batches[i % len(batches)], bf16)
     start = time.perf_counter()
     for i in range(steps):
-        step(batches[i % len(batches)])
+        train_step(model, optimiser, batches[i % len(batches)], bf16)
     return steps * batch_size / (time.perf_counter() - start)
 
 

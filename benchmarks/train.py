@@ -15,11 +15,12 @@ one intra-op thread, as a controller would call it. The models are timed in turn
 from __future__ import annotations
 
 import argparse
-import contextlib
 import statistics
 from pathlib import Path
 
 import torch
+
+from common import train_step
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.cli.lightning import configured
@@ -71,11 +72,7 @@ def main() -> None:
     for _ in range(args.rounds):
         for config, (model, bf16) in models.items():
             def step(model=model, bf16=bf16, opt=optimisers[config]):
-                with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
-                    loss = model.losses(batch)["loss"]
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
+                train_step(model, opt, batch, bf16)
 
             torch.set_num_threads(args.threads)
             model.train()

@@ -40,20 +40,21 @@ from ..gripper.gripper import Gripper
 from ..inference.fitting import ChamferFit, HandCloud, select_by_chamfer
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
+from ..model.metrics import PAPER_BATCH
 from ..timing import median_ms, threads
 
 ROWS = [
     ("Mean joint error (rad)", "joint", "rad"),
     ("Mean joint error (% of range)", "joint", "pct"),
-    ("Mean of lowest joint error per batch of 100, the paper's (rad)", "joint", "batchmin_rad"),
-    ("Mean of lowest joint error per batch of 100, the paper's (%)", "joint", "batchmin_pct"),
+    (f"Mean of lowest joint error per batch of {PAPER_BATCH}, the paper's (rad)", "joint", "batchmin_rad"),
+    (f"Mean of lowest joint error per batch of {PAPER_BATCH}, the paper's (%)", "joint", "batchmin_pct"),
     ("Per-cloud oracle: lowest joint error of K samples (rad)", "joint_best", "rad"),
     ("Per-cloud oracle: lowest joint error of K samples (%)", "joint_best", "pct"),
     ("Mean joint error, best of K samples chosen without ground truth (rad)", "joint_select", "rad"),
     ("Mean Cartesian error, moving keypoints (mm)", "cartesian", "mm"),
     ("Mean Cartesian error (% of each keypoint's reach)", "cartesian", "pct"),
-    ("Mean of lowest Cartesian error per batch of 100, the paper's (mm)", "cartesian", "batchmin_mm"),
-    ("Mean of lowest Cartesian error per batch of 100, the paper's (%)", "cartesian", "batchmin_pct"),
+    (f"Mean of lowest Cartesian error per batch of {PAPER_BATCH}, the paper's (mm)", "cartesian", "batchmin_mm"),
+    (f"Mean of lowest Cartesian error per batch of {PAPER_BATCH}, the paper's (%)", "cartesian", "batchmin_pct"),
     ("Per-cloud oracle: lowest Cartesian error of K samples (mm)", "cartesian_best", "mm"),
     ("Per-cloud oracle: lowest Cartesian error of K samples (%)", "cartesian_best", "pct"),
     ("Mean Cartesian error, best of K samples chosen without ground truth (mm)", "cartesian_select", "mm"),
@@ -118,15 +119,18 @@ def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None
     return PairSampler(gripper, delta=delta, surface_seed=seed).sample(n, seeded_generator(seed, EVALUATE))["joints"]
 
 
-def cloud_sampler(model: GripperCVAE, seed: int = 0) -> CloudSampler:
-    """The sampler of the model's cloud kind and point count, as training (data seed ``seed``) built it."""
+def cloud_sampler(model: GripperCVAE, seed: int = 0, uniform_share: float = 0.0) -> CloudSampler:
+    """The sampler of the model's cloud kind and point count, as training (data seed ``seed``) built it
+    (``uniform_share``: :class:`~gripper_cvae.data.point_clouds.CloudSampler`'s area-uniform draws)."""
     g = model.gripper
-    return CloudSampler(g, SurfaceSamples(g, seed), model.hparams.cloud, model.hparams.num_points, seed)
+    return CloudSampler(g, SurfaceSamples(g, seed), model.hparams.cloud, model.hparams.num_points, seed,
+                        uniform_share)
 
 
-def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0) -> torch.Tensor:
-    """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler."""
-    sampler, g = cloud_sampler(model, seed), model.gripper
+def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0, uniform_share: float = 0.0) -> torch.Tensor:
+    """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler
+    (evenly spread; ``uniform_share=1``: area-uniform random points)."""
+    sampler, g = cloud_sampler(model, seed, uniform_share), model.gripper
     return torch.cat([sampler(g.cloud_frames(q), seeded_generator(seed, EVALUATE, 1, i))
                       for i, q in enumerate(joints.split(4096))])
 
