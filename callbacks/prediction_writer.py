@@ -1,4 +1,4 @@
-"""``PredictionWriter``: writes ``predict`` results as ``.npy`` and ``.csv`` with joint names."""
+"""``PredictionWriter``: writes ``predict`` results as ``.npy`` and ``.csv`` (joint names, where each cloud came from)."""
 
 from __future__ import annotations
 
@@ -14,10 +14,16 @@ class PredictionWriter(BasePredictionWriter):
     """Writes the predicted joints (radians) of all clouds of a ``predict`` run.
 
     Args:
-        output: file stem; default: the input cloud file's path with ``.joints`` appended,
-            giving ``clouds.joints.npy`` (``(N, J)`` float32) and ``clouds.joints.csv``
-            (a header of joint names, then one row per cloud).
+        output: file stem; default: the input's path (a file, a folder or a bag) with
+            ``.joints`` appended, giving ``clouds.joints.npy`` (``(N, J)`` float32) and
+            ``clouds.joints.csv``: a header, then one row per cloud: where it came from
+            (``cloud``: ``file``, ``file[i]`` or ``bag:topic[i]``), its ``time`` (a message's
+            stamp or a file's modification time, seconds since the epoch; empty for the clouds
+            of one array), the finite ``points`` it had, the ``nan_dropped`` ones, then the
+            joints under their URDF names.
     """
+
+    COLUMNS = ["cloud", "time", "points", "nan_dropped"]
 
     def __init__(self, output: str | None = None):
         super().__init__(write_interval="epoch")
@@ -27,17 +33,32 @@ class PredictionWriter(BasePredictionWriter):
     def write_on_epoch_end(self, trainer, pl_module, predictions, batch_indices) -> None:
         joints = torch.cat([p["joints"].cpu() for p in predictions]).numpy()
         clamped = sum(p["clamped"].cpu() for p in predictions)
+        frames = trainer.datamodule.frames
         stem = Path(self.output) if self.output else Path(trainer.datamodule.path).with_suffix(".joints")
         stem.parent.mkdir(parents=True, exist_ok=True)
         npy, csv_path = stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")
         np.save(npy, joints.astype(np.float32))
         with csv_path.open("w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(pl_module.gripper.joint_names)
-            writer.writerows(joints.tolist())
+            writer.writerow(self.COLUMNS + list(pl_module.gripper.joint_names))
+            for frame, q in zip(frames, joints.tolist()):
+                time = "" if frame.time is None else f"{frame.time:.9f}"
+                writer.writerow([frame.label, time, len(frame.points), frame.dropped, *q])
         self.written = [npy, csv_path]
         print(f"gripper-cvae: wrote {len(joints)} joint configurations (radians) to {npy} and {csv_path}")
+        print(f"gripper-cvae: {input_report(frames, pl_module.hparams.num_points)}")
         print(f"gripper-cvae: {clamping_report(clamped, pl_module.gripper.joint_names)}")
+
+
+def input_report(frames, n: int) -> str:
+    """One line: how many clouds were resampled to the model's ``n`` points and how many NaN points were dropped."""
+    other = [len(f.points) for f in frames if len(f.points) != n]
+    dropped = [f.dropped for f in frames if f.dropped]
+    parts = [f"resampled {len(other)} cloud(s) of {min(other)}-{max(other)} points to the model's {n}"
+             if other else f"every cloud had the model's {n} points"]
+    if dropped:
+        parts.append(f"dropped {sum(dropped)} NaN or infinite point(s) from {len(dropped)} cloud(s)")
+    return "; ".join(parts)
 
 
 def clamping_report(clamped: torch.Tensor, names: list[str]) -> str:

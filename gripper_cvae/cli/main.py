@@ -32,7 +32,7 @@ LIGHTNING_VERBS = {
     "fit": "train a model (gripper-cvae fit --help lists LightningCLI's options)",
     "validate": "the validation metrics of a checkpoint",
     "test": "the test metrics of a checkpoint",
-    "predict": "joints for clouds in a file (--data.path clouds.npy)",
+    "predict": "joints for clouds in files, folders or ROS bags (--data.path clouds.npy)",
 }
 """Verbs run by :func:`~gripper_cvae.cli.lightning.run_lightning_cli`; the rest are argparse verbs."""
 

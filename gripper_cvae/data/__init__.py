@@ -18,11 +18,11 @@ from .sampling import PairSampler, seeded_generator
 from .sensor import Sensor
 
 __all__ = ["CloudKind", "CloudSampler", "GripperDataModule", "InputRange", "PairSampler", "Sensor",
-           "SurfaceSamples", "load_clouds", "load_joint_set", "seeded_generator"]
+           "SurfaceSamples", "load_joint_set", "seeded_generator"]
 
 
 def __getattr__(name: str):
     # the data module imports Lightning: loaded on first use, so that the command line starts fast
-    if name in ("GripperDataModule", "load_clouds"):
+    if name == "GripperDataModule":
         return getattr(importlib.import_module(".datamodule", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

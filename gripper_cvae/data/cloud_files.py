@@ -10,7 +10,8 @@
 * a folder of any of these files, in name order, stamped with each file's modification time.
 
 Depth cameras mark missing returns with NaN: non-finite points are dropped and counted
-(:attr:`Frame.dropped`). :func:`resample` then brings each cloud to the model's N points:
+(:attr:`Frame.dropped`). :func:`resample` then brings each cloud to the model's N points
+(:func:`model_clouds` does both for clouds given in Python):
 a cloud with more points keeps the N farthest-point-sampled ones (they cover the hand evenly,
 as the training clouds' slots do); one with fewer keeps all of them and repeats randomly
 chosen ones. Both draws are seeded by the cloud's index, so a file always gives the same answer.
@@ -91,6 +92,47 @@ def resample(points: torch.Tensor, n: int, seed: int = 0) -> torch.Tensor:
     return points[torch.from_numpy(farthest_points(points.numpy(), n, rng))]
 
 
+def model_clouds(clouds, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Clouds of any point count, with or without NaN points, as the model's ``(B, n, 3)``.
+
+    Args:
+        clouds: ``(B, P, 3)`` (a tensor, or anything :func:`torch.as_tensor` takes) or a
+            sequence of ``(P_i, 3)`` clouds of their own counts.
+        n: the model's point count.
+
+    Returns:
+        ``(B, n, 3)`` float32 clouds, each with its non-finite points removed and then
+        :func:`resample` d (seeded by its index), and ``(B,)`` how many points each one lost.
+        A ``(B, n, 3)`` tensor of finite points comes back unchanged, on its own device.
+
+    >>> cloud = torch.rand(700, 3)
+    >>> cloud[:10] = float("nan")                         # a depth camera's missing returns
+    >>> points, dropped = model_clouds([cloud, torch.rand(5, 3)], 64)
+    >>> points.shape, dropped.tolist()
+    (torch.Size([2, 64, 3]), [10, 0])
+    """
+    if isinstance(clouds, (list, tuple)):
+        clouds = [torch.as_tensor(c, dtype=torch.float32) for c in clouds]
+    else:
+        clouds = torch.as_tensor(clouds, dtype=torch.float32)
+        if clouds.dim() != 3 or clouds.shape[-1] != 3:
+            raise GripperError(f"clouds must have shape (B, P, 3), got {tuple(clouds.shape)}")
+    if len(clouds) == 0:
+        raise GripperError("no clouds given: expected (B, P, 3) with B >= 1")
+    if isinstance(clouds, torch.Tensor) and clouds.shape[1] == n and torch.isfinite(clouds).all():
+        return clouds, torch.zeros(len(clouds), dtype=torch.long)
+    out, dropped = [], []
+    for i, cloud in enumerate(clouds):
+        if cloud.dim() != 2 or cloud.shape[-1] != 3:
+            raise GripperError(f"cloud {i} has shape {tuple(cloud.shape)}; expected (P, 3)")
+        keep = torch.isfinite(cloud).all(-1)
+        if not keep.any():
+            raise GripperError(f"cloud {i} has no finite points ({len(cloud)} points, all NaN or infinite)")
+        out.append(resample(cloud[keep].cpu(), n, seed=i))  # resample draws on the CPU
+        dropped.append(int((~keep).sum()))
+    return torch.stack(out), torch.tensor(dropped)
+
+
 def _finite(points: np.ndarray, label: str, time: float | None, file: Path) -> Frame:
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     keep = np.isfinite(points).all(axis=1)
@@ -126,8 +168,11 @@ def _read_array(path: Path) -> np.ndarray:
         if "points" not in names and len(names) != 1:
             raise GripperError(f"holds arrays {names}; expected one named 'points' (or a single array)", file=path)
         data = data["points" if "points" in names else names[0]]
-    if data.ndim not in (2, 3) or data.shape[-1] != 3 or data.size == 0:
+    if data.ndim not in (2, 3) or data.shape[-1] != 3:
         raise GripperError(f"expected clouds of shape (N, P, 3) or (P, 3), got {data.shape}", file=path)
+    if data.size == 0:
+        raise GripperError(f"holds no clouds (shape {data.shape}); expected (N, P, 3) or (P, 3) with P >= 1",
+                           file=path)
     return data
 
 

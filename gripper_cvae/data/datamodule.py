@@ -35,6 +35,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
+from .cloud_files import Frame, read_clouds, resample
 from .input_checks import UNITS
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
@@ -135,8 +136,13 @@ class GripperDataModule(L.LightningDataModule):
         delta: self-collision threshold (metres); default: the manifest's ``collision.delta``.
         seed: the one seed every stream derives from.
         num_workers: dataloader worker processes (0 = generate in the main process).
-        path: ``predict`` only: a ``.npy`` file of ``(N, P, 3)`` clouds in ``units``.
+        path: ``predict`` only: the clouds to answer, in ``units``: a ``.npy`` / ``.npz`` of
+            ``(N, P, 3)`` or ``(P, 3)``, a ``.ply`` or ``.pcd``, a ROS bag, or a folder of them
+            (:func:`~gripper_cvae.data.cloud_files.read_clouds`). Any point count: each cloud
+            loses its NaN points and is resampled to the model's (:func:`~gripper_cvae.data.cloud_files.resample`).
         units: ``predict`` only: ``m`` or ``mm``, the unit of the clouds in ``path``.
+        topic: ``predict`` only: the ``sensor_msgs/PointCloud2`` topic of a ROS bag (needed
+            when the bag has more than one).
         sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
             ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.data.sensor.Sensor`).
         uniform_share: share of the training clouds whose points are area-uniform random on each
@@ -148,7 +154,8 @@ class GripperDataModule(L.LightningDataModule):
                  batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
-                 units: Literal["m", "mm"] = "m", sensor: Sensor | None = None, uniform_share: float = 0.0):
+                 units: Literal["m", "mm"] = "m", topic: str | None = None, sensor: Sensor | None = None,
+                 uniform_share: float = 0.0):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
@@ -169,7 +176,8 @@ class GripperDataModule(L.LightningDataModule):
         self.uniform_share = uniform_share
         if units not in UNITS:
             raise GripperError(f"data.units must be one of {sorted(UNITS)}, got {units!r}")
-        self.units = units
+        self.units, self.topic = units, topic
+        self.frames: list[Frame] = []  # predict: the clouds as read (labels, stamps, counts)
         self.consumed = 0  # training batches this rank has consumed (checkpointed)
         self._sampler: PairSampler | None = None  # validation, test (evenly spread clouds)
         self._train_sampler: PairSampler | None = None  # training, when uniform_share > 0
@@ -249,10 +257,13 @@ class GripperDataModule(L.LightningDataModule):
 
     def predict_dataloader(self) -> DataLoader:
         if self.path is None:
-            raise GripperError("predict needs clouds: pass --data.path FILE.npy holding (N, P, 3) points in metres")
-        # the point count is checked by the model, against the one it was trained on
-        return DataLoader(FixedBatches({"points": load_clouds(self.path, units=self.units)}, self.batch_size),
-                          batch_size=None)
+            raise GripperError("predict needs clouds: pass --data.path with a cloud file (.npy, .npz, .ply, .pcd), "
+                               "a ROS bag or a folder of them")
+        module = self.trainer.lightning_module if self.trainer is not None else None
+        n = module.hparams.num_points if module is not None else self.num_points  # the model's count
+        self.frames = list(read_clouds(self.path, self.units, self.topic))
+        points = torch.stack([resample(f.points, n, seed=i) for i, f in enumerate(self.frames)])
+        return DataLoader(FixedBatches({"points": points}, self.batch_size), batch_size=None)
 
     def on_after_batch_transfer(self, batch, dataloader_idx: int):
         if self.trainer is not None and self.trainer.training:
@@ -264,32 +275,6 @@ class GripperDataModule(L.LightningDataModule):
 
     def load_state_dict(self, state: dict) -> None:
         self.consumed = int(state["consumed"])
-
-
-def load_clouds(path: str | Path, num_points: int | None = None, units: str = "m") -> torch.Tensor:
-    """Read ``(N, P, 3)`` clouds in ``units`` from a ``.npy`` file, checking shape, values and (if given)
-    ``P``; returns them in metres."""
-    import numpy as np
-
-    path = Path(path)
-    if not path.is_file():
-        raise GripperError("cloud file not found; expected a .npy of shape (N, P, 3) in metres", file=path)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
-    if arr.ndim != 3 or arr.shape[-1] != 3:
-        raise GripperError(f"expected clouds of shape (N, P, 3) in metres, got {arr.shape}", file=path)
-    if arr.shape[0] == 0 or arr.shape[1] == 0:
-        raise GripperError(f"holds no clouds (shape {arr.shape}); expected (N, P, 3) with N, P >= 1", file=path)
-    if num_points is not None and arr.shape[1] != num_points:
-        raise GripperError(f"the model expects {num_points} points per cloud, the file has {arr.shape[1]}; "
-                           f"resample the clouds or use a model trained on {arr.shape[1]} points", file=path)
-    bad = ~np.isfinite(arr).all(axis=(1, 2))
-    if bad.any():
-        raise GripperError(f"{int(bad.sum())} cloud(s) contain NaN or infinite values, first at index "
-                           f"{int(np.flatnonzero(bad)[0])}", file=path)
-    return torch.from_numpy(arr.astype(np.float32)) * UNITS[units]
 
 
 def _one_thread(_worker_id: int) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import torch
 
+from ..data.cloud_files import model_clouds
 from ..data.input_checks import UNITS, InputRange
 from ..data.point_clouds import CloudSampler, SurfaceSamples
 from ..errors import GripperError
@@ -60,6 +61,7 @@ class Predictor:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
         self.last_clamped: torch.Tensor | None = None  # (J,) values clamped onto the limits by the last call
+        self.last_dropped: torch.Tensor | None = None  # (B,) non-finite points dropped from each cloud
         self._surface: SurfaceSamples | None = None  # read once for the three below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
@@ -67,7 +69,7 @@ class Predictor:
     @torch.no_grad()
     def predict(self, points, num_samples: int = 1, generator: torch.Generator | None = None,
                 select: bool = False, refine: int = 0, units: str = "m") -> torch.Tensor:
-        """Joint configurations for ``(B, N, 3)`` clouds, in radians, within the URDF limits.
+        """Joint configurations for ``(B, P, 3)`` clouds, in radians, within the URDF limits.
 
         Clouds unlike the training clouds (another unit, another frame) are refused with a
         :class:`~gripper_cvae.errors.GripperError` (:meth:`training_range`). Answers are
@@ -75,8 +77,10 @@ class Predictor:
         joint the last call clamped, ``(J,)``.
 
         Args:
-            points: ``(B, N, 3)`` clouds in the gripper's root frame, in ``units`` (a tensor
-                or anything :func:`torch.as_tensor` takes, e.g. a NumPy array).
+            points: ``(B, P, 3)`` clouds in the gripper's root frame, in ``units`` (a tensor
+                or anything :func:`torch.as_tensor` takes, e.g. a NumPy array), or a list of
+                ``(P_i, 3)`` clouds: any point count, resampled to the model's ``N``; NaN
+                points are dropped (:meth:`check_points`).
             num_samples: 1 decodes the prior mean (z = 0) and returns ``(B, J)``; ``K > 1``
                 decodes K prior samples and returns ``(B, K, J)``, or ``(B, J)`` with ``select``.
             generator: random stream of the latent samples.
@@ -111,22 +115,17 @@ class Predictor:
         return {"joints": joints, "clamped": self.last_clamped}
 
     def check_points(self, points, units: str = "m") -> torch.Tensor:
-        """``(B, N, 3)`` clouds in ``units`` -> metres on the model's device, refused with a
-        :class:`~gripper_cvae.errors.GripperError` unless they look like the training clouds."""
+        """Clouds in ``units`` -> ``(B, N, 3)`` metres on the model's device, refused with a
+        :class:`~gripper_cvae.errors.GripperError` unless they look like the training clouds.
+
+        ``points`` is ``(B, P, 3)`` or a sequence of ``(P_i, 3)`` clouds of any point count:
+        each cloud's non-finite points are dropped (how many: :attr:`last_dropped`) and the
+        rest resampled to the model's ``N`` (:func:`~gripper_cvae.data.cloud_files.model_clouds`).
+        """
         if units not in UNITS:
             raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
-        points = torch.as_tensor(points, dtype=torch.float32, device=self.model.device) * UNITS[units]
-        n = self.model.hparams.num_points
-        if points.dim() != 3 or points.shape[-1] != 3:
-            raise GripperError(f"clouds must have shape (B, {n}, 3) in metres, got {tuple(points.shape)}")
-        if points.shape[0] == 0:
-            raise GripperError(f"no clouds given: expected (B, {n}, 3) with B >= 1, got {tuple(points.shape)}")
-        if points.shape[1] != n:
-            raise GripperError(f"this model was trained on {n}-point clouds, got {points.shape[1]} points per cloud; "
-                               f"resample the clouds to {n} points")
-        if not torch.isfinite(points).all():
-            bad = (~torch.isfinite(points)).any(-1).any(-1).nonzero().flatten().tolist()
-            raise GripperError(f"clouds contain NaN or infinite values (cloud indices {bad[:10]})")
+        points, self.last_dropped = model_clouds(points, self.model.hparams.num_points)
+        points = points.to(self.model.device) * UNITS[units]
         self.training_range().check(points)
         return points
 

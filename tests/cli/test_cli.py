@@ -17,7 +17,7 @@ import torch
 
 from gripper_cvae.cli.main import main
 from gripper_cvae.gripper.registry import discover
-from tests.helpers import CSV, pincer_clouds, run_cli, tiny
+from tests.helpers import CSV, pincer_clouds, run_cli, tiny, write_bag
 
 
 def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys, caplog):
@@ -101,7 +101,9 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     joints = np.load(tmp_path / "clouds.joints.npy")
     assert joints.shape == (10, 3)
     rows = list(csv.reader((tmp_path / "clouds.joints.csv").open()))
-    assert rows[0] == ["left_base", "left_tip", "right_base"] and len(rows) == 11
+    assert rows[0] == ["cloud", "time", "points", "nan_dropped", "left_base", "left_tip", "right_base"]
+    assert len(rows) == 11 and rows[3][:4] == ["clouds.npy[2]", "", "64", "0"]
+    assert np.allclose(np.array([r[4:] for r in rows[1:]], dtype=np.float32), joints)
     # self-selected best of 4 latent samples, then 2 refinement steps: the Python API's answer
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy",
                  "--predictor.select_of", "4", "--predictor.refine_steps", "2"]) == 0
@@ -122,9 +124,9 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     config = (tmp_path / "clouds.joints.config.yaml").read_text()
     assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
     assert "trained on gripper 'pincer'" in capsys.readouterr().err
-    np.save(tmp_path / "short.npy", np.zeros((2, 32, 3), dtype=np.float32))
-    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "short.npy"]) == 2
-    assert "64-point clouds" in capsys.readouterr().err
+    np.save(tmp_path / "empty.npy", np.zeros((0, 64, 3), dtype=np.float32))
+    assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "empty.npy"]) == 2
+    assert "empty.npy: holds no clouds" in capsys.readouterr().err
     assert (tmp_path / "clouds.joints.config.yaml").read_text() == config  # failed runs write no config
     # inference options are the predictor's, not the model's: checkpoints do not carry them
     state = torch.load(ckpt, weights_only=True)
@@ -137,6 +139,39 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     assert "--predictor.select_of" in err and "Traceback" not in err
     assert torch.equal(Predictor(load_model(tmp_path / "older.ckpt")).predict(np.load(tmp_path / "clouds.npy")),
                        Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")))
+
+
+def test_predict_answers_the_files_users_have_at_any_point_count(pincer, tmp_path, monkeypatch, capsys):
+    import trimesh
+    from pypcd4 import PointCloud
+
+    from gripper_cvae import Predictor, load_model
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
+    ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
+    clouds = pincer_clouds(pincer, 3)  # (3, 64, 3): the model's count
+    dense = torch.cat([clouds[0], clouds[0] + 1e-4])  # 128 points: resampled down
+    sparse = torch.cat([clouds[1][:40], torch.full((5, 3), float("nan"))])  # 40 points and 5 missing returns
+    (tmp_path / "scans").mkdir()
+    trimesh.PointCloud(dense.numpy()).export(tmp_path / "scans/a.ply")
+    PointCloud.from_xyz_points(sparse.numpy()).save(tmp_path / "scans/b.pcd")
+    capsys.readouterr()
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", "scans", *CSV]) == 0
+    assert "resampled 2 cloud(s) of 40-128 points to the model's 64; dropped 5 NaN" in capsys.readouterr().out
+    rows = list(csv.reader((tmp_path / "scans.joints.csv").open()))
+    mtime = f"{(tmp_path / 'scans/a.ply').stat().st_mtime:.9f}"
+    assert [r[:4] for r in rows[1:]] == [["a.ply", mtime, "128", "0"], ["b.pcd", rows[2][1], "40", "5"]]
+    expected = Predictor(load_model(ckpt)).predict([dense, sparse])  # the Python API: the same rule
+    assert np.allclose(np.load(tmp_path / "scans.joints.npy"), expected.numpy(), atol=1e-5)
+    # a ROS 2 bag in millimetres: one answer per message, stamped
+    bag = write_bag(tmp_path / "grasp", [c.numpy() * 1000 for c in clouds[1:]], [1700000000.5, 1700000001.0])
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", str(bag), "--data.units", "mm", *CSV]) == 0
+    rows = list(csv.reader((tmp_path / "grasp.joints.csv").open()))
+    assert [r[:4] for r in rows[1:]] == [["grasp:/camera/points[0]", "1700000000.500000000", "64", "0"],
+                                         ["grasp:/camera/points[1]", "1700000001.000000000", "64", "0"]]
+    assert np.allclose(np.load(tmp_path / "grasp.joints.npy"),
+                       Predictor(load_model(ckpt)).predict(clouds[1:]).numpy(), atol=1e-4)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "allegro" else pytest.mark.slow)

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from gripper_cvae import GripperError
-from gripper_cvae.data.cloud_files import read_clouds, resample
+from gripper_cvae.data.cloud_files import model_clouds, read_clouds, resample
 from tests.helpers import write_bag
 
 RNG = np.random.default_rng(0)
@@ -75,6 +75,20 @@ def test_resampling_keeps_an_even_spread_or_repeats_points():
     assert all(any(torch.equal(p, q) for q in few) for p in grown)
     with pytest.raises(GripperError, match="no finite points"):
         resample(torch.zeros(0, 3), 64)
+
+
+def test_model_clouds_drop_missing_returns_and_resample_each_cloud_by_the_same_rule():
+    exact = torch.from_numpy(CLOUD[:64]).expand(2, 64, 3)
+    same, dropped = model_clouds(exact, 64)
+    assert same is exact and dropped.tolist() == [0, 0]  # the model's count, all finite: untouched
+    holed = torch.from_numpy(CLOUD.copy())
+    holed[[0, 5]] = float("nan")
+    points, dropped = model_clouds([holed, torch.from_numpy(CLOUD[:20])], 64)
+    assert points.shape == (2, 64, 3) and dropped.tolist() == [2, 0]
+    assert torch.equal(points[0], resample(holed[torch.isfinite(holed).all(-1)], 64, seed=0))
+    assert torch.equal(points[1], resample(torch.from_numpy(CLOUD[:20]), 64, seed=1))
+    with pytest.raises(GripperError, match=r"cloud 1 has no finite points \(3 points"):
+        model_clouds([CLOUD, np.full((3, 3), np.nan)], 64)
 
 
 def test_unknown_and_broken_files_are_named(tmp_path):

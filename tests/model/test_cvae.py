@@ -95,7 +95,8 @@ def test_an_exact_prediction_keeps_the_gradient_finite(model):
 
 @pytest.mark.parametrize("bad, message", [
     (torch.zeros(2, 64, 2), "shape"),
-    (torch.zeros(2, 32, 3), "64-point clouds"),
+    (torch.zeros(0, 64, 3), "no clouds given"),
+    ([torch.zeros(5, 3), torch.zeros(4, 2)], r"cloud 1 has shape \(4, 2\); expected \(P, 3\)"),
     (torch.full((2, 64, 3), float("nan")), "NaN"),
 ])
 def test_bad_clouds_fail_clearly(model, bad, message):
