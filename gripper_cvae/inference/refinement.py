@@ -15,6 +15,17 @@ spread surface points, then the nearest of that point's ``neighbours`` on a fine
 sample. The model's surface is its own sample (seed 1), independent of the clouds' (seed 0),
 as a real sensor's points are.
 
+**The pose too** (:meth:`Refiner.refine_pose`): for a cloud in another frame (a camera's), the
+root frame's pose ``T`` in the cloud's frame is refined with the joints. The cost is the same
+with ``p_i`` replaced by ``A p_i``, ``A = T^-1``; a step updates ``A <- exp(d) A`` on SE(3)
+(``d = (omega, v)``, the root frame's small rotation and translation; pytorch-kinematics'
+``so3_exp_map``), whose Jacobian per point is ``(A p_i x n_i, n_i)``. Foreign points (the
+grasped object, a table, stray returns) are kept from pulling the hand by a robust loss:
+Geman-McClure weights ``w_i = (s^2 / (s^2 + d_i^2))^2`` on each match's distance ``d_i``
+(iteratively reweighted least squares), with ``s`` shrinking from ``robust_start`` to
+``robust_scale`` over the steps so that a start a few centimetres or tens of degrees off still
+finds its matches, and ``max_distance`` growing to ``4 s`` while ``s`` is large.
+
 The Jacobian comes from the exact frame derivatives of the FK
 (:meth:`~gripper_cvae.gripper.kinematics.Kinematics.frame_derivatives`) and the per-link sums
 ``sum_i a_i a_i^T`` of the point terms, so a step costs ``O(B N)`` point work plus small
@@ -25,6 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from pytorch_kinematics.transforms import so3_exp_map
 
 from ..data.point_clouds import SurfaceSamples
 from ..gripper.collision import SelfCollision
@@ -49,13 +61,21 @@ class Refiner:
         damping: Levenberg-Marquardt damping, relative to the diagonal of ``J^T J``.
         surface: the model's own surface sample (default: ``SurfaceSamples(gripper, 1)``, not
             the training clouds' seed 0).
+        robust_scale: Geman-McClure scale ``s`` (metres) of the last step; ``None``: the plain
+            least squares within ``max_distance`` (the joint-only default).
+        robust_start: ``s`` of the first step (metres), shrinking geometrically to ``robust_scale``.
+        rigid_steps: :meth:`refine_pose` only: the first steps move the pose alone, the joints
+            held (a rigid ICP: a pose far off is not absorbed by bent fingers).
     """
 
     def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
                  neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
                  limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
-                 surface: SurfaceSamples | None = None):
+                 surface: SurfaceSamples | None = None, robust_scale: float | None = None,
+                 robust_start: float = 0.02, rigid_steps: int = 0):
         self.gripper, self.iterations, self.match_every = gripper, int(iterations), max(int(match_every), 1)
+        self.robust_scale, self.robust_start = robust_scale, float(robust_start)
+        self.rigid_steps = int(rigid_steps)
         self.observed_points, self.max_distance = int(observed_points), float(max_distance)
         self.limit_weight, self.collision_weight, self.damping = limit_weight, collision_weight, damping
         self.collision = SelfCollision(gripper)
@@ -78,19 +98,63 @@ class Refiner:
         return self
 
     def __call__(self, points: torch.Tensor, init: torch.Tensor, iterations: int | None = None) -> torch.Tensor:
-        """Refine ``init`` ``(B, J)`` radians against ``(B, N, 3)`` clouds (metres) -> ``(B, J)`` radians,
-        inside the joint limits; ``iterations`` overrides the constructor's."""
+        """Refine ``init`` ``(B, J)`` radians against ``(B, N, 3)`` clouds (metres) in the root frame
+        -> ``(B, J)`` radians, inside the joint limits; ``iterations`` overrides the constructor's."""
+        return self._solve(points, init, None, iterations)[0]
+
+    def refine_pose(self, points: torch.Tensor, init: torch.Tensor, pose: torch.Tensor,
+                    iterations: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Refine joints and pose together against clouds in any frame.
+
+        Args:
+            points: ``(B, N, 3)`` clouds in their own frame (a camera's), metres.
+            init: ``(B, J)`` starting joints, radians.
+            pose: ``(B, 4, 4)`` starting pose of the gripper's root frame in the cloud's frame
+                (a root-frame point ``x`` is at ``R x + t`` in the cloud), metres.
+            iterations: overrides the constructor's.
+
+        Returns:
+            ``(B, J)`` radians inside the joint limits and ``(B, 4, 4)`` the refined pose.
+        """
+        pose = pose.detach().to(torch.float32)
+        rotation_t = pose[:, :3, :3].transpose(1, 2)
+        inverse = torch.cat([rotation_t, -rotation_t @ pose[:, :3, 3:]], 2)  # (B, 3, 4): cloud -> root
+        q, inverse = self._solve(points, init, inverse, iterations)
+        out = torch.eye(4, device=pose.device).repeat(len(pose), 1, 1)
+        out[:, :3, :3] = inverse[:, :, :3].transpose(1, 2)
+        out[:, :3, 3:] = -out[:, :3, :3] @ inverse[:, :, 3:]
+        return q, out
+
+    def _solve(self, points: torch.Tensor, init: torch.Tensor, inverse: torch.Tensor | None,
+               iterations: int | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The Gauss-Newton loop: joints ``(B, J)`` and, if ``inverse`` ``(B, 3, 4)`` (cloud -> root)
+        is given, that transform too."""
         k = self.gripper.kinematics
         stride = max(1, -(-points.shape[1] // self.observed_points))
-        p = points[:, ::stride].to(torch.float32)
+        observed = points[:, ::stride].to(torch.float32)
         q = init.detach().to(torch.float32).clone()
+        steps = self.iterations if iterations is None else iterations
         with torch.no_grad():
-            for step in range(self.iterations if iterations is None else iterations):
+            for step in range(steps):
+                p = observed if inverse is None else transform_points(inverse[:, None], observed)
+                scale = self._scale(step, steps)
                 frames, d_frames = self._frames_and_derivatives(q)
-                if step % self.match_every == 0:
-                    match = self._match(p, frames)
-                q = q + self._step(q, p, match, frames, d_frames)
-        return torch.maximum(torch.minimum(q, k.upper), k.lower)
+                if step % self.match_every == 0 or inverse is not None:  # a moved cloud needs new matches
+                    match = self._match(p, frames, scale)
+                rigid = inverse is not None and step < self.rigid_steps
+                delta = self._step(q, p, match, frames, d_frames, with_pose=inverse is not None, rigid=rigid)
+                q = q + delta[:, :q.shape[1]]
+                if inverse is not None:
+                    inverse = _left_update(inverse, delta[:, q.shape[1]:])
+        return torch.maximum(torch.minimum(q, k.upper), k.lower), inverse
+
+    def _scale(self, step: int, steps: int) -> float | None:
+        """The Geman-McClure scale of ``step`` (metres): ``robust_start`` down to ``robust_scale``."""
+        if self.robust_scale is None:
+            return None
+        if steps <= 1 or self.robust_start <= self.robust_scale:
+            return self.robust_scale
+        return self.robust_start * (self.robust_scale / self.robust_start) ** (step / (steps - 1))
 
     # ---- the pieces ----------------------------------------------------------------------
     def _frames_and_derivatives(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -98,8 +162,11 @@ class Refiner:
         frames, d = self.gripper.kinematics.frame_derivatives(q, self.gripper.cloud_link_index)
         return frames, d.flatten(3).transpose(2, 3)
 
-    def _match(self, p: torch.Tensor, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Surface sample index ``(B, N)`` of each observed point's match and its weight ``(B, N)``."""
+    def _match(self, p: torch.Tensor, frames: torch.Tensor, scale: float | None = None
+               ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Surface sample index ``(B, N)`` of each observed point's match and its weight ``(B, N)``:
+        1 within ``max_distance`` (``scale``: Geman-McClure weights of scale ``scale`` within
+        ``max(max_distance, 4 scale)``), else 0."""
         coarse_link = self.fine_link[self.coarse]
         coarse = transform_points(frames, self.fine[self.coarse, :3], coarse_link)  # (B, M, 3)
         # |m|^2 - 2 p.m ranks the coarse points as |p - m|^2 does, in one fused pass over (B, N, M)
@@ -110,12 +177,18 @@ class Refiner:
         dist = (world - p[:, :, None]).square().sum(-1)
         best = dist.argmin(-1, keepdim=True)
         index = candidates.gather(-1, best).squeeze(-1)
-        weight = (dist.gather(-1, best).squeeze(-1) < self.max_distance ** 2).to(p.dtype)
-        return index, weight
+        dist = dist.gather(-1, best).squeeze(-1)  # (B, N) squared metres
+        if scale is None:
+            return index, (dist < self.max_distance ** 2).to(p.dtype)
+        weight = (scale ** 2 / (scale ** 2 + dist)).square()
+        return index, weight * (dist < max(self.max_distance, 4 * scale) ** 2)
 
     def _step(self, q: torch.Tensor, p: torch.Tensor, match: tuple[torch.Tensor, torch.Tensor],
-              frames: torch.Tensor, d_frames: torch.Tensor) -> torch.Tensor:
-        """The damped Gauss-Newton step ``(B, J)`` of E at ``q``."""
+              frames: torch.Tensor, d_frames: torch.Tensor, with_pose: bool = False,
+              rigid: bool = False) -> torch.Tensor:
+        """The damped Gauss-Newton step ``(B, J)`` of E at ``q``, or ``(B, J + 6)`` with the pose's
+        ``(omega, v)`` after the joints (``p``: the observed points in the root frame); ``rigid``:
+        the pose's step alone, the joints held (zeros)."""
         index, weight = match
         b, n = index.shape
         link = self.fine_link[index]  # (B, N)
@@ -136,6 +209,17 @@ class Refiner:
         h_c, g_c = self._collision_terms(frames, d_frames)
         hessian = hessian + torch.diag_embed(h_l) + h_c
         gradient = gradient + g_l + g_c
+        if with_pose:  # d r_i / d(omega, v) = (p_i x n_i, n_i): the pose's rows and columns
+            e = torch.cat([torch.linalg.cross(p, normal), normal], -1)  # (B, N, 6)
+            se = e * share[..., None]
+            cross = onehot.transpose(1, 2) @ (e[..., :, None] * a[..., None, :]).reshape(b, n, 72)  # (B, C, 72)
+            h_pq = -torch.einsum("bcpx,bcxj->bpj", cross.view(b, -1, 6, 12), d_frames)  # (B, 6, J)
+            h_pp, g_p = se.transpose(1, 2) @ e, (se * r[..., None]).sum(1)
+            if rigid:
+                h_pp = h_pp + torch.diag_embed(self.damping * h_pp.diagonal(dim1=1, dim2=2) + 1e-12)
+                return torch.cat([torch.zeros_like(q), -torch.linalg.solve(h_pp, g_p[..., None]).squeeze(-1)], 1)
+            hessian = torch.cat([torch.cat([hessian, h_pq.transpose(1, 2)], 2), torch.cat([h_pq, h_pp], 2)], 1)
+            gradient = torch.cat([gradient, g_p], 1)
         diag = hessian.diagonal(dim1=1, dim2=2)
         hessian = hessian + torch.diag_embed(self.damping * diag + 1e-12)
         return -torch.linalg.solve(hessian, gradient[..., None]).squeeze(-1)
@@ -161,6 +245,13 @@ class Refiner:
         jac = jac * (r > 0)[..., None]
         w = self.collision_weight
         return w * jac.transpose(1, 2) @ jac, w * (jac * r[..., None]).sum(1)
+
+
+def _left_update(inverse: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+    """``exp(delta) A``: ``(B, 3, 4)`` transforms moved by ``(B, 6)`` = (rotation vector, translation),
+    both in the frame ``A`` maps into."""
+    rotation = so3_exp_map(delta[:, :3])
+    return torch.cat([rotation @ inverse[:, :, :3], rotation @ inverse[:, :, 3:] + delta[:, 3:, None]], 2)
 
 
 def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int) -> tuple[np.ndarray, np.ndarray]:

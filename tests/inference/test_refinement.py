@@ -68,3 +68,61 @@ def test_predict_selects_one_of_its_samples_and_refines(pincer):
     assert (refined - batch["joints"]).abs().mean() < (plain - batch["joints"]).abs().mean()
     with pytest.raises(GripperError, match="refine needs one answer per cloud"):
         predictor.predict(batch["points"], 3, refine=2)
+
+
+def _posed(g, n: int, seed: int, degrees: float, metres: float):
+    """Clouds of ``g`` moved into random frames, and starts ``degrees`` / ``metres`` off their poses."""
+    from pytorch_kinematics.transforms import so3_exp_map
+
+    batch = PairSampler(g, num_points=256).sample(n, seeded_generator(0, seed))
+    gen = torch.Generator().manual_seed(seed)
+    pose = torch.eye(4).repeat(n, 1, 1)
+    pose[:, :3, :3] = so3_exp_map(torch.randn(n, 3, generator=gen))
+    pose[:, :3, 3] = torch.randn(n, 3, generator=gen) * 0.3
+    cloud = batch["points"] @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+    axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=gen), dim=-1)
+    start = pose.clone()
+    start[:, :3, :3] = so3_exp_map(axis * torch.deg2rad(torch.tensor(degrees))) @ pose[:, :3, :3]
+    start[:, :3, 3] += torch.nn.functional.normalize(torch.randn(n, 3, generator=gen), dim=-1) * metres
+    k = g.kinematics
+    q0 = batch["joints"] + 0.1 * torch.randn(n, g.num_joints, generator=gen)
+    return cloud, batch["joints"], pose, torch.maximum(torch.minimum(q0, k.upper), k.lower), start
+
+
+def _pose_errors(estimate, truth):
+    """Rotation error (degrees, from pytorch-kinematics' axis-angle) and translation error (mm), ``(B,)`` each."""
+    from pytorch_kinematics.transforms import matrix_to_axis_angle
+
+    relative = estimate[:, :3, :3].transpose(1, 2) @ truth[:, :3, :3]
+    return torch.rad2deg(matrix_to_axis_angle(relative).norm(dim=-1)), (estimate - truth)[:, :3, 3].norm(dim=-1) * 1000
+
+
+def test_pose_and_joints_are_recovered_from_a_start_tens_of_degrees_off(pincer_gripper):
+    g = pincer_gripper
+    cloud, joints, pose, q0, start = _posed(g, 12, 3, degrees=30, metres=0.01)
+    refiner = Refiner(g, iterations=12, robust_scale=0.003, robust_start=0.05, rigid_steps=6)
+    q, found = refiner.refine_pose(cloud, q0, start)
+    degrees, mm = _pose_errors(found, pose)
+    assert degrees.max() < 0.5 and mm.max() < 1.0
+    assert (q - joints).abs().mean() < 0.2 * (q0 - joints).abs().mean()
+    assert torch.allclose(found[:, 3], torch.tensor([0.0, 0.0, 0.0, 1.0]).expand(12, 4))
+    # no steps: the same pose back (the inverse taken and undone), the joints clamped
+    same_q, same = refiner.refine_pose(cloud, q0, start, iterations=0)
+    assert torch.allclose(same, start, atol=1e-6) and torch.equal(same_q, q0)
+
+
+def test_the_robust_loss_keeps_foreign_points_from_pulling_the_hand(pincer_gripper):
+    g = pincer_gripper
+    cloud, joints, pose, q0, start = _posed(g, 12, 4, degrees=10, metres=0.005)
+    # a third of the points replaced by a ball of 2 cm radius beside the hand (a grasped object)
+    gen = torch.Generator().manual_seed(5)
+    ball = torch.nn.functional.normalize(torch.randn(12, 128, 3, generator=gen), dim=-1) * 0.02
+    centre = cloud.mean(1, keepdim=True) + (pose[:, :3, :3] @ torch.tensor([0.0, 0.0, 0.04]))[:, None]
+    cloud = torch.cat([cloud[:, 128:], centre + ball], 1)
+    robust = Refiner(g, iterations=12, robust_scale=0.003, robust_start=0.05, rigid_steps=6)
+    plain = Refiner(g, iterations=12, max_distance=0.05, rigid_steps=6)
+    degrees, mm = _pose_errors(robust.refine_pose(cloud, q0, start)[1], pose)
+    plain_degrees, plain_mm = _pose_errors(plain.refine_pose(cloud, q0, start)[1], pose)
+    # measured: 0.75 degrees, 3.5 mm (the ball touches the fingers: its nearest points still count)
+    assert degrees.mean() < 1.0 and mm.mean() < 4.5
+    assert plain_degrees.mean() > 5 * degrees.mean() and plain_mm.mean() > 2.5 * mm.mean()  # measured 9.6, 13.1
