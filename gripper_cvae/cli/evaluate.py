@@ -81,6 +81,14 @@ def _sensor(text: str):
             if value.strip().lower() not in ("true", "false", "1", "0", ""):
                 raise argparse.ArgumentTypeError(f"sensor field {name} takes true or false, got {value!r}")
             values[name] = value.strip().lower() in ("true", "1", "")
+        elif fields[name] == "str":
+            values[name] = value.strip()
+        elif fields[name].startswith("tuple"):  # e.g. distance_m=0.3:0.7, toward=1:0:0
+            try:
+                values[name] = tuple(float(v) for v in value.split(":"))
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"sensor field {name} takes numbers joined by ':', got {value!r}") \
+                    from None
         else:
             try:
                 values[name] = float(value)

@@ -25,7 +25,7 @@ in docs/inference.md) while a millimetre cloud (1000x) or one moved by half a me
 >>> limits.check(clouds + torch.tensor([0.5, 0.0, 0.0]))  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-gripper_cvae.errors.GripperError: cloud 0 (and 63 more) is centred 0.5... m from where this model's training clouds were centred (they stayed within 0.0... m of it): it is not in the gripper's root frame. Move it into the root frame (the frame of the URDF's root link) before predicting
+gripper_cvae.errors.GripperError: cloud 0 (and 63 more) is centred 0.5... m from where this model's training clouds were centred (they stayed within 0.0... m of it): it is not in the gripper's root frame, or much of it is not the hand (an object, a table). Move it into the root frame ... before predicting, or use a model trained on such clouds ...
 >>> limits.check(clouds * 1000)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
@@ -119,7 +119,9 @@ class InputRange:
             raise GripperError(
                 f"{_which(far)} is centred {float(distance[i]):.2f} m from where this model's training clouds were "
                 f"centred (they stayed within {self.centre_radius:.3f} m of it): it is not in the gripper's root "
-                f"frame. Move it into the root frame (the frame of the URDF's root link) before predicting")
+                f"frame, or much of it is not the hand (an object, a table). Move it into the root frame (the frame "
+                f"of the URDF's root link) and crop it to the hand before predicting, or use a model trained on "
+                f"such clouds (--data.sensor.object, --data.sensor.table, --data.sensor.camera)")
 
 
 def _extents(points: torch.Tensor) -> torch.Tensor:

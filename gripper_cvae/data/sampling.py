@@ -67,7 +67,10 @@ class PairSampler(torch.nn.Module):
         """``n`` collision-free pairs.
 
         Returns:
-            ``points``: ``(n, N, 3)`` metres in the root frame; ``joints``: ``(n, J)`` radians.
+            ``points``: ``(n, N, 3)`` metres in the root frame (in a camera's frame with
+            ``sensor.camera``); ``joints``: ``(n, J)`` radians; with ``sensor.camera``, ``pose``
+            ``(n, 4, 4)``: the root frame's pose in the cloud's frame; with a sensor object or
+            table, ``hand`` ``(n, N)`` bool: which points are the hand's.
         """
         frames, qs, have = [], [], 0
         while have < n:
@@ -80,7 +83,17 @@ class PairSampler(torch.nn.Module):
             qs.append(q[keep])
             have += len(keep)
         frames, q = (torch.cat(x) if len(x) > 1 else x[0] for x in (frames, qs))
-        return {"points": self.sensor(self.clouds(frames, generator), generator), "joints": q}
+        points = self.clouds(frames, generator)
+        if not self.sensor.active:
+            return {"points": points, "joints": q}
+        grasp = self.gripper.grasp_region(frames) if self.sensor.object != "none" else None
+        seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal)
+        out = {"points": seen["points"], "joints": q}
+        if self.sensor.camera:
+            out["pose"] = seen["pose"]
+        if self.sensor.foreign:
+            out["hand"] = seen["hand"]
+        return out
 
     def acceptance_rate(self, n: int = 10_000, seed: int = 0) -> float:
         """Share of ``n`` uniform configurations that pass the self-collision filter."""

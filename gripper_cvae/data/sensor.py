@@ -11,6 +11,15 @@ point kept when it lies within ``depth_tolerance_mm`` of the nearest depth in it
 back of a finger, two centimetres behind its front, is hidden; points a few millimetres apart
 on one face are not.
 
+A scene around the hand (:mod:`gripper_cvae.data.scene`): a grasped ``object`` between the
+fingertips and a ``table`` beneath, whose points join the cloud before the view test (they
+hide the hand and the hand hides them), so that the cloud holds foreign points in a share
+that varies with the view; range noise that grows with the depth (``range_noise_mm`` at
+0.5 m, times (depth / 0.5 m) squared, along the camera's ray); and ``camera``: the camera at
+``distance_m`` from the hand, looking at it from a direction uniform on the sphere or within
+``cone_degrees`` of ``toward``, the cloud given in the camera's frame with the root frame's
+pose. :meth:`Sensor.observe` returns the cloud with that pose and which points are the hand's.
+
 >>> import torch
 >>> s = Sensor(noise_mm=1.0, dropout=0.5, view=True)
 >>> s.label
@@ -26,6 +35,7 @@ from dataclasses import asdict, dataclass
 import torch
 
 from ..errors import GripperError
+from .scene import SHAPES, camera_directions, camera_frames, object_points, table_points
 
 
 @dataclass
@@ -41,6 +51,22 @@ class Sensor:
         view: keep only the points seen from one random direction per cloud.
         pixel_mm: pixel size of the view's depth test (mm).
         depth_tolerance_mm: a point behind the nearest depth of its pixel by more than this is hidden (mm).
+        camera: give clouds in the frame of a camera placed around the hand (its ``+z`` the
+            optical axis), with the root frame's pose in it (:meth:`observe`).
+        distance_m: ``[near, far]``: the camera's distance from the hand's centre (metres).
+        cone_degrees: the camera's direction from the hand lies within this angle of ``toward``
+            (180: anywhere on the sphere).
+        toward: root-frame direction the cone is centred on (default: the gripper's inward
+            palm normal, the camera looking into the palm).
+        range_noise_mm: Gaussian noise along the camera's ray, this many mm at 0.5 m and
+            growing with the square of the depth (as stereo and structured-light depth does).
+        object: a grasped object in each cloud: ``none``, ``sphere``, ``cylinder``, ``box`` or
+            ``any`` (one of the three at random per cloud), centred between the fingertips.
+        object_size: ``[low, high]``: the object's size (radius or half-extent scale) as a share
+            of the fingertips' mean distance from their centre.
+        object_share: object points drawn per hand point before the view test.
+        table: a table beneath the hand and the object, its top seen by the camera.
+        table_share: table points drawn per hand point before the view test.
     """
 
     noise_mm: float = 0.0
@@ -50,6 +76,16 @@ class Sensor:
     view: bool = False
     pixel_mm: float = 4.0
     depth_tolerance_mm: float = 6.0
+    camera: bool = False
+    distance_m: tuple[float, float] = (0.3, 0.7)
+    cone_degrees: float = 180.0
+    toward: tuple[float, float, float] | None = None
+    range_noise_mm: float = 0.0
+    object: str = "none"
+    object_size: tuple[float, float] = (0.5, 1.0)
+    object_share: float = 0.5
+    table: bool = False
+    table_share: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("dropout", "outliers"):
@@ -62,44 +98,139 @@ class Sensor:
         for name in ("pixel_mm", "depth_tolerance_mm"):
             if getattr(self, name) <= 0:
                 raise GripperError(f"sensor.{name} must be > 0 (mm), got {getattr(self, name)}")
+        for name in ("range_noise_mm", "object_share", "table_share"):
+            if getattr(self, name) < 0:
+                raise GripperError(f"sensor.{name} must be >= 0, got {getattr(self, name)}")
+        if self.object not in ("none", "any", *SHAPES):
+            raise GripperError(f"sensor.object must be one of none, any, {', '.join(SHAPES)}; got {self.object!r}")
+        self.distance_m, self.object_size = _range("distance_m", self.distance_m), _range("object_size",
+                                                                                        self.object_size)
+        if self.distance_m[0] <= 0:
+            raise GripperError(f"sensor.distance_m must be > 0 (metres), got {list(self.distance_m)}")
+        if not 0 < self.cone_degrees <= 180:
+            raise GripperError(f"sensor.cone_degrees must be in (0, 180], got {self.cone_degrees}")
+        if self.toward is not None:
+            self.toward = tuple(float(x) for x in self.toward)
+            if len(self.toward) != 3 or sum(x * x for x in self.toward) == 0:
+                raise GripperError(f"sensor.toward must be a non-zero [x, y, z], got {list(self.toward)}")
 
     @property
     def active(self) -> bool:
         """Whether the sensor changes clouds at all."""
-        return bool(self.view or self.dropout or self.noise_mm or self.outliers)
+        return bool(self.view or self.dropout or self.noise_mm or self.outliers or self.camera
+                    or self.range_noise_mm or self.foreign)
+
+    @property
+    def foreign(self) -> bool:
+        """Whether clouds get points that are not the hand's (an object, a table)."""
+        return self.object != "none" or self.table
 
     @property
     def label(self) -> str:
         """A short description, e.g. ``view, noise 1 mm`` (``perfect`` when inactive)."""
-        parts = (["view"] if self.view else []) + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
+        parts = (["camera frame"] if self.camera else []) + (["view"] if self.view else []) \
+            + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
             + ([f"noise {self.noise_mm:g} mm"] if self.noise_mm else []) \
-            + ([f"outliers {self.outliers:.0%}"] if self.outliers else [])
+            + ([f"range noise {self.range_noise_mm:g} mm at 0.5 m"] if self.range_noise_mm else []) \
+            + ([f"outliers {self.outliers:.0%}"] if self.outliers else []) \
+            + ([f"object ({self.object})"] if self.object != "none" else []) + (["table"] if self.table else [])
         return ", ".join(parts) or "perfect"
 
     def to_dict(self) -> dict:
         return asdict(self)
 
-    def __call__(self, points: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """``(B, N, 3)`` metres -> ``(B, N, 3)`` metres, corrupted (the input is not changed)."""
-        if not self.active:
-            return points
+    def __call__(self, points: torch.Tensor, generator: torch.Generator | None = None,
+                 grasp: tuple[torch.Tensor, torch.Tensor] | None = None,
+                 palm: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, N, 3)`` metres -> ``(B, N, 3)`` metres, corrupted (the input is not changed); the
+        points of :meth:`observe`."""
+        return self.observe(points, generator, grasp, palm)["points"]
+
+    def observe(self, points: torch.Tensor, generator: torch.Generator | None = None,
+                grasp: tuple[torch.Tensor, torch.Tensor] | None = None,
+                palm: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """What the sensor gives of perfect root-frame hand clouds.
+
+        Args:
+            points: ``(B, N, 3)`` metres, the hand in its root frame.
+            generator: the random stream.
+            grasp: ``(B, 3)`` centre between the fingertips (metres) and ``(B,)`` the tips' mean
+                distance from it: where the object goes (needed with ``object``).
+            palm: ``(3,)`` the inward palm normal, the default of ``toward``.
+
+        Returns:
+            ``points`` ``(B, N, 3)`` metres, in the camera's frame with ``camera``, else in the
+            root frame; ``hand`` ``(B, N)`` bool, whether each point is the hand's; and with
+            ``camera``, ``pose`` ``(B, 4, 4)``: the root frame's pose in the camera's frame (a
+            root-frame point ``x`` is at ``R x + t``).
+        """
         b, n, _ = points.shape
-        keep = torch.ones(b, n, dtype=torch.bool, device=points.device)
+        if not self.active:
+            return {"points": points, "hand": torch.ones(b, n, dtype=torch.bool, device=points.device)}
+        centre = points.mean(1)
+        needs_direction = self.view or self.camera or self.range_noise_mm or self.table
+        direction = self._directions(b, generator, points, palm) if needs_direction else None
+        scene = [points]
+        if self.object != "none":
+            if grasp is None:
+                raise GripperError("sensor.object needs the grasp region: draw clouds through PairSampler")
+            low, high = self.object_size
+            size = grasp[1] * (low + (high - low) * torch.rand(b, generator=generator, device=points.device))
+            scene.append(object_points(grasp[0], size, max(int(round(self.object_share * n)), 1), self.object,
+                                       generator))
+        if self.table:
+            scene.append(table_points(torch.cat(scene, 1), direction, max(int(round(self.table_share * n)), 1),
+                                      generator))
+        everything = torch.cat(scene, 1)  # (B, P, 3): the hand's N points first
+        keep = torch.ones(everything.shape[:2], dtype=torch.bool, device=points.device)
         if self.view:
-            keep &= visible_from(points, _random_directions(b, generator, points), self.pixel_mm * 1e-3,
-                                 self.depth_tolerance_mm * 1e-3)
+            keep &= visible_from(everything, direction, self.pixel_mm * 1e-3, self.depth_tolerance_mm * 1e-3)
         if self.dropout:
-            keep &= torch.rand(b, n, generator=generator, device=points.device) >= self.dropout
-        out = refill(points, keep, generator)
+            keep &= torch.rand(keep.shape, generator=generator, device=points.device) >= self.dropout
+        source = refill_index(keep, generator) if everything.shape[1] == n else choose_index(keep, n, generator)
+        out = everything.gather(1, source[..., None].expand(-1, -1, 3))
+        hand = source < n
         if self.noise_mm:
             out = out + torch.randn(out.shape, generator=generator, device=out.device) * (self.noise_mm * 1e-3)
+        distance = None
+        if self.camera or self.range_noise_mm:
+            near, far = self.distance_m
+            distance = near + (far - near) * torch.rand(b, generator=generator, device=points.device)
+        if self.range_noise_mm:
+            depth = distance[:, None] - ((out - centre[:, None]) * direction[:, None]).sum(-1)  # (B, N) metres
+            sigma = self.range_noise_mm * 1e-3 * (depth / 0.5) ** 2
+            out = out - direction[:, None] * (sigma * torch.randn(depth.shape, generator=generator,
+                                                                   device=out.device))[..., None]
         if self.outliers:
             margin = self.outlier_margin_mm * 1e-3
             lo, hi = out.amin(1, keepdim=True) - margin, out.amax(1, keepdim=True) + margin
             uniform = lo + (hi - lo) * torch.rand(out.shape, generator=generator, device=out.device)
             swap = torch.rand(b, n, 1, generator=generator, device=out.device) < self.outliers
             out = torch.where(swap, uniform, out)
-        return out
+            hand = hand & ~swap[..., 0]
+        result = {"points": out, "hand": hand}
+        if self.camera:
+            pose = camera_frames(centre, direction, distance, generator)
+            result["points"] = out @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+            result["pose"] = pose
+        return result
+
+    def _directions(self, b: int, generator: torch.Generator | None, like: torch.Tensor,
+                    palm: torch.Tensor | None) -> torch.Tensor:
+        """``(B, 3)`` unit directions from the hand towards the camera (root frame)."""
+        if self.cone_degrees >= 180:
+            return _random_directions(b, generator, like)
+        toward = self.toward if self.toward is not None else palm
+        if toward is None:
+            raise GripperError("sensor.cone_degrees < 180 needs sensor.toward (or the gripper's palm normal)")
+        return camera_directions(b, generator, toward, self.cone_degrees, like)
+
+
+def _range(name: str, value) -> tuple[float, float]:
+    value = tuple(float(v) for v in value)
+    if len(value) != 2 or value[0] > value[1] or value[0] < 0:
+        raise GripperError(f"sensor.{name} must be [low, high] with 0 <= low <= high, got {list(value)}")
+    return value
 
 
 def _random_directions(b: int, generator: torch.Generator | None, like: torch.Tensor) -> torch.Tensor:
@@ -153,11 +284,28 @@ def refill(points: torch.Tensor, keep: torch.Tensor, generator: torch.Generator 
     Returns:
         ``(B, N, 3)``.
     """
+    return points.gather(1, refill_index(keep, generator)[..., None].expand(-1, -1, 3))
+
+
+def refill_index(keep: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """``(B, N)`` the source of each point of :func:`refill`: itself if kept, else a random kept one."""
     b, n = keep.shape
     keep = keep.clone()
     keep[~keep.any(1), 0] = True
     kept_first = torch.argsort((~keep).to(torch.int8), dim=1, stable=True)  # kept indices lead each row
     count = keep.sum(1, keepdim=True)
-    pick = (torch.rand(b, n, generator=generator, device=points.device) * count).long().clamp_max(count - 1)
-    source = torch.where(keep, torch.arange(n, device=points.device).expand(b, n), kept_first.gather(1, pick))
-    return points.gather(1, source[..., None].expand(-1, -1, 3))
+    pick = (torch.rand(b, n, generator=generator, device=keep.device) * count).long().clamp_max(count - 1)
+    return torch.where(keep, torch.arange(n, device=keep.device).expand(b, n), kept_first.gather(1, pick))
+
+
+def choose_index(keep: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """``(B, n)`` indices of ``n`` of the kept points of each row of ``keep`` ``(B, P)``: a random
+    subset when more are kept, all of them and random repeats when fewer (the first point when none)."""
+    b, p = keep.shape
+    keep = keep.clone()
+    keep[~keep.any(1), 0] = True
+    order = torch.argsort(torch.rand(b, p, generator=generator, device=keep.device) + (~keep) * 2.0, dim=1)
+    count = keep.sum(1, keepdim=True)
+    pick = (torch.rand(b, n, generator=generator, device=keep.device) * count).long().clamp_max(count - 1)
+    first = order[:, :n] if p >= n else torch.cat([order, order[:, :1].expand(b, n - p)], 1)
+    return torch.where(torch.arange(n, device=keep.device) < count, first, order.gather(1, pick))

@@ -253,9 +253,11 @@ def _model_columns(table: Table, name: str, predictor: Predictor, joints: torch.
              "time/batch1": inference_ms(model, points, 1, 200)}
     for group, numbers in score(predictor, points, joints, table.best_of, seed=seed).items():
         table.columns[f"{name}: {group}" if group else name] = {**numbers, **times}
+    g = model.gripper
     for i, sensor in enumerate(sensors):
-        seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j))
-                          for j, p in enumerate(points.split(4096))])
+        seen = torch.cat([sensor(p, seeded_generator(seed, EVALUATE, 3, i, j),
+                                 g.grasp_region(g.cloud_frames(q)) if sensor.object != "none" else None, g.palm_normal)
+                          for j, (p, q) in enumerate(zip(points.split(4096), joints.split(4096)))])
         table.columns[f"{name}, {sensor.label}"] = {**score(predictor, seen, joints, table.best_of, seed=seed)[""],
                                                    **times}
     log(f"gripper-cvae: evaluated {name} on {len(joints)} configurations in {time.perf_counter() - start:.1f} s")

@@ -101,6 +101,16 @@ class Gripper:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""
         return self.keypoints(self.cloud_frames(q))
 
+    def grasp_region(self, cloud_frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Where a grasped object sits: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, 3)`` the centre
+        of the fingertip keypoints (the last cloud link of each finger) and ``(B,)`` their mean
+        distance from it, metres (all keypoints for a gripper with fewer than two fingers)."""
+        keypoints = self.keypoints(cloud_frames)
+        tips = [self.cloud_links.index(links[-1]) for links in self.fingers.values() if links]
+        tips = keypoints[:, tips] if len(tips) >= 2 else keypoints
+        centre = tips.mean(1)
+        return centre, (tips - centre[:, None]).norm(dim=-1).mean(1)
+
 
 def load_gripper(spec: str | Path, log=print) -> Gripper:
     """Load a gripper by built-in name or folder path; raise :class:`GripperError` on any problem."""

@@ -35,7 +35,7 @@ def test_a_cloud_outside_the_root_frame_is_refused(allegro, shift):
     predictor, points, _ = allegro
     moved = points.clone()
     moved[5] += torch.tensor(shift)
-    with pytest.raises(GripperError, match=r"cloud 5 is centred .* not in the gripper's root frame. Move it"):
+    with pytest.raises(GripperError, match=r"cloud 5 is centred .* not in the gripper's root frame, or much of it is not the hand"):
         predictor.predict(moved)
 
 

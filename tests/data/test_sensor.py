@@ -5,9 +5,11 @@ from __future__ import annotations
 import pytest
 import torch
 
-from gripper_cvae import GripperError
+from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.data.datamodule import GripperDataModule
-from gripper_cvae.data.sensor import Sensor, refill, visible_from
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.scene import camera_directions, object_points, table_points
+from gripper_cvae.data.sensor import Sensor, choose_index, refill, visible_from
 
 
 def two_walls(n: int = 400) -> torch.Tensor:
@@ -54,6 +56,9 @@ def test_noise_dropout_and_outliers_have_their_sizes():
 @pytest.mark.parametrize("field, value, message", [
     ("dropout", 1.0, "sensor.dropout must be in"), ("outliers", -0.1, "sensor.outliers must be in"),
     ("noise_mm", -1.0, "sensor.noise_mm must be >= 0"), ("pixel_mm", 0.0, "sensor.pixel_mm must be > 0"),
+    ("object", "teapot", "sensor.object must be one of none, any, sphere, cylinder, box; got 'teapot'"),
+    ("distance_m", (0.5, 0.2), r"sensor.distance_m must be \[low, high\]"), ("cone_degrees", 0.0, "cone_degrees"),
+    ("toward", (0.0, 0.0, 0.0), "sensor.toward must be a non-zero"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
@@ -70,3 +75,96 @@ def test_the_data_module_corrupts_its_clouds_reproducibly(pincer):
     assert not torch.allclose(batches[0]["points"], batches[1]["points"])
     assert torch.equal(batches[1]["points"], batches[2]["points"])  # seeded
     assert viewed.hparams["sensor"]["view"] is True  # plain values in the checkpointed hyperparameters
+
+
+def test_a_camera_around_the_hand_gives_its_frame_and_the_pose_that_undoes_it(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    clean = PairSampler(g, num_points=64).sample(32, seeded_generator(0, 1))
+    seen = PairSampler(g, num_points=64, sensor=Sensor(camera=True, distance_m=(0.4, 0.6))).sample(
+        32, seeded_generator(0, 1))
+    pose = seen["pose"]
+    assert torch.equal(seen["joints"], clean["joints"]) and "hand" not in seen
+    back = (seen["points"] - pose[:, None, :3, 3]) @ pose[:, :3, :3]  # R^T (p - t)
+    assert torch.allclose(back, clean["points"], atol=1e-6)
+    assert torch.allclose(pose[:, :3, :3] @ pose[:, :3, :3].transpose(1, 2), torch.eye(3).expand(32, 3, 3), atol=1e-6)
+    assert torch.linalg.det(pose[:, :3, :3]).sub(1).abs().max() < 1e-5  # rotations, not reflections
+    depth = seen["points"].mean(1)[:, 2]  # the hand's centre on the optical axis, 0.4-0.6 m ahead
+    assert torch.allclose(seen["points"].mean(1)[:, :2], torch.zeros(32, 2), atol=1e-6)
+    assert depth.min() >= 0.4 - 1e-6 and depth.max() <= 0.6 + 1e-6 and depth.std() > 0.03
+
+
+def test_camera_directions_fill_their_cone_and_range_noise_grows_with_depth():
+    gen = torch.Generator().manual_seed(0)
+    d = camera_directions(20000, gen, toward=(0.0, 1.0, 0.0), cone_degrees=60.0)
+    cos = d[:, 1]
+    assert torch.allclose(d.norm(dim=-1), torch.ones(20000), atol=1e-6)
+    assert cos.min() >= 0.5 - 1e-6
+    assert cos.mean().item() == pytest.approx(0.75, abs=0.01)  # uniform in solid angle: mean cos = (1 + 0.5) / 2
+    flat = torch.zeros(1, 4000, 3)
+    near = Sensor(range_noise_mm=2.0, distance_m=(0.25, 0.25)).observe(flat.clone(), torch.Generator().manual_seed(1))
+    far = Sensor(range_noise_mm=2.0, distance_m=(1.0, 1.0)).observe(flat.clone(), torch.Generator().manual_seed(1))
+    # 2 mm at 0.5 m: 0.5 mm at 0.25 m and 8 mm at 1 m, along the camera's ray
+    assert near["points"].square().sum(-1).mean().sqrt().item() == pytest.approx(0.0005, rel=0.05)
+    assert far["points"].square().sum(-1).mean().sqrt().item() == pytest.approx(0.008, rel=0.05)
+    assert torch.linalg.matrix_rank(far["points"][0]) == 1  # along one ray direction only
+
+
+def test_objects_and_tables_are_surfaces_where_they_belong():
+    gen = torch.Generator().manual_seed(2)
+    centre, size = torch.tensor([[0.1, 0.0, 0.0], [0.0, 0.2, 0.0]]), torch.tensor([0.02, 0.03])
+    ball = object_points(centre, size, 500, "sphere", gen)
+    assert torch.allclose((ball - centre[:, None]).norm(dim=-1), size[:, None].expand(2, 500), atol=1e-6)
+    for shape in ("cylinder", "box"):
+        pts = object_points(centre, size, 500, shape, gen) - centre[:, None]
+        reach = pts.norm(dim=-1)
+        # a cylinder within radius s and half-height 2 s, a box within half-extents s: inside sqrt(5) s / sqrt(3) s
+        assert (reach <= size[:, None] * (5 ** 0.5 if shape == "cylinder" else 3 ** 0.5) + 1e-6).all()
+        assert reach.min() > 0.2 * size.min()  # on the surface, not inside near the centre
+    hand = torch.rand(2, 300, 3, generator=gen) * 0.1
+    direction = torch.tensor([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    table = table_points(hand, direction, 400, gen)
+    centred = table - table.mean(1, keepdim=True)
+    normal = torch.linalg.svd(centred).Vh[:, -1]  # the plane's normal: the direction of least spread
+    assert torch.linalg.svdvals(centred)[:, -1].max() < 1e-5  # flat
+    normal = normal * torch.sign((normal * direction).sum(-1, keepdim=True))
+    tilt = torch.rad2deg(torch.acos((normal * direction).sum(-1)))
+    assert ((tilt > 30 - 1e-3) & (tilt < 75 + 1e-3)).all()  # the camera sees its top, obliquely
+    below = ((hand - table.mean(1, keepdim=True)) * normal[:, None]).sum(-1)
+    assert (below >= -1e-6).all() and (below.amin(1) <= 0.02 + 1e-6).all()  # under the hand, within 2 cm
+
+
+def test_a_grasped_object_and_a_table_join_the_cloud_labelled_and_hide_what_is_behind(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    clean = PairSampler(g, num_points=256).sample(16, seeded_generator(0, 3))
+    sensor = Sensor(view=True, object="any", table=True)
+    seen = PairSampler(g, num_points=256, sensor=sensor).sample(16, seeded_generator(0, 3))
+    assert seen["points"].shape == (16, 256, 3) and seen["hand"].shape == (16, 256)
+    # every point labelled as the hand's is one of the clean cloud's points, and no other is
+    near = torch.cdist(seen["points"], clean["points"], compute_mode="donot_use_mm_for_euclid_dist").amin(-1) < 1e-7
+    assert torch.equal(near, seen["hand"])
+    foreign = 1 - seen["hand"].float().mean(1)
+    assert (foreign > 0.05).all() and (foreign < 0.95).all()
+    # the view: fewer distinct hand points than the clean cloud's 256
+    assert all(len(torch.unique(p[h], dim=0)) < 200 for p, h in zip(seen["points"], seen["hand"]))
+
+
+def test_choose_index_takes_only_kept_points_and_all_of_them_when_few():
+    keep = torch.zeros(2, 50, dtype=torch.bool)
+    keep[0, ::2] = True  # 25 kept: 10 chosen, distinct
+    keep[1, :3] = True  # 3 kept: all of them, then repeats
+    idx = choose_index(keep, 10, torch.Generator().manual_seed(0))
+    assert keep.gather(1, idx).all()
+    assert len(set(idx[0].tolist())) == 10 and set(idx[1].tolist()) == {0, 1, 2}
+
+
+def test_evaluate_reads_every_kind_of_sensor_field():
+    import argparse
+
+    from gripper_cvae.cli.evaluate import _sensor
+
+    assert _sensor("object=any,table=true,distance_m=0.3:0.6,toward=1:0:0,range_noise_mm=1") == Sensor(
+        object="any", table=True, distance_m=(0.3, 0.6), toward=(1.0, 0.0, 0.0), range_noise_mm=1.0)
+    with pytest.raises(argparse.ArgumentTypeError, match="sensor field distance_m takes numbers joined by ':'"):
+        _sensor("distance_m=near")
+    with pytest.raises(argparse.ArgumentTypeError, match="sensor.object must be one of"):
+        _sensor("object=teapot")
