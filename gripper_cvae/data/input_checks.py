@@ -93,8 +93,9 @@ class InputRange:
                 f"above {EXTENT_ABOVE * self.extent_max:.3f} m or below {EXTENT_BELOW * self.extent_min:.3f} m "
                 f"across, or centred beyond {self.centre_limit:.3f} m")
 
-    def check(self, points: torch.Tensor) -> None:
-        """Raise :class:`GripperError` for the ``(B, N, 3)`` clouds this model was not trained on."""
+    def check(self, points: torch.Tensor, frame: bool = True) -> None:
+        """Raise :class:`GripperError` for the ``(B, N, 3)`` clouds this model was not trained on;
+        ``frame=False`` checks the extent only (an any-frame model reads clouds wherever they are)."""
         extent = _extents(points)
         large = extent > EXTENT_ABOVE * self.extent_max
         small = extent < EXTENT_BELOW * self.extent_min
@@ -112,6 +113,8 @@ class InputRange:
             i = _first(small)
             raise GripperError(f"{_which(small)} is only {float(extent[i]):.4f} m across where {trained}: is it in "
                                f"metres (not kilometres or a unit cube)?")
+        if not frame:
+            return
         distance = (points.mean(1) - points.new_tensor(self.centre)).norm(dim=-1)
         far = distance > self.centre_limit
         if far.any():

@@ -7,7 +7,7 @@
 * :mod:`.export`: the decoder's graph as ONNX or ``torch.export``.
 """
 
-from .predictor import Predictor
+from .predictor import PoseAnswer, Predictor
 from .refinement import Refiner
 
-__all__ = ["Predictor", "Refiner"]
+__all__ = ["PoseAnswer", "Predictor", "Refiner"]

@@ -1,8 +1,9 @@
 """Export of the inference path for controllers: ONNX (onnxruntime) or ``torch.export``.
 
 The exported graph is the model's decoder at inference: a cloud ``(B, N, 3)`` in metres in
-the gripper's root frame, and optionally a latent ``z`` ``(B, Z)`` (zeros: the prior mean),
-to joints ``(B, J)`` in radians, clamped onto the URDF limits; the batch size is dynamic, the
+the gripper's root frame (any frame for an any-frame model), and optionally a latent ``z``
+``(B, Z)`` (zeros: the prior mean), to joints ``(B, J)`` in radians, clamped onto the URDF
+limits, and for an any-frame model the pose ``(B, 4, 4)``; the batch size is dynamic, the
 point count is the model's.
 It is :meth:`GripperCVAE.forward <gripper_cvae.model.GripperCVAE.forward>`, with BatchNorm folded into
 the per-point layers as at eval; the input checks of :class:`~gripper_cvae.inference.Predictor`
@@ -40,9 +41,14 @@ class InferenceGraph(nn.Module):
         super().__init__()
         self.model, self.latent = model.eval(), latent
 
-    def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
-        """``(B, N, 3)`` metres [and ``(B, Z)``] -> ``(B, J)`` radians within the URDF limits."""
-        return self.model(points, z)
+    def forward(self, points: torch.Tensor, z: torch.Tensor | None = None
+                ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        """``(B, N, 3)`` metres [and ``(B, Z)``] -> ``(B, J)`` radians within the URDF limits, and for
+        an any-frame model the root frame's pose in the cloud's frame ``(B, 4, 4)`` as well."""
+        if not self.model.hparams.pose:
+            return self.model(points, z)
+        features, pose = self.model.estimate(points)
+        return self.model.decode_joints(features, z=z), pose
 
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:
         """Inputs of the right shapes: random clouds around the hand [and zero latents]."""
@@ -55,7 +61,8 @@ class InferenceGraph(nn.Module):
 def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: bool = False) -> Path:
     """Write the inference graph of ``model`` to ``path`` (``.onnx`` or ``.pt2``); returns the path.
 
-    Inputs are named ``points`` (and ``z``), the output ``joints``; the batch size is dynamic.
+    Inputs are named ``points`` (and ``z``), the outputs ``joints`` (and ``pose`` for an any-frame
+    model); the batch size is dynamic.
     """
     if format not in FORMATS:
         raise GripperError(f"export format must be one of {sorted(FORMATS)}, got {format!r}")
@@ -78,7 +85,8 @@ def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: b
                 torch.export.save(program, path)
             else:
                 torch.onnx.export(program, inputs, input_names=["points", *(["z"] if latent else [])],
-                                  output_names=["joints"], dynamo=True, verbose=False).save(str(path))
+                                  output_names=["joints", *(["pose"] if model.hparams.pose else [])], dynamo=True,
+                                  verbose=False).save(str(path))
     finally:
         registry.setLevel(level)
     return path

@@ -19,6 +19,8 @@ sets it from ``--predictor.select_of`` and ``--predictor.refine_steps``).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 
 from ..data.cloud_files import model_clouds
@@ -26,8 +28,21 @@ from ..data.input_checks import UNITS, InputRange
 from ..data.point_clouds import CloudSampler, SurfaceSamples
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
+from ..model.pose import canonical
 from .fitting import HandCloud, select_by_chamfer
 from .refinement import Refiner
+
+class PoseAnswer(NamedTuple):
+    """An any-frame model's answer: ``joints`` ``(B, J)`` (or ``(B, K, J)``) radians and ``pose``
+    ``(B, 4, 4)``, the root frame's pose in each cloud's frame (a root-frame point ``x`` is at
+    ``R x + t``; metres)."""
+
+    joints: torch.Tensor
+    pose: torch.Tensor
+
+
+POSE_RIGID_STEPS = 3
+"""An any-frame model's refinement: its first steps move the pose alone."""
 
 OWN_SEED = 1
 """Seed of the predictor's own surface sample and clouds: not the training data's (0), as
@@ -65,10 +80,11 @@ class Predictor:
         self._surface: SurfaceSamples | None = None  # read once for the three below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
+        self._pose_refiner: Refiner | None = None
 
     @torch.no_grad()
     def predict(self, points, num_samples: int = 1, generator: torch.Generator | None = None,
-                select: bool = False, refine: int = 0, units: str = "m") -> torch.Tensor:
+                select: bool = False, refine: int = 0, units: str = "m") -> torch.Tensor | PoseAnswer:
         """Joint configurations for ``(B, P, 3)`` clouds, in radians, within the URDF limits.
 
         Clouds unlike the training clouds (another unit, another frame) are refused with a
@@ -88,21 +104,29 @@ class Predictor:
                 input (chamfer; no ground truth needed).
             refine: Gauss-Newton steps from the answer (0: none); needs a ``(B, J)`` answer.
             units: ``m`` or ``mm``, the unit of ``points``.
+
+        Returns:
+            the joints, or for an any-frame model (``pose=True``) a :class:`PoseAnswer` of the
+            joints and the root frame's pose in each cloud's frame ``(B, 4, 4)``; its refinement
+            moves the pose too (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`).
         """
         points = self.check_points(points, units)
         model, k = self.model, self.model.kinematics
-        raw = model.decode_joints(model.decoder_points(model.normalise_points(points)), num_samples, generator,
-                                  clamp=False)
+        features, pose = model.estimate(points)
+        raw = model.decode_joints(features, num_samples, generator, clamp=False)
         q = raw.clamp(k.lower, k.upper)
         self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
         if select and num_samples > 1:
-            q = select_by_chamfer(self.hand_cloud(), points, q)
+            q = select_by_chamfer(self.hand_cloud(), points if pose is None else canonical(points, pose), q)
         if refine:
             if q.dim() != 2:
                 raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
                                    f"(got num_samples={num_samples})")
-            q = self.refiner()(points, q, iterations=refine)
-        return q
+            if pose is None:
+                q = self.refiner()(points, q, iterations=refine)
+            else:
+                q, pose = self.pose_refiner().refine_pose(points, q, pose, iterations=refine)
+        return q if pose is None else PoseAnswer(q, pose)
 
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,
@@ -110,9 +134,11 @@ class Predictor:
         k = self.select_of
         # batch i's latent samples come from seed i: the same command gives the same joints
         generator = torch.Generator(device=self.model.device).manual_seed(batch_idx) if k > 1 else None
-        joints = self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
+        answer = self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
                               refine=self.refine_steps)
-        return {"joints": joints, "clamped": self.last_clamped}
+        if isinstance(answer, PoseAnswer):
+            return {"joints": answer.joints, "pose": answer.pose, "clamped": self.last_clamped}
+        return {"joints": answer, "clamped": self.last_clamped}
 
     def check_points(self, points, units: str = "m") -> torch.Tensor:
         """Clouds in ``units`` -> ``(B, N, 3)`` metres on the model's device, refused with a
@@ -126,7 +152,7 @@ class Predictor:
             raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
         points, self.last_dropped = model_clouds(points, self.model.hparams.num_points)
         points = points.to(self.model.device) * UNITS[units]
-        self.training_range().check(points)
+        self.training_range().check(points, frame=not self.model.hparams.pose)
         return points
 
     def training_range(self) -> InputRange:
@@ -168,6 +194,15 @@ class Predictor:
         if self._refiner is None:
             self._refiner = Refiner(self.model.gripper, surface=self.surface()).to(self.model.device)
         return self._refiner
+
+    def pose_refiner(self) -> Refiner:
+        """The :class:`~gripper_cvae.inference.refinement.Refiner` of an any-frame model's answers
+        (built once): pose and joints, Geman-McClure weights from 5 cm down to 3 mm (foreign points
+        do not pull the hand), the first :data:`POSE_RIGID_STEPS` steps on the pose alone."""
+        if self._pose_refiner is None:
+            self._pose_refiner = Refiner(self.model.gripper, surface=self.surface(), robust_scale=0.003,
+                                         robust_start=0.05, rigid_steps=POSE_RIGID_STEPS).to(self.model.device)
+        return self._pose_refiner
 
     def surface(self) -> SurfaceSamples:
         """The predictor's own surface sample of the gripper (seed :data:`OWN_SEED`, read once)."""

@@ -8,7 +8,9 @@
   set by :class:`~gripper_cvae.callbacks.BetaSchedule` (constant without it).
 
 The joint count, limits and keypoints come from the gripper, so one class serves every
-gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame.
+gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame; with ``pose=True``
+(an any-frame model) in any frame, the model estimating the root frame's pose in it too
+(:mod:`gripper_cvae.model.pose`).
 """
 
 from __future__ import annotations
@@ -21,13 +23,15 @@ import lightning as L
 import torch
 from lightning.pytorch.callbacks import Timer
 from torch import nn
+from torchmetrics import MetricCollection
 
 from ..checkpoints import read_checkpoint
 from ..data.input_checks import InputRange
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
-from .metrics import configuration_errors, keypoint_reach
+from .metrics import PoseError, configuration_errors, keypoint_reach
 from .networks import PointNet, mlp
+from .pose import PoseNet, ResidualPose, canonical, compose, invert, perturb, pose_loss
 
 RMSE_EPS = 1e-10
 """Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
@@ -98,6 +102,14 @@ class GripperCVAE(L.LightningModule):
             mean a regressor when z carries information (0: none).
         wta_samples: K prior samples per cloud whose lowest RMSE is added to the loss
             (winner-takes-all: the samples learn to cover the answers the cloud allows; 0: none).
+        pose: an any-frame model: clouds in any frame (a camera's), the root frame's pose
+            estimated with the joints (:mod:`gripper_cvae.model.pose`); training batches must
+            hold ``pose`` (``--data.sensor.camera true``).
+        pose_weight: weight of the pose terms in the loss.
+        pose_passes: corrections of the coarse pose by the second pass at inference (the joints
+            are read from the cloud moved by the last estimate but one).
+        perturb_degrees, perturb_m: training: the second pass reads clouds moved by the true pose
+            perturbed by up to this rotation (degrees) and translation (metres).
 
     Inference beyond ``forward`` (input checks, latent samples, selection, refinement) is
     :class:`~gripper_cvae.inference.Predictor`'s; ``predict_step`` answers through the one in
@@ -109,7 +121,9 @@ class GripperCVAE(L.LightningModule):
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
                  lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
                  beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
-                 free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0):
+                 free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0, pose: bool = False,
+                 pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
+                 perturb_m: float = 0.02):
         super().__init__()
         if lr_schedule not in ("constant", "plateau", "cosine"):
             raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
@@ -130,10 +144,19 @@ class GripperCVAE(L.LightningModule):
         kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0]
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
+        if pose:
+            if pose_passes < 1:
+                raise GripperError(f"pose_passes must be >= 1, got {pose_passes}")
+            scale = float(self._scale)
+            self.pose_net = PoseNet(list(point_widths), list(decoder_widths), scale)
+            self.residual_pose = ResidualPose(point_widths[-1], [decoder_widths[0]], scale)
         self.beta = float(beta)
         self._reach = keypoint_reach(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.metrics("val/")
         self.test_metrics = self.metrics("test/")
+        if pose:
+            self.val_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="val/")
+            self.test_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="test/")
         self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
         self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
         # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
@@ -194,7 +217,22 @@ class GripperCVAE(L.LightningModule):
     def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
         """Joints from clouds: ``(B, N, 3)`` metres [and ``(B, Z)``, default 0] -> ``(B, J)`` radians
         within the URDF limits. No input checks: :class:`~gripper_cvae.inference.Predictor` has them."""
-        return self.decode_joints(self.decoder_points(self.normalise_points(points)), z=z)
+        return self.decode_joints(self.estimate(points)[0], z=z)
+
+    def estimate(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Decoder features ``(B, F)`` of ``(B, N, 3)`` clouds and, for an any-frame model, the root
+        frame's pose in the cloud's frame ``(B, 4, 4)`` (``None`` for a root-frame model).
+
+        An any-frame model reads the cloud moved into its coarse pose, corrects the pose
+        ``pose_passes`` times from that reading, and returns the features of the last reading.
+        """
+        if not self.hparams.pose:
+            return self.decoder_points(self.normalise_points(points)), None
+        pose = self.pose_net(points)
+        for _ in range(self.hparams.pose_passes):
+            features = self.decoder_points(self.normalise_points(canonical(points, pose).to(points.dtype)))
+            pose = compose(pose, self.residual_pose(features))
+        return features, pose
 
     # ---- training ----------------------------------------------------------------------
     def losses(self, batch: dict[str, torch.Tensor],
@@ -204,15 +242,28 @@ class GripperCVAE(L.LightningModule):
 
         ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
         """
-        enc, dec = self.features(batch["points"]) if features is None else features
+        hp = self.hparams
+        points, out = batch["points"], {}
+        if hp.pose:  # the coarse pose on the cloud as it is; the rest on the cloud moved by a perturbed truth
+            truth = batch.get("pose")
+            if truth is None:
+                raise GripperError("an any-frame model (pose=True) trains on batches with the root frame's pose: "
+                                   "set --data.sensor.camera true (configs/any-frame.yaml)")
+            out["pose_coarse"] = pose_loss(self.pose_net(points), truth, self._scale)
+            start = perturb(truth, hp.perturb_degrees, hp.perturb_m)
+            points, features = canonical(points, start).to(points.dtype), None
+        enc, dec = self.features(points) if features is None else features
+        if hp.pose:
+            out["pose_residual"] = pose_loss(self.residual_pose(dec), compose(invert(start), truth), self._scale)
         target = self.kinematics.normalise(batch["joints"])
         mu, logvar = self.encode(enc, target)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
         rmse = _rmse(self.decode(dec, z), target).mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
-        hp = self.hparams
-        out = {"rmse": rmse, "kl": kl}
+        out.update(rmse=rmse, kl=kl)
         loss = rmse + self.beta * (kl.clamp_min(hp.free_nats) if hp.free_nats else kl)
+        if hp.pose:
+            loss = loss + hp.pose_weight * (out["pose_coarse"] + out["pose_residual"])
         if hp.prior_weight:
             out["rmse_prior"] = _rmse(self.decode(dec, torch.zeros_like(mu)), target).mean()
             loss = loss + hp.prior_weight * out["rmse_prior"]
@@ -232,9 +283,15 @@ class GripperCVAE(L.LightningModule):
         return out["loss"]
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
-        features = self.features(batch["points"])
-        out = self.losses(batch, features)
         bs = len(batch["joints"])
+        if self.hparams.pose:  # the losses read the perturbed truth; the metrics, the model's own answer
+            out = self.losses(batch)
+            features, pose = self.estimate(batch["points"])
+            metrics["pose"].update(self.decode_joints(features), pose, batch["joints"], batch["pose"])
+            features = (None, features)
+        else:
+            features = self.features(batch["points"])
+            out = self.losses(batch, features)
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         pred = self.decode_joints(features[1])
         metrics["mean"].update(pred, batch["joints"])

@@ -5,6 +5,8 @@
 * :class:`CartesianError`: mean distance between predicted and true keypoints through FK
   (mm) over the keypoints that move, and as a percentage of each keypoint's reach over the
   full range of motion (:func:`keypoint_reach`).
+* :class:`PoseError`: for any-frame models, the rotation (degrees) and translation (mm) errors
+  of the root frame's pose and the keypoint error in the cloud's frame (mm).
 
 Both accept predictions of shape ``(B, J)``, or ``(B, K, J)`` for K latent samples, in which
 case each cloud's best candidate (lowest error, chosen with the ground truth) is scored: the
@@ -39,6 +41,8 @@ from __future__ import annotations
 
 import torch
 from torchmetrics import Metric, MetricCollection
+
+from .pose import apply, rotation_error_deg, translation_error_mm
 
 ANSWERS = {"mean": "", "best": "_best", "select": "_select"}
 """Kind of answer -> suffix of its metrics' names: ``mean`` the prior mean (z = 0); ``best`` the
@@ -223,6 +227,62 @@ class CartesianError(_GroupedError):
         else:
             pred_kp = g.keypoints_of(pred)[:, self._moving]
         self._accumulate(keypoint_errors(pred_kp, target_kp))
+
+
+CONVERGED_DEG = 10.0
+"""A pose estimate within this many degrees of the truth counts as converged (:class:`PoseError`)."""
+
+
+class PoseError(Metric):
+    """Errors of an any-frame model's answer: the root frame's pose and the hand in the cloud's frame.
+
+    ``rotation_deg`` (the angle between the rotations), ``translation_mm`` (between the root
+    origins), ``keypoint_mm`` (the moving keypoints through FK and the pose, in the cloud's
+    frame: what the joints and the pose together put where), each with its spread over the
+    clouds (``*_std``), and ``converged_pct``: the share of clouds within
+    :data:`CONVERGED_DEG` degrees.
+
+    Args:
+        gripper: the loaded gripper.
+        reach: ``(P,)`` each keypoint's reach (only which keypoints move is used; default:
+            :func:`keypoint_reach`).
+    """
+
+    full_state_update = False
+    QUANTITIES = ("rotation_deg", "translation_mm", "keypoint_mm")
+
+    def __init__(self, gripper, reach: torch.Tensor | None = None):
+        super().__init__()
+        self._gripper = gripper
+        reach = keypoint_reach(gripper) if reach is None else reach
+        self.register_buffer("_moving", torch.nonzero(reach >= MOVING).squeeze(1), persistent=False)
+        self.add_state("total", torch.zeros(3, dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("total_sq", torch.zeros(3, dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("converged", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("count", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+
+    def update(self, joints: torch.Tensor, pose: torch.Tensor, target_joints: torch.Tensor,
+               target_pose: torch.Tensor) -> None:
+        """``(B, J)`` radians and ``(B, 4, 4)`` poses, answered and true."""
+        g, moving = self._gripper, self._moving
+        kp = apply(pose.float(), g.keypoints_of(joints.float())[:, moving])
+        true_kp = apply(target_pose.float(), g.keypoints_of(target_joints.float())[:, moving])
+        rotation = rotation_error_deg(pose.float(), target_pose.float())
+        values = torch.stack([rotation, translation_error_mm(pose.float(), target_pose.float()),
+                              keypoint_errors(kp, true_kp).mean(-1) * 1000]).double()  # (3, B)
+        self.total += values.sum(1)
+        self.total_sq += values.square().sum(1)
+        self.converged += (rotation < CONVERGED_DEG).sum()
+        self.count += values.shape[1]
+
+    def compute(self) -> dict[str, torch.Tensor]:
+        mean = self.total / self.count
+        std = (self.total_sq / self.count - mean ** 2).clamp_min(0).sqrt()
+        out = {}
+        for i, name in enumerate(self.QUANTITIES):
+            out[name], out[f"{name}_std"] = mean[i].float(), std[i].float()
+        out["converged_pct"] = (100 * self.converged / self.count).float()
+        return out
 
 
 def configuration_errors(gripper, reach: torch.Tensor | None = None, answer: str = "mean") -> MetricCollection:

@@ -57,6 +57,17 @@ def test_latent_input_and_torch_export_match_pytorch(model, tmp_path):
         export(model, tmp_path / "m.tflite", "tflite")
 
 
+def test_an_any_frame_model_exports_its_pose_too(pincer, tmp_path):
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+    from gripper_cvae.data.sensor import Sensor
+
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    x = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(5, seeded_generator(1))["points"]
+    expected = Predictor(model).predict(x)
+    joints, pose = onnx_session(export(model, tmp_path / "pose.onnx")).run(None, {"points": x.numpy()})
+    assert np.abs(joints - expected.joints.numpy()).max() < 1e-5 and np.abs(pose - expected.pose.numpy()).max() < 1e-5
+
+
 def test_export_command_writes_a_runnable_file(model, tmp_path, capsys):
     import lightning as L
 

@@ -90,11 +90,10 @@ def _posed(g, n: int, seed: int, degrees: float, metres: float):
 
 
 def _pose_errors(estimate, truth):
-    """Rotation error (degrees, from pytorch-kinematics' axis-angle) and translation error (mm), ``(B,)`` each."""
-    from pytorch_kinematics.transforms import matrix_to_axis_angle
+    """Rotation error (degrees) and translation error (mm), ``(B,)`` each."""
+    from gripper_cvae.model.pose import rotation_error_deg, translation_error_mm
 
-    relative = estimate[:, :3, :3].transpose(1, 2) @ truth[:, :3, :3]
-    return torch.rad2deg(matrix_to_axis_angle(relative).norm(dim=-1)), (estimate - truth)[:, :3, 3].norm(dim=-1) * 1000
+    return rotation_error_deg(estimate, truth), translation_error_mm(estimate, truth)
 
 
 def test_pose_and_joints_are_recovered_from_a_start_tens_of_degrees_off(pincer_gripper):

@@ -1,0 +1,141 @@
+"""The root frame's pose in a cloud's frame: the math, and the network that estimates it.
+
+A pose is ``(B, 4, 4)``: the gripper's root frame in the cloud's frame, so a root-frame point
+``x`` lies at ``R x + t`` in the cloud (:func:`apply`). An any-frame model
+(``GripperCVAE(pose=True)``) answers in two passes:
+
+1. :class:`PoseNet` reads the cloud as it comes, centred on its own centroid (so that where
+   the camera is does not matter), and regresses the rotation in the continuous 6D
+   representation of Zhou et al. (pytorch-kinematics' ``rotation_6d_to_matrix``) and the root
+   frame's offset from the centroid: a coarse pose, uniform over SO(3) in training.
+2. The cloud moved into that estimate of the root frame (:func:`canonical`) is what the joint
+   decoder reads, as in a root-frame model; a small head on the same features regresses the
+   pose that is left (the estimate's error, a few degrees), which corrects the coarse pose.
+
+In training the second pass reads clouds moved by the true pose perturbed by up to
+``perturb_degrees`` / ``perturb_m`` (:func:`perturb`), so that it learns the residuals the first
+pass leaves, whatever state the first pass is in.
+
+>>> import torch
+>>> pose = pose_matrix(torch.eye(3)[None], torch.tensor([[0.0, 0.0, 0.5]]))
+>>> apply(pose, torch.zeros(1, 2, 3))[0, 0]                 # the root's origin, half a metre ahead
+tensor([0.0000, 0.0000, 0.5000])
+>>> torch.allclose(compose(invert(pose), pose), torch.eye(4))
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from pytorch_kinematics.transforms import matrix_to_quaternion, rotation_6d_to_matrix, so3_exp_map
+from torch import nn
+
+from .networks import PointNet, mlp
+
+
+def pose_matrix(rotation: torch.Tensor, translation: torch.Tensor) -> torch.Tensor:
+    """``(B, 3, 3)`` and ``(B, 3)`` metres -> ``(B, 4, 4)``."""
+    pose = torch.zeros(*rotation.shape[:-2], 4, 4, dtype=rotation.dtype, device=rotation.device)
+    pose[..., :3, :3] = rotation
+    pose[..., :3, 3] = translation
+    pose[..., 3, 3] = 1.0
+    return pose
+
+
+def invert(pose: torch.Tensor) -> torch.Tensor:
+    """``(B, 4, 4)`` -> its inverse (the cloud's frame in the root frame)."""
+    rotation_t = pose[..., :3, :3].transpose(-1, -2)
+    return pose_matrix(rotation_t, -(rotation_t @ pose[..., :3, 3:]).squeeze(-1))
+
+
+def compose(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``a @ b`` for ``(B, 4, 4)`` poses: ``b`` first, then ``a``."""
+    return a @ b
+
+
+def apply(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Root-frame points ``(B, N, 3)`` -> the cloud's frame through ``(B, 4, 4)``: ``R x + t``."""
+    return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+
+
+def canonical(points: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+    """Cloud-frame points ``(B, N, 3)`` -> the root frame of ``pose``: ``R^T (p - t)``."""
+    return (points - pose[:, None, :3, 3]) @ pose[:, :3, :3]
+
+
+def perturb(pose: torch.Tensor, degrees: float, metres: float, generator: torch.Generator | None = None
+            ) -> torch.Tensor:
+    """``pose`` moved by a rotation of a random axis and an angle uniform in ``[0, degrees]`` and a
+    translation of random direction and length uniform in ``[0, metres]``, both in the root frame."""
+    b = pose.shape[0]
+    like = dict(device=pose.device, dtype=pose.dtype)
+    axis = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
+    angle = torch.rand(b, 1, generator=generator, **like) * math.radians(degrees)
+    shift = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
+    shift = shift * torch.rand(b, 1, generator=generator, **like) * metres
+    return compose(pose, pose_matrix(so3_exp_map(axis * angle), shift))
+
+
+def rotation_error_deg(estimate: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
+    """``(B,)`` the angle of ``R_estimate^T R_truth`` in degrees, in [0, 180]: from its unit
+    quaternion (pytorch-kinematics' ``matrix_to_quaternion``), ``2 atan2(|xyz|, |w|)``, exact near
+    zero where the arc cosine of the trace loses precision."""
+    relative = estimate[..., :3, :3].transpose(-1, -2) @ truth[..., :3, :3]
+    q = matrix_to_quaternion(relative.double())
+    return torch.rad2deg(2 * torch.atan2(q[..., 1:].norm(dim=-1), q[..., 0].abs())).to(estimate.dtype)
+
+
+def translation_error_mm(estimate: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
+    """``(B,)`` the distance between the two root origins, millimetres."""
+    return (estimate[..., :3, 3] - truth[..., :3, 3]).norm(dim=-1) * 1000
+
+
+def pose_loss(estimate: torch.Tensor, truth: torch.Tensor, scale: torch.Tensor | float) -> torch.Tensor:
+    """Squared chordal distance of the rotations plus the squared translation error in units of
+    ``1 / scale`` (the hand's size), averaged over the batch: ``(B, 4, 4)`` twice -> a scalar."""
+    rotation = (estimate[:, :3, :3] - truth[:, :3, :3]).square().sum((-1, -2))
+    translation = ((estimate[:, :3, 3] - truth[:, :3, 3]) * scale).square().sum(-1)
+    return (rotation + translation).mean()
+
+
+class PoseNet(nn.Module):
+    """The coarse pose of a cloud in any frame: ``(B, N, 3)`` metres -> ``(B, 4, 4)``.
+
+    Args:
+        point_widths: its PointNet's per-point widths.
+        widths: hidden widths of the MLP after pooling.
+        scale: ``1 / hand size`` (per metre): clouds are centred on their centroid and scaled by it.
+    """
+
+    def __init__(self, point_widths: list[int], widths: list[int], scale: float):
+        super().__init__()
+        self.points = PointNet(point_widths)
+        self.head = mlp([point_widths[-1], *widths, 9])
+        self.scale = float(scale)
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        centroid = points.mean(1)
+        out = self.head(self.points((points - centroid[:, None]) * self.scale)).float()
+        return pose_matrix(rotation_6d_to_matrix(out[:, :6] + _IDENTITY_6D.to(out)), centroid + out[:, 6:] / self.scale)
+
+
+class ResidualPose(nn.Module):
+    """The pose left after canonicalising: root-frame cloud features ``(B, F)`` -> ``(B, 4, 4)``,
+    near the identity (its rotation and translation both start at zero)."""
+
+    def __init__(self, features: int, widths: list[int], scale: float):
+        super().__init__()
+        self.head = mlp([features, *widths, 9])
+        self.scale = float(scale)
+        nn.init.zeros_(self.head[-1].weight)
+        nn.init.zeros_(self.head[-1].bias)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        out = self.head(features).float()
+        return pose_matrix(rotation_6d_to_matrix(out[:, :6] + _IDENTITY_6D.to(out)), out[:, 6:] / self.scale)
+
+
+_IDENTITY_6D = torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+"""The first two rows of the identity: the 6D outputs are offsets from it, so zeros mean no rotation."""

@@ -1,0 +1,108 @@
+"""Any-frame models: the pose math against pytorch-kinematics, the pose metric, training and answering."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+from pytorch_kinematics.transforms import Transform3d, so3_exp_map, so3_relative_angle
+
+from gripper_cvae import GripperError
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
+from gripper_cvae.inference import PoseAnswer, Predictor
+from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.metrics import PoseError
+from gripper_cvae.model.pose import (apply, canonical, compose, invert, perturb, pose_matrix, rotation_error_deg,
+                                     translation_error_mm)
+from tests.helpers import CSV, tiny
+
+TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
+
+
+def random_poses(n: int, seed: int = 0) -> torch.Tensor:
+    gen = torch.Generator().manual_seed(seed)
+    return pose_matrix(so3_exp_map(torch.randn(n, 3, generator=gen) * 2), torch.randn(n, 3, generator=gen))
+
+
+def test_pose_math_agrees_with_pytorch_kinematics():
+    pose, points = random_poses(5), torch.randn(5, 7, 3)
+    moved = Transform3d(matrix=pose).transform_points(points)
+    assert torch.allclose(apply(pose, points), moved, atol=1e-5)
+    assert torch.allclose(canonical(apply(pose, points), pose), points, atol=1e-5)
+    assert torch.allclose(compose(pose, invert(pose)), torch.eye(4).expand(5, 4, 4), atol=1e-5)
+    other = random_poses(5, 1)
+    # rotation error: the library's angle where its arc cosine is precise (large angles)
+    assert torch.allclose(rotation_error_deg(pose, other), torch.rad2deg(so3_relative_angle(
+        pose[:, :3, :3], other[:, :3, :3])), atol=1e-2)
+    small = compose(pose, pose_matrix(so3_exp_map(torch.tensor([[1e-4, 0.0, 0.0]]).expand(5, 3)), torch.zeros(5, 3)))
+    assert torch.allclose(rotation_error_deg(small, pose), torch.full((5,), float(np.degrees(1e-4))), rtol=1e-3)
+    moved = perturb(pose, 20.0, 0.01, torch.Generator().manual_seed(2))
+    assert (rotation_error_deg(moved, pose) <= 20 + 1e-4).all() and (translation_error_mm(moved, pose) <= 10.001).all()
+
+
+def test_pose_error_scores_a_known_offset(pincer):
+    from gripper_cvae import load_gripper
+
+    g = load_gripper(pincer, log=lambda *_: None)
+    q = PairSampler(g, num_points=64).sample(4, seeded_generator(0, 1))["joints"]
+    truth = random_poses(4)
+    turned = compose(truth, pose_matrix(so3_exp_map(torch.tensor([[0.0, 0.0, float(np.radians(30.0))]]).expand(4, 3)),
+                                        torch.zeros(4, 3)))
+    turned[:, :3, 3] += torch.tensor([0.003, 0.0, 0.004])  # 5 mm
+    metric = PoseError(g)
+    metric.update(q, turned, q, truth)
+    out = metric.compute()
+    assert out["rotation_deg"].item() == pytest.approx(30.0, abs=1e-3)
+    assert out["translation_mm"].item() == pytest.approx(5.0, abs=1e-3) and out["converged_pct"].item() == 0.0
+    exact = PoseError(g)
+    exact.update(q, truth, q, truth)
+    assert exact.compute()["keypoint_mm"].item() < 1e-3 and exact.compute()["converged_pct"].item() == 100.0
+
+
+def test_an_any_frame_model_trains_on_posed_batches_and_answers_with_the_pose(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY)
+    sampler = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True))
+    batch = sampler.sample(16, seeded_generator(0, 2))
+    out = model.losses(batch)
+    assert {"pose_coarse", "pose_residual", "rmse", "kl"} <= set(out) and torch.isfinite(out["loss"])
+    out["loss"].backward()
+    assert model.pose_net.head[-1].weight.grad.abs().sum() > 0 and model.residual_pose.head[-1].weight.grad is not None
+    with pytest.raises(GripperError, match="set --data.sensor.camera true"):
+        model.losses({k: v for k, v in batch.items() if k != "pose"})
+    predictor = Predictor(model.eval())
+    answer = predictor.predict(batch["points"])
+    assert isinstance(answer, PoseAnswer) and answer.joints.shape == (16, 3) and answer.pose.shape == (16, 4, 4)
+    # the clouds sit half a metre from the camera: an any-frame model does not refuse them
+    refined = predictor.predict(batch["points"], refine=4)
+    assert not torch.allclose(refined.pose, answer.pose)
+    assert torch.allclose(refined.pose[:, :3, :3] @ refined.pose[:, :3, :3].transpose(1, 2), torch.eye(3), atol=1e-5)
+    # the predictor's pose refiner (robust, rigid first steps) from starts 15 degrees and 2 cm off
+    start = perturb(batch["pose"], 15.0, 0.02, torch.Generator().manual_seed(0))
+    _, pose = predictor.pose_refiner().refine_pose(batch["points"], batch["joints"], start, iterations=8)
+    assert rotation_error_deg(pose, batch["pose"]).mean() < 0.1 * rotation_error_deg(start, batch["pose"]).mean()
+
+
+def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkeypatch):
+    from gripper_cvae import load_model
+    from gripper_cvae.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", "--model.pose", "true",
+                              "--data.sensor.camera", "true", *CSV)]) == 0
+    ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
+    clouds = PairSampler(load_model(ckpt).gripper, num_points=64, sensor=Sensor(camera=True)).sample(
+        5, seeded_generator(0, 3))["points"]
+    np.save(tmp_path / "cam.npy", clouds.numpy())
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", "cam.npy", *CSV]) == 0
+    expected = Predictor(load_model(ckpt)).predict(clouds)
+    assert np.allclose(np.load(tmp_path / "cam.joints.npy"), expected.joints.numpy(), atol=1e-5)
+    assert np.allclose(np.load(tmp_path / "cam.poses.npy"), expected.pose.numpy(), atol=1e-5)
+    rows = list(csv.reader((tmp_path / "cam.joints.csv").open()))
+    assert rows[0][-7:] == ["x", "y", "z", "qw", "qx", "qy", "qz"] and len(rows) == 6
+    xyz = np.array([r[-7:-4] for r in rows[1:]], dtype=np.float64)
+    assert np.allclose(xyz, expected.pose[:, :3, 3].numpy(), atol=1e-5)
+    quaternion = np.array([r[-4:] for r in rows[1:]], dtype=np.float64)
+    assert np.allclose(np.linalg.norm(quaternion, axis=1), 1.0, atol=1e-6)
