@@ -67,6 +67,9 @@ class Sensor:
         object_share: object points drawn per hand point before the view test.
         table: a table beneath the hand and the object, its top seen by the camera.
         table_share: table points drawn per hand point before the view test.
+        share: the share of clouds the view, dropout, noise, outliers, object and table apply
+            to, drawn per cloud; the others stay complete and clean (in the camera's frame with
+            ``camera``), so that one model learns both.
     """
 
     noise_mm: float = 0.0
@@ -86,6 +89,7 @@ class Sensor:
     object_share: float = 0.5
     table: bool = False
     table_share: float = 0.5
+    share: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("dropout", "outliers"):
@@ -98,6 +102,8 @@ class Sensor:
         for name in ("pixel_mm", "depth_tolerance_mm"):
             if getattr(self, name) <= 0:
                 raise GripperError(f"sensor.{name} must be > 0 (mm), got {getattr(self, name)}")
+        if not 0.0 <= self.share <= 1.0:
+            raise GripperError(f"sensor.share must be in [0, 1], got {self.share}")
         for name in ("range_noise_mm", "object_share", "table_share"):
             if getattr(self, name) < 0:
                 raise GripperError(f"sensor.{name} must be >= 0, got {getattr(self, name)}")
@@ -134,7 +140,8 @@ class Sensor:
             + ([f"range noise {self.range_noise_mm:g} mm at 0.5 m"] if self.range_noise_mm else []) \
             + ([f"outliers {self.outliers:.0%}"] if self.outliers else []) \
             + ([f"object ({self.object})"] if self.object != "none" else []) + (["table"] if self.table else [])
-        return ", ".join(parts) or "perfect"
+        label = ", ".join(parts) or "perfect"
+        return label if self.share == 1 else f"{label} (on {self.share:.0%} of the clouds)"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -168,6 +175,8 @@ class Sensor:
         if not self.active:
             return {"points": points, "hand": torch.ones(b, n, dtype=torch.bool, device=points.device)}
         centre = points.mean(1)
+        # the clouds left complete and clean (drawn first: share 1 draws nothing)
+        clean = torch.rand(b, generator=generator, device=points.device) >= self.share if self.share < 1 else None
         needs_direction = self.view or self.camera or self.range_noise_mm or self.table
         direction = self._directions(b, generator, points, palm) if needs_direction else None
         scene = [points]
@@ -208,6 +217,9 @@ class Sensor:
             swap = torch.rand(b, n, 1, generator=generator, device=out.device) < self.outliers
             out = torch.where(swap, uniform, out)
             hand = hand & ~swap[..., 0]
+        if clean is not None:
+            out = torch.where(clean[:, None, None], points, out)
+            hand = hand | clean[:, None]
         result = {"points": out, "hand": hand}
         if self.camera:
             pose = camera_frames(centre, direction, distance, generator)

@@ -168,3 +168,14 @@ def test_evaluate_reads_every_kind_of_sensor_field():
         _sensor("distance_m=near")
     with pytest.raises(argparse.ArgumentTypeError, match="sensor.object must be one of"):
         _sensor("object=teapot")
+
+
+def test_a_share_of_the_clouds_stays_complete_and_clean(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    clean = PairSampler(g, num_points=64).sample(200, seeded_generator(0, 4))
+    mixed = PairSampler(g, num_points=64, sensor=Sensor(view=True, object="sphere", noise_mm=1.0, share=0.3)).sample(
+        200, seeded_generator(0, 4))
+    untouched = (mixed["points"] == clean["points"]).all(-1).all(-1)
+    assert untouched.float().mean().item() == pytest.approx(0.7, abs=0.08)
+    assert mixed["hand"][untouched].all() and not mixed["hand"][~untouched].all()
+    assert Sensor(view=True, share=0.5).label == "view (on 50% of the clouds)"
