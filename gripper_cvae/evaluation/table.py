@@ -42,6 +42,7 @@ from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
 from ..model.metrics import PAPER_BATCH
 from ..timing import median_ms, threads
+from .pose_table import CASES, POSE_ROWS, pose_columns
 
 ROWS = [
     ("Mean joint error (rad)", "joint", "rad"),
@@ -77,13 +78,15 @@ class Table:
     best_of: int = 8
     time_batch: int = TIME_BATCH
     """The batch size the ``time/batch`` row timed (100, or every cloud when there are fewer)."""
+    layout: list[tuple[str, str, str]] = field(default_factory=lambda: list(ROWS))
+    """Its rows: :data:`ROWS`, or the any-frame table's :data:`~gripper_cvae.evaluation.pose_table.POSE_ROWS`."""
 
     def cell(self, column: str, metric: str, value: str) -> str:
         numbers = self.columns[column]
         key = f"{metric}/{value}"
         if key not in numbers:
             return "-"
-        if value.endswith(("rad", "mm")):
+        if value.endswith(("rad", "mm", "deg")):
             return f"{numbers[key]:.3f} ± {numbers[key + '_std']:.3f}"
         if value.endswith("pct"):
             return f"{numbers[key]:.2f}%"
@@ -93,7 +96,7 @@ class Table:
         def label(text: str) -> str:
             return text.replace("K samples", f"K = {self.best_of} samples").replace("batch of B",
                                                                                  f"batch of {self.time_batch}")
-        return [[label(text), *(self.cell(c, m, v) for c in self.columns)] for text, m, v in ROWS]
+        return [[label(text), *(self.cell(c, m, v) for c in self.columns)] for text, m, v in self.layout]
 
     def markdown(self) -> str:
         head = ["Metric", *self.columns]
@@ -101,9 +104,9 @@ class Table:
         lines += ["| " + " | ".join(row) + " |" for row in self.rows()]
         return "\n".join(lines) + "\n"
 
-    def write(self, folder: Path, extra: dict) -> list[Path]:
+    def write(self, folder: Path, extra: dict, stem: str = "table") -> list[Path]:
         folder.mkdir(parents=True, exist_ok=True)
-        md, csv_path, js = folder / "table.md", folder / "table.csv", folder / "table.json"
+        md, csv_path, js = (folder / f"{stem}{suffix}" for suffix in (".md", ".csv", ".json"))
         md.write_text(self.markdown())
         with csv_path.open("w", newline="") as f:
             writer = csv.writer(f)
@@ -181,8 +184,27 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     refined by that many Gauss-Newton steps, on its first ``refine_clouds`` clouds; each of
     ``sensors`` adds a column per model, scored on the same clouds corrupted by that sensor.
     ``joint_names``: the columns of an unnamed ``joints_file`` (MultiDex, plain ``.npy``) in order.
+
+    Any-frame models (``pose=True``) are scored in the any-frame table instead
+    (:mod:`gripper_cvae.evaluation.pose_table`, ``any_frame.md``/``.csv``/``.json``, ``num_samples``
+    clouds per case); with no root-frame model among the checkpoints that table is returned.
     """
     models = _load_models(checkpoints)
+    posed = {name: p for name, p in models.items() if p.model.hparams.pose}
+    if posed:
+        pose_table = Table(best_of=1, time_batch=1, layout=list(POSE_ROWS))
+        for name, predictor in posed.items():
+            pose_table.columns.update(pose_columns(name, predictor, num_samples, refine_steps, refine_clouds, seed,
+                                                   log))
+        for f in pose_table.write(Path(output), {"checkpoints": {n: str(p) for n, p in zip(models, checkpoints)
+                                                                 if n in posed}, "num_samples": num_samples,
+                                                 "cases": {c: s.to_dict() for c, s in CASES.items()}},
+                                  stem="any_frame"):
+            log(f"gripper-cvae: wrote {f}")
+        models = {name: p for name, p in models.items() if name not in posed}
+        if not models:
+            return pose_table
+        log(pose_table.markdown())
     gripper = next(iter(models.values())).model.gripper
     training = held_out_joints(gripper, num_samples, seed)
     extra: dict = {"gripper": gripper.name, "checkpoints": {n: str(p) for n, p in zip(models, checkpoints)}}
@@ -219,7 +241,8 @@ def _load_models(checkpoints: list[str | Path]) -> dict[str, Predictor]:
     models: dict[str, Predictor] = {}
     for path in checkpoints:
         model = load_model(path)
-        models[model.hparams.cloud if model.hparams.cloud not in models else Path(path).stem] = Predictor(model)
+        name = model.hparams.cloud if model.hparams.cloud not in models and not model.hparams.pose else Path(path).stem
+        models[name] = Predictor(model)
     gripper = next(iter(models.values())).model.gripper
     for model in (p.model for p in models.values()):
         if model.gripper.joint_names != gripper.joint_names:

@@ -158,3 +158,35 @@ def test_evaluate_errors_are_clear(pincer, tmp_path, capsys):
     assert "nope.ckpt: checkpoint file not found" in capsys.readouterr().err
     assert main(["evaluate", "--gripper", str(pincer)]) == 2
     assert "ships no pretrained models; pass --ckpt" in capsys.readouterr().err
+
+
+def test_an_any_frame_model_gets_the_any_frame_table(pincer, tmp_path):
+    from gripper_cvae.data.sensor import Sensor as S
+    from gripper_cvae.evaluation.pose_table import CASES, POSE_ROWS, posed_clouds
+    from gripper_cvae.model.pose import rotation_error_deg
+
+    model = GripperCVAE(str(pincer), pose=True, **TINY)
+    trainer = L.Trainer(max_steps=3, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu", limit_val_batches=0, enable_checkpointing=False)
+    trainer.fit(model, GripperDataModule(str(pincer), num_points=64, batch_size=16, batches_per_epoch=3,
+                                         sensor=S(camera=True)))
+    trainer.save_checkpoint(tmp_path / "any.ckpt")
+    dense = train_checkpoint(pincer, tmp_path, "dense")
+    out = tmp_path / "eval"
+    table = evaluate([dense, tmp_path / "any.ckpt"], output=out, num_samples=24, best_of=2, baseline_clouds=0,
+                     refine_steps=2, refine_clouds=8, log=lambda *_: None)
+    assert "dense" in table.columns and not any("any" in c for c in table.columns)  # Table I: root-frame models
+    saved = json.loads((out / "any_frame.json").read_text())
+    expected = [f"any, {case}{suffix}" for case in CASES for suffix in ("", " + refinement (2 steps)")]
+    assert list(saved["columns"]) == expected
+    lines = (out / "any_frame.md").read_text().splitlines()
+    assert len(lines) == 2 + len(POSE_ROWS) and lines[2].startswith("| Rotation error (degrees) |")
+    # the first column is the model's own answer on the complete clouds, scored as the metric says
+    predictor = Predictor(load_model(tmp_path / "any.ckpt"))
+    clouds = posed_clouds(predictor, CASES["complete, random frame"], 24)
+    with torch.inference_mode():
+        answer = predictor.predict(clouds["points"])
+    column = saved["columns"]["any, complete, random frame"]
+    assert column["pose/rotation_deg"] == pytest.approx(rotation_error_deg(answer.pose, clouds["pose"]).mean().item(),
+                                                        rel=1e-4)
+    assert column["joint/rad"] == pytest.approx((answer.joints - clouds["joints"]).abs().mean().item(), rel=1e-4)

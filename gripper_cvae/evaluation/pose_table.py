@@ -1,0 +1,92 @@
+"""The any-frame table: an any-frame model's pose and joints on clouds in a camera's frame.
+
+For an any-frame model (``pose=True``) ``gripper-cvae evaluate`` scores, beside Table I's
+root-frame columns of the other models, the three cases a user meets (:data:`CASES`): the
+complete clean cloud in a random frame (the rotation uniform over SO(3)), one view of it, and
+one view with 1 mm noise, a grasped object and a table. Each case has a column for the model
+alone and one for its answers refined by ``refine_steps`` Gauss-Newton steps over pose and
+joints (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`). The clouds come from
+the training sampler on the evaluation stream (configurations training never draws).
+
+Rows (:data:`POSE_ROWS`): rotation error (degrees), translation error of the root frame (mm),
+the moving keypoints' error in the cloud's frame (mm), the mean joint error (rad), the share
+of clouds within 10 degrees, and the time per cloud at batch 1 on one thread.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+
+from ..data.datamodule import EVALUATE
+from ..data.sampling import PairSampler, seeded_generator
+from ..data.sensor import Sensor
+from ..inference.predictor import PoseAnswer, Predictor
+from ..model.metrics import CONVERGED_DEG, JointError, PoseError
+from ..timing import median_ms, threads
+
+CASES = {
+    "complete, random frame": Sensor(camera=True),
+    "one view": Sensor(camera=True, view=True),
+    "one view, 1 mm noise, object, table": Sensor(camera=True, view=True, noise_mm=1.0, object="any", table=True),
+}
+"""Column name -> the sensor that makes its clouds (all in a camera's frame around the hand)."""
+
+POSE_ROWS = [
+    ("Rotation error (degrees)", "pose", "rotation_deg"),
+    ("Translation error of the root frame (mm)", "pose", "translation_mm"),
+    ("Keypoint error in the cloud's frame, moving keypoints (mm)", "pose", "keypoint_mm"),
+    ("Mean joint error (rad)", "joint", "rad"),
+    (f"Converged: rotation error under {CONVERGED_DEG:g} degrees (%)", "pose", "converged_pct"),
+    ("Time per cloud, batch of 1 (ms)", "time", "batch1"),
+]
+"""(row label, metric, value) of the any-frame table, shown as :class:`~gripper_cvae.evaluation.table.Table` shows its rows."""
+
+
+def posed_clouds(predictor: Predictor, sensor: Sensor, n: int, seed: int = 0) -> dict[str, torch.Tensor]:
+    """``n`` held-out clouds of the model's kind through ``sensor``: ``points`` ``(n, N, 3)`` in the
+    camera's frame, ``joints`` ``(n, J)`` and ``pose`` ``(n, 4, 4)``, from the evaluation stream."""
+    model = predictor.model
+    sampler = PairSampler(model.gripper, model.hparams.cloud, model.hparams.num_points, surface_seed=seed,
+                          sensor=sensor)
+    chunks = [sampler.sample(min(4096, n - start), seeded_generator(seed, EVALUATE, 4, i))
+              for i, start in enumerate(range(0, n, 4096))]
+    return {k: torch.cat([c[k] for c in chunks]) for k in ("points", "joints", "pose")}
+
+
+def score_poses(run: Callable[[torch.Tensor], PoseAnswer], predictor: Predictor, clouds: dict[str, torch.Tensor],
+                batch_size: int = 500) -> dict[str, float]:
+    """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``."""
+    g = predictor.model.gripper
+    pose_error = PoseError(g, predictor.model._reach)
+    joint_error = JointError(g.kinematics.lower, g.kinematics.upper)
+    for p, q, truth in zip(*(clouds[k].split(batch_size) for k in ("points", "joints", "pose"))):
+        answer = run(p)
+        pose_error.update(answer.joints, answer.pose, q, truth)
+        joint_error.update(answer.joints, q)
+    return {**{f"pose/{k}": float(v) for k, v in pose_error.compute().items()},
+            **{f"joint/{k}": float(v) for k, v in joint_error.compute().items()}}
+
+
+def pose_columns(name: str, predictor: Predictor, n: int, refine_steps: int, refine_clouds: int, seed: int = 0,
+                 log=print) -> dict[str, dict[str, float]]:
+    """The any-frame table's columns of one model: each of :data:`CASES` alone and refined."""
+    columns = {}
+    for case, sensor in CASES.items():
+        clouds = posed_clouds(predictor, sensor, n, seed)
+        methods = {f"{name}, {case}": predictor.predict}
+        if refine_steps and refine_clouds:
+            methods[f"{name}, {case} + refinement ({refine_steps} steps)"] = \
+                lambda x: predictor.predict(x, refine=refine_steps)
+        for column, run in methods.items():
+            subset = clouds if "refinement" not in column else {k: v[:refine_clouds] for k, v in clouds.items()}
+            with torch.inference_mode():
+                numbers = score_poses(run, predictor, subset)
+            x = subset["points"][:1]
+            with threads(1), torch.inference_mode():
+                numbers["time/batch1"] = median_ms(lambda: run(x), 50)
+            columns[column] = numbers
+            log(f"gripper-cvae: {column}: {numbers['pose/rotation_deg']:.2f} degrees, "
+                f"{numbers['pose/translation_mm']:.2f} mm, {numbers['joint/rad']:.3f} rad")
+    return columns
