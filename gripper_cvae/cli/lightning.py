@@ -30,7 +30,7 @@ import sys
 import warnings
 from datetime import timedelta
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 from jsonargparse import lazy_instance
 from lightning.pytorch.callbacks import ModelCheckpoint, RichProgressBar
@@ -66,6 +66,10 @@ class GripperCLI(LightningCLI):
         parser.add_argument("--gripper", type=Optional[str], default=None,
                             help=f"built-in gripper name or gripper folder path (sets data and model); default: "
                                  f"the checkpoint's gripper with --ckpt_path, else {DEFAULT_GRIPPER}")
+        parser.add_argument("--frame", type=Literal["root", "any"], default="root",
+                            help="predict without --ckpt_path: the gripper's shipped model of --data.cloud for "
+                                 "clouds in its root frame (root), or its any-frame model (any: clouds in any "
+                                 "frame, a camera's; it answers the root frame's pose too)")
         parser.add_argument("--save_every_minutes", type=float, default=5.0,
                             help="also write last.ckpt every this many minutes of training within an epoch "
                                  "(0: only at epoch ends)")
@@ -104,7 +108,8 @@ class GripperCLI(LightningCLI):
         # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind, set
         # before Lightning reads the checkpoint's hyperparameters to build the model
         if sub == "predict" and not config.get("ckpt_path"):
-            config.ckpt_path = str(pretrained_checkpoint(config.gripper or DEFAULT_GRIPPER, config.data.cloud))
+            config.ckpt_path = str(pretrained_checkpoint(config.gripper or DEFAULT_GRIPPER, config.data.cloud,
+                                                         config.get("frame", "root")))
         ckpt = config.get("ckpt_path")
         if ckpt and ckpt not in ("last", "best", "hpc", "registry"):
             # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 
 import numpy as np
 import pytest
@@ -85,7 +86,7 @@ def test_an_any_frame_model_trains_on_posed_batches_and_answers_with_the_pose(pi
     assert rotation_error_deg(pose, batch["pose"]).mean() < 0.1 * rotation_error_deg(start, batch["pose"]).mean()
 
 
-def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkeypatch):
+def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkeypatch, capsys):
     from gripper_cvae import load_model
     from gripper_cvae.cli.main import main
 
@@ -106,3 +107,10 @@ def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkey
     assert np.allclose(xyz, expected.pose[:, :3, 3].numpy(), atol=1e-5)
     quaternion = np.array([r[-4:] for r in rows[1:]], dtype=np.float64)
     assert np.allclose(np.linalg.norm(quaternion, axis=1), 1.0, atol=1e-6)
+    # a gripper's shipped any-frame model: predict --frame any, without --ckpt_path
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--data.path", "cam.npy", *CSV]) == 2
+    assert "ships no pretrained 'dense-any-frame' model" in capsys.readouterr().err
+    (pincer / "pretrained").mkdir()
+    shutil.copy(ckpt, pincer / "pretrained/dense-any-frame.ckpt")
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--data.path", "cam.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "cam.poses.npy"), expected.pose.numpy(), atol=1e-5)
