@@ -14,16 +14,19 @@ from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
 from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
-from gripper_cvae.model.pretrained import pretrained_checkpoint, pretrained_checkpoints
+from gripper_cvae.evaluation.pose_table import CASES, posed_clouds, score_poses
+from gripper_cvae.model.pretrained import ANY_FRAME, pretrained_checkpoint, pretrained_checkpoints
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 TOLERANCE = 0.005  # rad
 
 
-def markdown_table(path: Path, first_header: str) -> list[dict[str, str]]:
-    """The rows of the first table in ``path`` whose header starts with ``| first_header |``."""
+def markdown_table(path: Path, first_header: str, column: str | None = None) -> list[dict[str, str]]:
+    """The rows of the first table in ``path`` whose header starts with ``| first_header |`` (and
+    has a column ``column``)."""
     lines = path.read_text().splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |"))
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |")
+                 and (column is None or f"| {column} |" in line))
     header = [c.strip() for c in lines[start].strip("|").split("|")]
     rows = []
     for line in lines[start + 2:]:
@@ -54,10 +57,27 @@ def test_shipped_dense_models_score_their_figure_in_the_all_grippers_table(name)
     assert z0_error(pretrained_checkpoint(name, "dense"), 1000) == pytest.approx(documented, abs=TOLERANCE)
 
 
+ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if not k.endswith(ANY_FRAME)]
+ANY = [k for k in pretrained_checkpoints("allegro") if k.endswith(ANY_FRAME)]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", list(pretrained_checkpoints("allegro")))
+@pytest.mark.parametrize("kind", ROOT_FRAME)
 def test_shipped_allegro_models_score_their_table_one_figure(kind):
     """docs/pretrained.md: `gripper-cvae evaluate` (5,000 held-out configurations)."""
     row = next(r for r in markdown_table(DOCS / "pretrained.md", "Metric") if r["Metric"] == "Mean joint error (rad)")
     documented = float(row[kind].split("±")[0])
     assert z0_error(pretrained_checkpoint("allegro", kind), 5000) == pytest.approx(documented, abs=TOLERANCE)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ANY)
+def test_shipped_any_frame_models_score_their_figures(name):
+    """docs/pretrained.md: the any-frame table of `gripper-cvae evaluate` (5,000 clouds per case)."""
+    column = f"{name}, complete, random frame"
+    rows = {r["Metric"]: r[column] for r in markdown_table(DOCS / "pretrained.md", "Metric", column)}
+    predictor = Predictor(load_model(pretrained_checkpoints("allegro")[name]))
+    numbers = score_poses(predictor.predict, predictor, posed_clouds(predictor, CASES["complete, random frame"], 5000))
+    assert numbers["joint/rad"] == pytest.approx(float(rows["Mean joint error (rad)"].split("±")[0]), abs=TOLERANCE)
+    assert numbers["pose/rotation_deg"] == pytest.approx(float(rows["Rotation error (degrees)"].split("±")[0]),
+                                                         abs=0.1)
