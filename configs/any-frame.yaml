@@ -4,7 +4,8 @@
 # the one view that camera sees, with range noise of 1 mm at 0.5 m, the other half complete and
 # clean. The model estimates the root frame's pose with the joints (docs/inference.md, section 5).
 # Grasped objects and tables (--data.sensor.object any --data.sensor.table true) slowed the pose's
-# learning about tenfold in the same steps (docs/inference.md), so this config leaves them out.
+# learning (docs/inference.md, section 5: 76 degrees after 4,000 steps against 7.7 after 3,000
+# without them), so this config leaves them out.
 # gripper-cvae fit --config configs/default.yaml --config configs/any-frame.yaml
 model:
   pose: true
