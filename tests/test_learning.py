@@ -1,6 +1,6 @@
 """Slow learning checks (marked slow; CI runs them): a short fit of every built-in gripper on
-dense clouds, and a longer Allegro fit for the other cloud kinds and for sensor-like dense
-clouds (the validation clouds are then sensor-like too).
+dense clouds, a longer Allegro fit for the other cloud kinds and for sensor-like dense
+clouds (the validation clouds are then sensor-like too), and an any-frame Allegro fit.
 
 Budgets are training steps with a fixed seed, so a loaded machine trains the same model more
 slowly instead of a worse one; ``max_time`` is only a cap. Each bar is the ratio of the
@@ -82,3 +82,23 @@ def test_a_longer_fit_of_other_cloud_kinds_beats_the_mid_range_guess(cloud, sens
     print(f"{name}: held-out joint error {error:.3f} rad after {LONG_STEPS} steps, mid-range guess {mid:.3f} rad, "
           f"ratio {error / mid:.3f}")
     assert error < LONG_BARS[name] * mid
+
+
+ANY_FRAME_STEPS = 1500
+# measured: rotation error 11.42 degrees, 77.3% of clouds within 10 degrees, joint error ratio 0.734
+ANY_FRAME_BARS = {"rotation_deg": 14.3, "converged_pct": 61.8, "ratio": 0.92}
+"""Bars of an any-frame Allegro fit (complete clouds in a camera's frame, the rotation uniform over
+SO(3)) after ANY_FRAME_STEPS steps: the measured rotation error and joint ratio x 1.25, the share of
+converged clouds / 1.25."""
+
+
+def test_an_any_frame_fit_learns_the_pose_and_the_joints(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    error, mid = fit_and_compare(tmp_path, "allegro", "dense", ANY_FRAME_STEPS, "--model.pose", "true",
+                                 "--data.sensor.camera", "true")
+    rows = [r for r in csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()) if r["val/rotation_deg"]]
+    rotation, converged = float(rows[-1]["val/rotation_deg"]), float(rows[-1]["val/converged_pct"])
+    print(f"any frame: rotation error {rotation:.2f} degrees, {converged:.1f}% within 10 degrees, joint error "
+          f"{error:.3f} rad after {ANY_FRAME_STEPS} steps, mid-range guess {mid:.3f} rad, ratio {error / mid:.3f}")
+    assert rotation < ANY_FRAME_BARS["rotation_deg"] and converged > ANY_FRAME_BARS["converged_pct"]
+    assert error < ANY_FRAME_BARS["ratio"] * mid

@@ -32,6 +32,7 @@ from ..model.pose import canonical
 from .fitting import HandCloud, select_by_chamfer
 from .refinement import Refiner
 
+
 class PoseAnswer(NamedTuple):
     """An any-frame model's answer: ``joints`` ``(B, J)`` (or ``(B, K, J)``) radians and ``pose``
     ``(B, 4, 4)``, the root frame's pose in each cloud's frame (a root-frame point ``x`` is at
