@@ -66,3 +66,20 @@ def _reason(exc: Exception, what: str) -> str:
         first = text.splitlines()[0].split(". This is")[0][:160] if text else type(exc).__name__
         return f"is not a readable {what}: it is truncated or corrupt ({type(exc).__name__}: {first})"
     return f"is not a readable {what}: it is not a file written by torch.save ({type(exc).__name__})"
+
+
+TRAINING_STATE = ("optimizer_states", "lr_schedulers")
+"""What a checkpoint keeps only to resume training: Adam's moments (twice the weights' size)."""
+
+
+def for_inference(source: str | Path, target: str | Path) -> Path:
+    """Write ``source``'s checkpoint without :data:`TRAINING_STATE` to ``target`` (how the shipped
+    models are made: ``load_model`` and ``predict`` read it as they read the full one, a third of
+    the size; ``fit --ckpt_path`` cannot resume from it). Returns ``target``."""
+    ckpt = read_checkpoint(source)
+    for key in TRAINING_STATE:
+        ckpt.pop(key, None)
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(ckpt, target)
+    return target

@@ -123,3 +123,19 @@ def test_a_fit_checkpoint_records_the_commit_and_config_of_every_session(pincer,
         assert entries[1]["commit"] == head.strip()
         assert isinstance(entries[1]["modified"], bool)
     assert load_model(tmp_path / "outputs/version_1/checkpoints/last.ckpt").provenance == entries
+
+
+def test_a_checkpoint_for_inference_answers_as_the_full_one(pincer, tmp_path, monkeypatch):
+    from gripper_cvae import Predictor
+    from gripper_cvae.checkpoints import for_inference
+    from tests.helpers import CSV, pincer_clouds, tiny
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
+    full = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    slim = for_inference(full, tmp_path / "slim" / "model.ckpt")
+    kept = torch.load(slim, weights_only=True)
+    assert not {"optimizer_states", "lr_schedulers"} & set(kept) and kept["gripper_cvae"]["provenance"]
+    assert slim.stat().st_size < 0.6 * full.stat().st_size
+    points = pincer_clouds(pincer, 4)
+    assert torch.equal(Predictor(load_model(slim)).predict(points), Predictor(load_model(full)).predict(points))
