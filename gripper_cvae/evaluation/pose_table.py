@@ -10,7 +10,9 @@ the training sampler on the evaluation stream (configurations training never dra
 
 Rows (:data:`POSE_ROWS`): rotation error (degrees), translation error of the root frame (mm),
 the moving keypoints' error in the cloud's frame (mm), the mean joint error (rad), the share
-of clouds within 10 degrees, and the time per cloud at batch 1 on one thread.
+of clouds within 10 degrees, and the time per cloud at batch 1 on one thread. A case whose
+clouds the model refuses (unlike its training clouds: :class:`~gripper_cvae.data.input_checks.InputRange`)
+gets ``-`` in every row and the reason under ``refused`` in ``any_frame.json``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import torch
 from ..data.datamodule import EVALUATE
 from ..data.sampling import PairSampler, seeded_generator
 from ..data.sensor import Sensor
+from ..errors import GripperError
 from ..inference.predictor import PoseAnswer, Predictor
 from ..model.metrics import CONVERGED_DEG, JointError, PoseError
 from ..timing import median_ms, threads
@@ -81,8 +84,13 @@ def pose_columns(name: str, predictor: Predictor, n: int, refine_steps: int, ref
                 lambda x: predictor.predict(x, refine=refine_steps)
         for column, run in methods.items():
             subset = clouds if "refinement" not in column else {k: v[:refine_clouds] for k, v in clouds.items()}
-            with torch.inference_mode():
-                numbers = score_poses(run, predictor, subset)
+            try:
+                with torch.inference_mode():
+                    numbers = score_poses(run, predictor, subset)
+            except GripperError as exc:  # the model refuses clouds unlike its training clouds: say so, go on
+                columns[column] = {"refused": str(exc)}
+                log(f"gripper-cvae: {column}: refused by the model's input checks: {exc}")
+                continue
             x = subset["points"][:1]
             with threads(1), torch.inference_mode():
                 numbers["time/batch1"] = median_ms(lambda: run(x), 50)
