@@ -67,8 +67,8 @@ class Sensor:
         object_share: object points drawn per hand point before the view test.
         table: a table beneath the hand and the object, its top seen by the camera.
         table_share: table points drawn per hand point before the view test.
-        share: the share of clouds the view, dropout, noise, outliers, object and table apply
-            to, drawn per cloud; the others stay complete and clean (in the camera's frame with
+        share: the share of clouds the view, dropout, noise, range noise, outliers, object and
+            table apply to, drawn per cloud; the others stay complete and clean (in the camera's frame with
             ``camera``), so that one model learns both.
     """
 
