@@ -35,7 +35,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
-from .cloud_files import Frame, read_clouds, resample
+from .cloud_files import Frame, model_clouds, read_clouds
 from .input_checks import UNITS
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
@@ -262,7 +262,7 @@ class GripperDataModule(L.LightningDataModule):
         module = self.trainer.lightning_module if self.trainer is not None else None
         n = module.hparams.num_points if module is not None else self.num_points  # the model's count
         self.frames = list(read_clouds(self.path, self.units, self.topic))
-        points = torch.stack([resample(f.points, n, seed=i) for i, f in enumerate(self.frames)])
+        points = model_clouds([f.points for f in self.frames], n)[0]  # the Python API's rule, the same seeds
         return DataLoader(FixedBatches({"points": points}, self.batch_size), batch_size=None)
 
     def on_after_batch_transfer(self, batch, dataloader_idx: int):

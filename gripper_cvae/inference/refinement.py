@@ -41,6 +41,7 @@ from pytorch_kinematics.transforms import so3_exp_map
 from ..data.point_clouds import SurfaceSamples
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
+from ..model.pose import invert, pose_matrix
 from ..transforms import link_frames, transform_normals, transform_points
 
 
@@ -117,13 +118,8 @@ class Refiner:
             ``(B, J)`` radians inside the joint limits and ``(B, 4, 4)`` the refined pose.
         """
         pose = pose.detach().to(torch.float32)
-        rotation_t = pose[:, :3, :3].transpose(1, 2)
-        inverse = torch.cat([rotation_t, -rotation_t @ pose[:, :3, 3:]], 2)  # (B, 3, 4): cloud -> root
-        q, inverse = self._solve(points, init, inverse, iterations)
-        out = torch.eye(4, device=pose.device).repeat(len(pose), 1, 1)
-        out[:, :3, :3] = inverse[:, :, :3].transpose(1, 2)
-        out[:, :3, 3:] = -out[:, :3, :3] @ inverse[:, :, 3:]
-        return q, out
+        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations)  # (B, 3, 4): cloud -> root
+        return q, invert(pose_matrix(inverse[:, :, :3], inverse[:, :, 3]))
 
     def _solve(self, points: torch.Tensor, init: torch.Tensor, inverse: torch.Tensor | None,
                iterations: int | None) -> tuple[torch.Tensor, torch.Tensor | None]:

@@ -287,13 +287,14 @@ class GripperCVAE(L.LightningModule):
         if self.hparams.pose:  # the losses read the perturbed truth; the metrics, the model's own answer
             out = self.losses(batch)
             features, pose = self.estimate(batch["points"])
-            metrics["pose"].update(self.decode_joints(features), pose, batch["joints"], batch["pose"])
             features = (None, features)
         else:
             features = self.features(batch["points"])
             out = self.losses(batch, features)
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         pred = self.decode_joints(features[1])
+        if "pose" in metrics:
+            metrics["pose"].update(pred, pose, batch["joints"], batch["pose"])
         metrics["mean"].update(pred, batch["joints"])
         if "best" in metrics:
             metrics["best"].update(self.decode_joints(features[1], self.hparams.best_of), batch["joints"])
