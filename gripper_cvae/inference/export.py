@@ -47,7 +47,7 @@ class InferenceGraph(nn.Module):
         an any-frame model the root frame's pose in the cloud's frame ``(B, 4, 4)`` as well."""
         if not self.model.hparams.pose:
             return self.model(points, z)
-        features, pose = self.model.estimate(points)
+        features, pose, _ = self.model.estimate(points)
         return self.model.decode_joints(features, z=z), pose
 
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:

@@ -40,6 +40,8 @@ class PoseAnswer(NamedTuple):
 
     joints: torch.Tensor
     pose: torch.Tensor
+    hand: torch.Tensor | None = None
+    """``(B, N)`` in [0, 1] for a ``segment`` model: whether each of the (resampled) points is the hand's."""
 
 
 POSE_RIGID_STEPS = 3
@@ -113,7 +115,7 @@ class Predictor:
         """
         points = self.check_points(points, units)
         model, k = self.model, self.model.kinematics
-        features, pose = model.estimate(points)
+        features, pose, hand = model.estimate(points)
         raw = model.decode_joints(features, num_samples, generator, clamp=False)
         q = raw.clamp(k.lower, k.upper)
         self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
@@ -124,10 +126,10 @@ class Predictor:
                 raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
                                    f"(got num_samples={num_samples})")
             if pose is None:
-                q = self.refiner()(points, q, iterations=refine)
+                q = self.refiner()(points, q, iterations=refine, weights=hand)
             else:
-                q, pose = self.pose_refiner().refine_pose(points, q, pose, iterations=refine)
-        return q if pose is None else PoseAnswer(q, pose)
+                q, pose = self.pose_refiner().refine_pose(points, q, pose, iterations=refine, weights=hand)
+        return q if pose is None else PoseAnswer(q, pose, hand)
 
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,

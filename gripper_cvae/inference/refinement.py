@@ -98,13 +98,17 @@ class Refiner:
         self.collision.to(device)
         return self
 
-    def __call__(self, points: torch.Tensor, init: torch.Tensor, iterations: int | None = None) -> torch.Tensor:
+    def __call__(self, points: torch.Tensor, init: torch.Tensor, iterations: int | None = None,
+                 weights: torch.Tensor | None = None) -> torch.Tensor:
         """Refine ``init`` ``(B, J)`` radians against ``(B, N, 3)`` clouds (metres) in the root frame
-        -> ``(B, J)`` radians, inside the joint limits; ``iterations`` overrides the constructor's."""
-        return self._solve(points, init, None, iterations)[0]
+        -> ``(B, J)`` radians, inside the joint limits; ``iterations`` overrides the constructor's;
+        ``weights`` ``(B, N)`` in [0, 1] scale each point's part (e.g. a model's :meth:`hand`
+        probabilities: foreign points out)."""
+        return self._solve(points, init, None, iterations, weights)[0]
 
     def refine_pose(self, points: torch.Tensor, init: torch.Tensor, pose: torch.Tensor,
-                    iterations: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+                    iterations: int | None = None, weights: torch.Tensor | None = None
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Refine joints and pose together against clouds in any frame.
 
         Args:
@@ -113,21 +117,24 @@ class Refiner:
             pose: ``(B, 4, 4)`` starting pose of the gripper's root frame in the cloud's frame
                 (a root-frame point ``x`` is at ``R x + t`` in the cloud), metres.
             iterations: overrides the constructor's.
+            weights: ``(B, N)`` in [0, 1], each point's part (as in :meth:`__call__`).
 
         Returns:
             ``(B, J)`` radians inside the joint limits and ``(B, 4, 4)`` the refined pose.
         """
         pose = pose.detach().to(torch.float32)
-        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations)  # (B, 3, 4): cloud -> root
+        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations, weights)  # (B, 3, 4): cloud -> root
         return q, invert(pose_matrix(inverse[:, :, :3], inverse[:, :, 3]))
 
     def _solve(self, points: torch.Tensor, init: torch.Tensor, inverse: torch.Tensor | None,
-               iterations: int | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+               iterations: int | None, weights: torch.Tensor | None = None
+               ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The Gauss-Newton loop: joints ``(B, J)`` and, if ``inverse`` ``(B, 3, 4)`` (cloud -> root)
-        is given, that transform too."""
+        is given, that transform too; ``weights`` ``(B, N)`` scale the matches."""
         k = self.gripper.kinematics
         stride = max(1, -(-points.shape[1] // self.observed_points))
         observed = points[:, ::stride].to(torch.float32)
+        point_weight = None if weights is None else weights[:, ::stride].to(torch.float32)
         q = init.detach().to(torch.float32).clone()
         steps = self.iterations if iterations is None else iterations
         with torch.no_grad():
@@ -137,6 +144,8 @@ class Refiner:
                 frames, d_frames = self._frames_and_derivatives(q)
                 if step % self.match_every == 0 or inverse is not None:  # a moved cloud needs new matches
                     match = self._match(p, frames, scale)
+                    if point_weight is not None:
+                        match = (match[0], match[1] * point_weight)
                 rigid = inverse is not None and step < self.rigid_steps
                 delta = self._step(q, p, match, frames, d_frames, with_pose=inverse is not None, rigid=rigid)
                 q = q + delta[:, :q.shape[1]]

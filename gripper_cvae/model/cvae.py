@@ -17,21 +17,34 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Callable, Literal, NamedTuple
 
 import lightning as L
 import torch
 from lightning.pytorch.callbacks import Timer
 from torch import nn
 from torchmetrics import MetricCollection
+from torchmetrics.classification import BinaryAccuracy, BinaryRecall, BinarySpecificity
 
 from ..checkpoints import read_checkpoint
 from ..data.input_checks import InputRange
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
+from .hand_mask import HandMask
 from .metrics import PoseError, configuration_errors, keypoint_reach
 from .networks import PointNet, mlp
 from .pose import PoseNet, ResidualPose, canonical, compose, invert, perturb, pose_loss
+
+class Estimate(NamedTuple):
+    """What :meth:`GripperCVAE.estimate` reads from ``(B, N, 3)`` clouds."""
+
+    features: torch.Tensor
+    """``(B, F)``: the decoder's cloud features."""
+    pose: torch.Tensor | None
+    """``(B, 4, 4)``: an any-frame model's root frame in the cloud's frame; ``None`` for a root-frame model."""
+    hand: torch.Tensor | None
+    """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point is the hand's; else ``None``."""
+
 
 RMSE_EPS = 1e-10
 """Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
@@ -110,6 +123,13 @@ class GripperCVAE(L.LightningModule):
             are read from the cloud moved by the last estimate but one).
         perturb_degrees, perturb_m: training: the second pass reads clouds moved by the true pose
             perturbed by up to this rotation (degrees) and translation (metres).
+        segment: a per-point head telling the hand's points from foreign ones (an object, a
+            table; :mod:`gripper_cvae.model.hand_mask`), trained from ``batch["hand"]``; its
+            probabilities weight the pooling, the coarse pose and the refinement.
+        segment_weight: weight of its binary cross-entropy in the loss.
+        init_from: a gripper-cvae checkpoint whose weights start this fit (fine-tuning; a
+            resumed fit takes its own checkpoint's instead): parameters of the same name and
+            shape are copied, the ones it lacks (a new head) start fresh.
 
     Inference beyond ``forward`` (input checks, latent samples, selection, refinement) is
     :class:`~gripper_cvae.inference.Predictor`'s; ``predict_step`` answers through the one in
@@ -123,7 +143,8 @@ class GripperCVAE(L.LightningModule):
                  beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
                  free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0, pose: bool = False,
                  pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
-                 perturb_m: float = 0.02):
+                 perturb_m: float = 0.02, segment: bool = False, segment_weight: float = 1.0,
+                 init_from: str | None = None):
         super().__init__()
         if lr_schedule not in ("constant", "plateau", "cosine"):
             raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
@@ -150,6 +171,8 @@ class GripperCVAE(L.LightningModule):
             scale = float(self._scale)
             self.pose_net = PoseNet(list(point_widths), list(decoder_widths), scale)
             self.residual_pose = ResidualPose(point_widths[-1], [decoder_widths[0]], scale)
+        if segment:
+            self.hand_mask = HandMask(list(point_widths), [point_widths[-1]], float(self._scale))
         self.beta = float(beta)
         self._reach = keypoint_reach(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.metrics("val/")
@@ -157,6 +180,9 @@ class GripperCVAE(L.LightningModule):
         if pose:
             self.val_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="val/")
             self.test_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="test/")
+        if segment:
+            for metrics, prefix in ((self.val_metrics, "val/"), (self.test_metrics, "test/")):
+                metrics["hand"] = hand_metrics(prefix)
         self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
         self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
         # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
@@ -180,14 +206,22 @@ class GripperCVAE(L.LightningModule):
         """``(B, N, 3)`` metres -> the PointNets' input: unit size around the hand's centre."""
         return (points - self._centre) * self._scale
 
-    def features(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Cloud features for the encoder and the decoder: ``(B, N, 3)`` metres -> two ``(B, F)``.
+    def features(self, points: torch.Tensor, hand: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Cloud features for the encoder and the decoder: ``(B, N, 3)`` metres -> two ``(B, F)``;
+        ``hand`` ``(B, N)`` weights each point's part in them (:meth:`hand`).
 
         A shared PointNet runs once and serves both.
         """
         p = self.normalise_points(points)
-        dec = self.decoder_points(p)
-        return (dec if self.hparams.shared_pointnet else self.encoder_points(p)), dec
+        dec = self.decoder_points(p, hand)
+        return (dec if self.hparams.shared_pointnet else self.encoder_points(p, hand)), dec
+
+    def hand(self, points: torch.Tensor) -> torch.Tensor | None:
+        """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point of ``(B, N, 3)``
+        clouds is the hand's, detached (``None`` without the head)."""
+        if not self.hparams.get("segment"):
+            return None
+        return torch.sigmoid(self.hand_mask(points)).detach()
 
     def encode(self, features: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Encoder features ``(B, F)`` and joints ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
@@ -217,22 +251,23 @@ class GripperCVAE(L.LightningModule):
     def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
         """Joints from clouds: ``(B, N, 3)`` metres [and ``(B, Z)``, default 0] -> ``(B, J)`` radians
         within the URDF limits. No input checks: :class:`~gripper_cvae.inference.Predictor` has them."""
-        return self.decode_joints(self.estimate(points)[0], z=z)
+        return self.decode_joints(self.estimate(points).features, z=z)
 
-    def estimate(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Decoder features ``(B, F)`` of ``(B, N, 3)`` clouds and, for an any-frame model, the root
-        frame's pose in the cloud's frame ``(B, 4, 4)`` (``None`` for a root-frame model).
+    def estimate(self, points: torch.Tensor) -> Estimate:
+        """What the model reads from ``(B, N, 3)`` clouds: the decoder's features, for an
+        any-frame model the root frame's pose, for a ``segment`` model the hand's points.
 
         An any-frame model reads the cloud moved into its coarse pose, corrects the pose
         ``pose_passes`` times from that reading, and returns the features of the last reading.
         """
+        hand = self.hand(points)
         if not self.hparams.pose:
-            return self.decoder_points(self.normalise_points(points)), None
-        pose = self.pose_net(points)
+            return Estimate(self.decoder_points(self.normalise_points(points), hand), None, hand)
+        pose = self.pose_net(points, hand)
         for _ in range(self.hparams.pose_passes):
-            features = self.decoder_points(self.normalise_points(canonical(points, pose).to(points.dtype)))
+            features = self.decoder_points(self.normalise_points(canonical(points, pose).to(points.dtype)), hand)
             pose = compose(pose, self.residual_pose(features))
-        return features, pose
+        return Estimate(features, pose, hand)
 
     # ---- training ----------------------------------------------------------------------
     def losses(self, batch: dict[str, torch.Tensor],
@@ -243,16 +278,22 @@ class GripperCVAE(L.LightningModule):
         ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
         """
         hp = self.hparams
-        points, out = batch["points"], {}
+        points, out, hand = batch["points"], {}, None
+        if hp.get("segment"):  # the mask learns from the labels; the rest reads its answer, detached
+            logits = self.hand_mask(points)
+            labels = batch.get("hand")
+            labels = torch.ones_like(logits) if labels is None else labels.to(logits.dtype)
+            out["segment"] = nn.functional.binary_cross_entropy_with_logits(logits, labels)
+            hand = torch.sigmoid(logits).detach()
         if hp.pose:  # the coarse pose on the cloud as it is; the rest on the cloud moved by a perturbed truth
             truth = batch.get("pose")
             if truth is None:
                 raise GripperError("an any-frame model (pose=True) trains on batches with the root frame's pose: "
                                    "set --data.sensor.camera true (configs/any-frame.yaml)")
-            out["pose_coarse"] = pose_loss(self.pose_net(points), truth, self._scale)
+            out["pose_coarse"] = pose_loss(self.pose_net(points, hand), truth, self._scale)
             start = perturb(truth, hp.perturb_degrees, hp.perturb_m)
             points, features = canonical(points, start).to(points.dtype), None
-        enc, dec = self.features(points) if features is None else features
+        enc, dec = self.features(points, hand) if features is None else features
         if hp.pose:
             out["pose_residual"] = pose_loss(self.residual_pose(dec), compose(invert(start), truth), self._scale)
         target = self.kinematics.normalise(batch["joints"])
@@ -264,6 +305,8 @@ class GripperCVAE(L.LightningModule):
         loss = rmse + self.beta * (kl.clamp_min(hp.free_nats) if hp.free_nats else kl)
         if hp.pose:
             loss = loss + hp.pose_weight * (out["pose_coarse"] + out["pose_residual"])
+        if "segment" in out:
+            loss = loss + hp.segment_weight * out["segment"]
         if hp.prior_weight:
             out["rmse_prior"] = _rmse(self.decode(dec, torch.zeros_like(mu)), target).mean()
             loss = loss + hp.prior_weight * out["rmse_prior"]
@@ -284,17 +327,21 @@ class GripperCVAE(L.LightningModule):
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
         bs = len(batch["joints"])
+        estimate = self.estimate(batch["points"])
         if self.hparams.pose:  # the losses read the perturbed truth; the metrics, the model's own answer
             out = self.losses(batch)
-            features, pose = self.estimate(batch["points"])
-            features = (None, features)
+            features = (None, estimate.features)
         else:
-            features = self.features(batch["points"])
+            features = self.features(batch["points"], estimate.hand)
             out = self.losses(batch, features)
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         pred = self.decode_joints(features[1])
         if "pose" in metrics:
-            metrics["pose"].update(pred, pose, batch["joints"], batch["pose"])
+            metrics["pose"].update(pred, estimate.pose, batch["joints"], batch["pose"])
+        if "hand" in metrics:
+            labels = batch.get("hand")
+            metrics["hand"].update(estimate.hand, torch.ones_like(estimate.hand, dtype=torch.long) if labels is None
+                                   else labels.long())
         metrics["mean"].update(pred, batch["joints"])
         if "best" in metrics:
             metrics["best"].update(self.decode_joints(features[1], self.hparams.best_of), batch["joints"])
@@ -326,6 +373,12 @@ class GripperCVAE(L.LightningModule):
         return self.predictor(batch, batch_idx)
 
     def on_fit_start(self) -> None:
+        # after Lightning's restore: a resumed fit has its own weights, a fresh one may start from init_from
+        if self.hparams.get("init_from") and self.trainer.ckpt_path is None:
+            fresh = self.initialise_from(self.hparams.init_from)
+            if self.trainer.is_global_zero:
+                print(f"gripper-cvae: weights from {self.hparams.init_from}"
+                      + (f"; fresh: {', '.join(fresh)}" if fresh else ""))
         data = self.trainer.datamodule
         if self.input_range is None and hasattr(data, "val_dataloader"):
             with torch.no_grad():
@@ -346,6 +399,26 @@ class GripperCVAE(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": plateau, "monitor": "val/joint_rad"}}
 
     # ---- checkpoints -------------------------------------------------------------------
+    def initialise_from(self, path: str | Path) -> list[str]:
+        """Copy the weights of the checkpoint at ``path`` (same gripper) into this model: every
+        parameter and buffer of the same name and shape; returns the names it did not have, which
+        keep their fresh values. A parameter of another shape is refused with a
+        :class:`~gripper_cvae.errors.GripperError` naming it."""
+        ckpt = read_checkpoint(path)
+        meta = ckpt.get("gripper_cvae", {})
+        if meta and meta.get("joint_names") != self.gripper.joint_names:
+            raise GripperError(f"init_from: the checkpoint is for gripper '{meta.get('gripper')}', this model "
+                               f"for '{self.gripper.name}'", file=path)
+        theirs = {k: v for k, v in ckpt["state_dict"].items() if not k.startswith(("val_metrics.", "test_metrics."))}
+        own = {k: v for k, v in self.state_dict().items() if not k.startswith(("val_metrics.", "test_metrics."))}
+        wrong = [f"{k} {tuple(v.shape)} (this model: {tuple(own[k].shape)})" for k, v in theirs.items()
+                 if k in own and v.shape != own[k].shape]
+        if wrong:
+            raise GripperError(f"init_from: {len(wrong)} weights have another shape, e.g. {wrong[0]}: the "
+                               f"checkpoint's widths differ from this model's", file=path)
+        self.load_state_dict({k: v for k, v in theirs.items() if k in own}, strict=False)
+        return sorted({k.split(".")[0] for k in own if k not in theirs})
+
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["gripper_cvae"] = {"gripper": self.gripper.name, "joint_names": self.gripper.joint_names,
                                       "cloud": self.hparams.cloud, "num_points": self.hparams.num_points,
@@ -372,6 +445,14 @@ class GripperCVAE(L.LightningModule):
         self.provenance = [*meta.get("provenance", []), *self.provenance]
         if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
             self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
+
+
+def hand_metrics(prefix: str) -> MetricCollection:
+    """How well a ``segment`` model tells the hand's points (label 1) from foreign ones:
+    ``hand_accuracy`` (all points), ``hand_kept`` (share of the hand's points judged the hand's)
+    and ``foreign_rejected`` (share of the foreign points judged foreign), at probability 0.5."""
+    return MetricCollection({"hand_accuracy": BinaryAccuracy(), "hand_kept": BinaryRecall(),
+                             "foreign_rejected": BinarySpecificity()}, prefix=prefix)
 
 
 def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:

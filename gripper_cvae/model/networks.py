@@ -19,7 +19,8 @@ def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
 
 
 class PointNet(nn.Module):
-    """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``.
+    """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``
+    (``(B, N, in_features)`` for points with more than their coordinates).
 
     Without autograd in eval mode (inference), each BatchNorm is folded into its Linear, an
     affine map of an affine map: that removes a pass over every point per layer, measured in
@@ -28,28 +29,47 @@ class PointNet(nn.Module):
     weights in place by hand, call ``eval()`` again.
     """
 
-    def __init__(self, widths: list[int]):
+    def __init__(self, widths: list[int], in_features: int = 3):
         super().__init__()
         layers: list[nn.Module] = []
-        for a, b in zip([3, *widths[:-1]], widths):
+        for a, b in zip([in_features, *widths[:-1]], widths):
             layers += [nn.Linear(a, b), _PointBatchNorm(b), nn.ReLU()]
         self.net = nn.Sequential(*layers)
         self._folded: list[tuple[torch.Tensor, torch.Tensor]] | None = None
         self.register_load_state_dict_post_hook(lambda module, _keys: module._unfold())
 
-    def forward(self, points: torch.Tensor) -> torch.Tensor:
+    def forward(self, points: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, N, 3)`` -> ``(B, F)``; ``weights`` ``(B, N)`` in [0, 1] scale each point's last
+        features before the max: the features are ReLU outputs, >= 0, so a point of weight 0
+        cannot raise the pooled value (a soft mask of points that are not the hand's). In training,
+        BatchNorm's batch statistics still count every point."""
+        if weights is not None:
+            h = self.per_point(points) * weights[..., None].to(points.dtype)
+            return h.max(dim=1).values if torch.is_grad_enabled() else h.amax(dim=1)
         if self.training or torch.is_grad_enabled() or torch.compiler.is_compiling():
             # max() routes the gradient by index; amax()'s backward builds and normalises a tie
             # mask over every point, measured 2x slower for (500, 512, 128) activations
             return self.net(points).max(dim=1).values
-        if self._folded is None:
-            self._folded = self._fold()
-        *hidden, (weight, bias) = self._folded
+        *hidden, (weight, bias) = self._inference_layers()
         h = points
         for w, b in hidden:
             h = torch.relu(torch.nn.functional.linear(h, w, b))
         # the last bias and ReLU commute with the max over points: apply them to (B, F) only
         return torch.relu((h @ weight.T).amax(dim=1) + bias)
+
+    def per_point(self, points: torch.Tensor) -> torch.Tensor:
+        """Each point's features before the max: ``(B, N, 3)`` -> ``(B, N, F)``."""
+        if self.training or torch.is_grad_enabled() or torch.compiler.is_compiling():
+            return self.net(points)
+        h = points
+        for w, b in self._inference_layers():
+            h = torch.relu(torch.nn.functional.linear(h, w, b))
+        return h
+
+    def _inference_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        if self._folded is None:
+            self._folded = self._fold()
+        return self._folded
 
     def _fold(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """``(weight, bias)`` of each Linear with its BatchNorm's running statistics folded in."""

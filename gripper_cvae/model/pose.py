@@ -32,6 +32,7 @@ import torch
 from pytorch_kinematics.transforms import matrix_to_quaternion, rotation_6d_to_matrix, so3_exp_map
 from torch import nn
 
+from .hand_mask import weighted_centroid
 from .networks import PointNet, mlp
 
 
@@ -115,9 +116,11 @@ class PoseNet(nn.Module):
         self.head = mlp([point_widths[-1], *widths, 9])
         self.scale = float(scale)
 
-    def forward(self, points: torch.Tensor) -> torch.Tensor:
-        centroid = points.mean(1)
-        out = self.head(self.points((points - centroid[:, None]) * self.scale)).float()
+    def forward(self, points: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
+        """``weights`` ``(B, N)``: how much each point is the hand's (:mod:`~gripper_cvae.model.hand_mask`),
+        for the centroid and the pooling; ``None``: every point is."""
+        centroid = weighted_centroid(points, weights)
+        out = self.head(self.points((points - centroid[:, None]) * self.scale, weights)).float()
         return pose_matrix(rotation_6d_to_matrix(out[:, :6] + _IDENTITY_6D.to(out)), centroid + out[:, 6:] / self.scale)
 
 

@@ -1,0 +1,91 @@
+"""Which points of a cloud are the hand's: a per-point head for clouds with foreign points.
+
+A camera's cloud of a grasp holds the grasped object's points and the table's beside the
+hand's. ``GripperCVAE(segment=True)`` adds :class:`HandMask`, a PointNet segmentation network
+(each point's own features beside the cloud's pooled features, then a per-point MLP), trained
+from the sensor's labels (``batch["hand"]``, binary cross-entropy). Besides its coordinates each
+point gets the shape of its neighbourhood (:func:`local_shape`), which no rotation changes: a
+table is flat where a finger is not. Measured on Allegro one-view scenes (object and table,
+batch 32, 100 steps): 85% of points right with the shape, 72% from coordinates alone. Its
+probabilities then weight everything downstream:
+
+* the PointNets' max pooling (:meth:`~gripper_cvae.model.networks.PointNet.forward`'s
+  ``weights``): a point judged foreign adds nothing to the cloud's features;
+* the coarse pose's centroid (:class:`~gripper_cvae.model.pose.PoseNet`): a weighted mean, so
+  a table beside the hand does not drag the root frame's estimate;
+* the refinement's matches (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`'s
+  ``weights``), on top of its robust loss.
+
+The downstream parts read the probabilities detached: the mask learns from the labels alone.
+
+>>> import torch
+>>> mask = HandMask([8, 16], [16], scale=10.0)
+>>> mask(torch.randn(2, 100, 3) * 0.05).shape                   # (B, N) logits
+torch.Size([2, 100])
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .networks import PointNet, mlp
+
+NEIGHBOURS = 16
+"""Points in each point's neighbourhood for :func:`local_shape`."""
+
+LOCAL_FEATURES = 5
+"""Numbers :func:`local_shape` gives each point."""
+
+
+class HandMask(nn.Module):
+    """Per-point logits of being the hand's: ``(B, N, 3)`` metres in any frame -> ``(B, N)``.
+
+    Args:
+        point_widths: its PointNet's per-point widths.
+        widths: hidden widths of the per-point MLP on each point's features and the pooled ones.
+        scale: ``1 / hand size`` (per metre): clouds are centred on their centroid and scaled by it.
+    """
+
+    def __init__(self, point_widths: list[int], widths: list[int], scale: float, neighbours: int = NEIGHBOURS):
+        super().__init__()
+        self.points = PointNet(point_widths, in_features=3 + LOCAL_FEATURES)
+        self.head = mlp([2 * point_widths[-1], *widths, 1])
+        self.scale, self.neighbours = float(scale), int(neighbours)
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        centred = (points - points.mean(1, keepdim=True)) * self.scale  # hand sizes
+        inputs = torch.cat([centred, local_shape(centred, self.neighbours).to(centred.dtype)], -1)
+        h = self.points.per_point(inputs)  # (B, N, F)
+        # max() routes the gradient by index (PointNet.forward says why not amax in training)
+        pooled = (h.max(1, keepdim=True).values if torch.is_grad_enabled() else h.amax(1, keepdim=True)).expand_as(h)
+        return self.head(torch.cat([h, pooled], -1)).squeeze(-1).float()
+
+
+def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Tensor:
+    """What each point's neighbourhood looks like, whatever the frame: ``(B, N, 3)`` -> ``(B, N, 5)``.
+
+    The spreads (square roots of the covariance's eigenvalues) of each point's ``neighbours``
+    nearest points along their three principal axes, as shares of their sum (flat: one near 0;
+    a thin edge: two), the largest spread, and the point's distance from the cloud's centroid;
+    spreads and distance in the units of ``points``. In float32, outside autocast (the
+    eigenvalue solver has no half-precision kernels).
+    """
+    with torch.autocast(device_type=points.device.type, enabled=False):
+        p = points.float()
+        k = min(neighbours, p.shape[1])
+        index = torch.cdist(p, p).topk(k, dim=-1, largest=False).indices  # (B, N, k)
+        near = p.gather(1, index.flatten(1)[..., None].expand(-1, -1, 3)).view(*index.shape, 3)
+        near = near - near.mean(2, keepdim=True)
+        spread = torch.linalg.eigvalsh(near.transpose(-1, -2) @ near / k).clamp_min(0).sqrt()  # (B, N, 3)
+        shares = spread / spread.sum(-1, keepdim=True).clamp_min(1e-9)
+        distance = (p - p.mean(1, keepdim=True)).norm(dim=-1, keepdim=True)
+        return torch.cat([shares, spread[..., 2:], distance], -1)
+
+
+def weighted_centroid(points: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+    """``(B, N, 3)`` and ``(B, N)`` weights (or ``None``: the plain mean) -> ``(B, 3)``."""
+    if weights is None:
+        return points.mean(1)
+    w = weights.to(points.dtype)[..., None]
+    return (points * w).sum(1) / w.sum(1).clamp_min(1e-6)

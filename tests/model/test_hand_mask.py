@@ -1,0 +1,117 @@
+"""The hand mask of ``segment`` models: masked pooling, its training, its use in refinement, and
+fine-tuning a checkpoint with a new head through ``init_from``."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from gripper_cvae import GripperError
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
+from gripper_cvae.inference import Predictor
+from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.networks import PointNet
+from gripper_cvae.model.pose import perturb, rotation_error_deg
+from tests.helpers import CSV, tiny
+
+TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
+SCENE = Sensor(camera=True, object="sphere", table=True, share=1.0)
+
+
+def test_a_point_of_weight_zero_adds_nothing_to_the_pooled_features():
+    net = PointNet([8, 16])
+    points = torch.randn(3, 20, 3)
+    weights = torch.ones(3, 20)
+    weights[:, :5] = 0.0
+    far = points.clone()
+    far[:, :5] += 100.0  # the masked points anywhere else
+    net(torch.randn(4, 50, 3))  # running statistics (in training, the batch's include every point)
+    net.eval()
+    for grad in (True, False):  # the training graph and the folded inference layers
+        with torch.set_grad_enabled(grad):
+            masked = net(points, weights)
+            assert torch.allclose(masked, net(far, weights), atol=1e-5)
+            assert torch.allclose(net(points, torch.ones(3, 20)), net(points), atol=1e-5)
+            assert not torch.allclose(masked, net(far), atol=1e-3)
+    with torch.no_grad():  # the folded inference layers give the training graph's per-point features
+        assert torch.allclose(net.per_point(points), net.net(points), atol=1e-5)
+
+
+def test_a_segment_model_learns_the_mask_from_the_labels_alone(pincer):
+    model = GripperCVAE(str(pincer), pose=True, segment=True, segment_weight=0.0, **TINY)
+    sampler = PairSampler(model.gripper, num_points=64, sensor=SCENE)
+    batch = sampler.sample(16, seeded_generator(0, 1))
+    assert 0.2 < batch["hand"].float().mean() < 0.8
+    out = model.losses(batch)
+    assert {"segment", "pose_coarse", "rmse"} <= set(out)
+    out["loss"].backward()
+    # the rest of the model reads the mask detached: with no weight on its own loss it gets no gradient
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in model.hand_mask.parameters())
+    assert model.pose_net.head[-1].weight.grad.abs().sum() > 0
+    trained = GripperCVAE(str(pincer), pose=True, segment=True, **TINY)
+    opt = torch.optim.Adam(trained.hand_mask.parameters(), 3e-3)
+    test = sampler.sample(64, seeded_generator(0, 1000))
+
+    def accuracy() -> float:
+        trained.eval()
+        with torch.no_grad():
+            right = (trained.hand(test["points"]) > 0.5) == test["hand"]
+        trained.train()
+        return right.float().mean().item()
+
+    before = accuracy()
+    for step in range(120):
+        opt.zero_grad()
+        trained.losses(sampler.sample(32, seeded_generator(0, 2 + step)))["segment"].backward()
+        opt.step()
+    # measured: 0.50 before (half the points are the hand's), 0.78 after 120 steps
+    assert before < 0.6 and accuracy() > 0.74
+    metrics = trained.eval().val_metrics["hand"]
+    metrics.update(trained.hand(test["points"]), test["hand"].long())
+    scores = metrics.compute()
+    assert {"val/hand_accuracy", "val/hand_kept", "val/foreign_rejected"} == set(scores)
+    assert scores["val/hand_accuracy"].item() == pytest.approx(accuracy(), abs=1e-6)
+
+
+def test_refinement_ignores_points_of_weight_zero(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    predictor = Predictor(model)
+    hand = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(8, seeded_generator(0, 3))
+    start = perturb(hand["pose"], 15.0, 0.01, torch.Generator().manual_seed(0))
+    ball = hand["points"][:, :32].mean(1, keepdim=True) + 0.02 * torch.randn(8, 32, 3)
+    cloud = torch.cat([hand["points"], ball], 1)  # 96 points, a third foreign
+    weights = torch.cat([torch.ones(8, 64), torch.zeros(8, 32)], 1)
+    refiner = predictor.pose_refiner()
+    alone = refiner.refine_pose(hand["points"], hand["joints"], start, iterations=6)
+    weighted = refiner.refine_pose(cloud, hand["joints"], start, iterations=6, weights=weights)
+    assert torch.allclose(weighted[0], alone[0], atol=1e-4) and torch.allclose(weighted[1], alone[1], atol=1e-4)
+    unweighted = refiner.refine_pose(cloud, hand["joints"], start, iterations=6)
+    assert rotation_error_deg(unweighted[1], alone[1]).mean() > 0.01
+
+
+def test_init_from_copies_the_weights_it_has_and_starts_a_new_head_fresh(pincer, tmp_path, monkeypatch, capsys):
+    from gripper_cvae.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", "--model.pose", "true",
+                              "--data.sensor.camera", "true", *CSV)]) == 0
+    ckpt = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
+    source = GripperCVAE.load_from_checkpoint(str(ckpt), weights_only=True)
+    widths = {k: source.hparams[k] for k in ("point_widths", "joint_widths", "decoder_widths", "latent_dim",
+                                             "num_points")}
+    model = GripperCVAE(str(pincer), pose=True, segment=True, **widths)
+    assert model.initialise_from(ckpt) == ["hand_mask"]
+    for name, value in source.state_dict().items():
+        if not name.startswith(("val_metrics", "test_metrics")):
+            assert torch.equal(model.state_dict()[name], value), name
+    with pytest.raises(GripperError, match="have another shape"):
+        GripperCVAE(str(pincer), pose=True, **{**widths, "decoder_widths": (24,)}).initialise_from(ckpt)
+    with pytest.raises(GripperError, match="not found"):
+        model.initialise_from(tmp_path / "missing.ckpt")
+    # through the CLI: a fresh fit starts from the checkpoint, and says so
+    capsys.readouterr()
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "1", "--model.pose", "true", "--model.segment", "true",
+                              "--model.init_from", str(ckpt), "--data.sensor.camera", "true",
+                              "--data.sensor.object", "sphere", *CSV)]) == 0
+    assert f"weights from {ckpt}; fresh: hand_mask" in capsys.readouterr().out
