@@ -10,7 +10,7 @@ model:
   init_from: grippers/allegro/pretrained/dense-any-frame.ckpt
   lr: 1.0e-3                   # half the first run's: the weights start trained
 trainer:
-  max_steps: 12000
+  max_steps: 10000
 data:
   sensor:
     object: any

@@ -10,7 +10,9 @@ the training sampler on the evaluation stream (configurations training never dra
 
 Rows (:data:`POSE_ROWS`): rotation error (degrees), translation error of the root frame (mm),
 the moving keypoints' error in the cloud's frame (mm), the mean joint error (rad), the share
-of clouds within 10 degrees, and the time per cloud at batch 1 on one thread. A case whose
+of clouds within 10 degrees, for a ``segment`` model the share of points its hand mask tells
+right (and of the foreign points it rejects), and the time per cloud at batch 1 on one
+thread. A case whose
 clouds the model refuses (unlike its training clouds: :class:`~gripper_cvae.data.input_checks.InputRange`)
 gets ``-`` in every row and the reason under ``refused`` in ``any_frame.json``.
 """
@@ -26,7 +28,7 @@ from ..data.sampling import PairSampler, seeded_generator
 from ..data.sensor import Sensor
 from ..errors import GripperError
 from ..inference.predictor import PoseAnswer, Predictor
-from ..model.metrics import CONVERGED_DEG, JointError, PoseError
+from ..model.metrics import CONVERGED_DEG, JointError, PoseError, hand_metrics
 from ..timing import median_ms, threads
 
 CASES = {
@@ -42,6 +44,8 @@ POSE_ROWS = [
     ("Keypoint error in the cloud's frame, moving keypoints (mm)", "pose", "keypoint_mm"),
     ("Mean joint error (rad)", "joint", "rad"),
     (f"Converged: rotation error under {CONVERGED_DEG:g} degrees (%)", "pose", "converged_pct"),
+    ("Hand mask: points told right (%)", "hand", "accuracy_pct"),
+    ("Hand mask: foreign points rejected (%)", "hand", "foreign_rejected_pct"),
     ("Time per cloud, batch of 1 (ms)", "time", "batch1"),
 ]
 """(row label, metric, value) of the any-frame table, shown as :class:`~gripper_cvae.evaluation.table.Table` shows its rows."""
@@ -49,27 +53,42 @@ POSE_ROWS = [
 
 def posed_clouds(predictor: Predictor, sensor: Sensor, n: int, seed: int = 0) -> dict[str, torch.Tensor]:
     """``n`` held-out clouds of the model's kind through ``sensor``: ``points`` ``(n, N, 3)`` in the
-    camera's frame, ``joints`` ``(n, J)`` and ``pose`` ``(n, 4, 4)``, from the evaluation stream."""
+    camera's frame, ``joints`` ``(n, J)``, ``pose`` ``(n, 4, 4)`` and ``hand`` ``(n, N)`` (which points
+    are the hand's), from the evaluation stream."""
     model = predictor.model
     sampler = PairSampler(model.gripper, model.hparams.cloud, model.hparams.num_points, surface_seed=seed,
                           sensor=sensor)
     chunks = [sampler.sample(min(4096, n - start), seeded_generator(seed, EVALUATE, 4, i))
               for i, start in enumerate(range(0, n, 4096))]
-    return {k: torch.cat([c[k] for c in chunks]) for k in ("points", "joints", "pose")}
+    clouds = {k: torch.cat([c[k] for c in chunks]) for k in ("points", "joints", "pose")}
+    clouds["hand"] = torch.cat([c["hand"] for c in chunks]) if "hand" in chunks[0] else \
+        torch.ones(clouds["points"].shape[:2], dtype=torch.bool)
+    return clouds
 
 
 def score_poses(run: Callable[[torch.Tensor], PoseAnswer], predictor: Predictor, clouds: dict[str, torch.Tensor],
                 batch_size: int = 500) -> dict[str, float]:
-    """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``."""
+    """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``, and
+    ``hand/accuracy_pct`` and ``hand/foreign_rejected_pct`` when the answers carry a hand mask."""
     g = predictor.model.gripper
     pose_error = PoseError(g, predictor.model._reach)
     joint_error = JointError(g.kinematics.lower, g.kinematics.upper)
-    for p, q, truth in zip(*(clouds[k].split(batch_size) for k in ("points", "joints", "pose"))):
+    masks, masked = hand_metrics(""), False
+    for p, q, truth, hand in zip(*(clouds[k].split(batch_size) for k in ("points", "joints", "pose", "hand"))):
         answer = run(p)
         pose_error.update(answer.joints, answer.pose, q, truth)
         joint_error.update(answer.joints, q)
-    return {**{f"pose/{k}": float(v) for k, v in pose_error.compute().items()},
-            **{f"joint/{k}": float(v) for k, v in joint_error.compute().items()}}
+        if answer.hand is not None:
+            masks.update(answer.hand, hand.long())
+            masked = True
+    out = {**{f"pose/{k}": float(v) for k, v in pose_error.compute().items()},
+           **{f"joint/{k}": float(v) for k, v in joint_error.compute().items()}}
+    if masked:
+        scores = masks.compute()
+        out["hand/accuracy_pct"] = 100 * float(scores["hand_accuracy"])
+        if not bool(clouds["hand"].all()):  # the share rejected of no foreign points means nothing
+            out["hand/foreign_rejected_pct"] = 100 * float(scores["foreign_rejected"])
+    return out
 
 
 def pose_columns(name: str, predictor: Predictor, n: int, refine_steps: int, refine_clouds: int, seed: int = 0,

@@ -24,14 +24,13 @@ import torch
 from lightning.pytorch.callbacks import Timer
 from torch import nn
 from torchmetrics import MetricCollection
-from torchmetrics.classification import BinaryAccuracy, BinaryRecall, BinarySpecificity
 
 from ..checkpoints import read_checkpoint
 from ..data.input_checks import InputRange
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
 from .hand_mask import HandMask
-from .metrics import PoseError, configuration_errors, keypoint_reach
+from .metrics import PoseError, configuration_errors, hand_metrics, keypoint_reach
 from .networks import PointNet, mlp
 from .pose import PoseNet, ResidualPose, canonical, compose, invert, perturb, pose_loss
 
@@ -445,14 +444,6 @@ class GripperCVAE(L.LightningModule):
         self.provenance = [*meta.get("provenance", []), *self.provenance]
         if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
             self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
-
-
-def hand_metrics(prefix: str) -> MetricCollection:
-    """How well a ``segment`` model tells the hand's points (label 1) from foreign ones:
-    ``hand_accuracy`` (all points), ``hand_kept`` (share of the hand's points judged the hand's)
-    and ``foreign_rejected`` (share of the foreign points judged foreign), at probability 0.5."""
-    return MetricCollection({"hand_accuracy": BinaryAccuracy(), "hand_kept": BinaryRecall(),
-                             "foreign_rejected": BinarySpecificity()}, prefix=prefix)
 
 
 def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:

@@ -5,8 +5,7 @@ hand's. ``GripperCVAE(segment=True)`` adds :class:`HandMask`, a PointNet segment
 (each point's own features beside the cloud's pooled features, then a per-point MLP), trained
 from the sensor's labels (``batch["hand"]``, binary cross-entropy). Besides its coordinates each
 point gets the shape of its neighbourhood (:func:`local_shape`), which no rotation changes: a
-table is flat where a finger is not. Measured on Allegro one-view scenes (object and table,
-batch 32, 100 steps): 85% of points right with the shape, 72% from coordinates alone. Its
+table is flat where a finger is not. Its
 probabilities then weight everything downstream:
 
 * the PointNets' max pooling (:meth:`~gripper_cvae.model.networks.PointNet.forward`'s
@@ -29,12 +28,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .networks import PointNet, mlp
+from .networks import PointNet, PointBatchNorm, mlp
 
 NEIGHBOURS = 16
 """Points in each point's neighbourhood for :func:`local_shape`."""
 
-LOCAL_FEATURES = 5
+LOCAL_FEATURES = 4
 """Numbers :func:`local_shape` gives each point."""
 
 
@@ -49,6 +48,9 @@ class HandMask(nn.Module):
 
     def __init__(self, point_widths: list[int], widths: list[int], scale: float, neighbours: int = NEIGHBOURS):
         super().__init__()
+        # the inputs standardised first: the shape invariants are a few hundredths where the
+        # coordinates are units, and a first layer's mixture would drown them
+        self.inputs = PointBatchNorm(3 + LOCAL_FEATURES, affine=False)
         self.points = PointNet(point_widths, in_features=3 + LOCAL_FEATURES)
         self.head = mlp([2 * point_widths[-1], *widths, 1])
         self.scale, self.neighbours = float(scale), int(neighbours)
@@ -56,20 +58,21 @@ class HandMask(nn.Module):
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         centred = (points - points.mean(1, keepdim=True)) * self.scale  # hand sizes
         inputs = torch.cat([centred, local_shape(centred, self.neighbours).to(centred.dtype)], -1)
-        h = self.points.per_point(inputs)  # (B, N, F)
+        h = self.points.per_point(self.inputs(inputs))  # (B, N, F)
         # max() routes the gradient by index (PointNet.forward says why not amax in training)
         pooled = (h.max(1, keepdim=True).values if torch.is_grad_enabled() else h.amax(1, keepdim=True)).expand_as(h)
         return self.head(torch.cat([h, pooled], -1)).squeeze(-1).float()
 
 
 def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Tensor:
-    """What each point's neighbourhood looks like, whatever the frame: ``(B, N, 3)`` -> ``(B, N, 5)``.
+    """What each point's neighbourhood looks like, whatever the frame: ``(B, N, 3)`` -> ``(B, N, 4)``.
 
-    The spreads (square roots of the covariance's eigenvalues) of each point's ``neighbours``
-    nearest points along their three principal axes, as shares of their sum (flat: one near 0;
-    a thin edge: two), the largest spread, and the point's distance from the cloud's centroid;
-    spreads and distance in the units of ``points``. In float32, outside autocast (the
-    eigenvalue solver has no half-precision kernels).
+    From the covariance ``C`` of each point's ``neighbours`` nearest points, its three rotation
+    invariants (the coefficients of its characteristic polynomial, so the same information as
+    its eigenvalues, from products and sums that every exporter takes): the spread
+    ``sqrt(tr C)``, and the shape ``I2 / tr(C)^2`` and ``det C / tr(C)^3`` (a line: both near 0;
+    a plane: the second near 0); then the point's distance from the cloud's centroid. Spread and
+    distance are in the units of ``points``. In float32, outside autocast.
     """
     with torch.autocast(device_type=points.device.type, enabled=False):
         p = points.float()
@@ -77,10 +80,15 @@ def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Ten
         index = torch.cdist(p, p).topk(k, dim=-1, largest=False).indices  # (B, N, k)
         near = p.gather(1, index.flatten(1)[..., None].expand(-1, -1, 3)).view(*index.shape, 3)
         near = near - near.mean(2, keepdim=True)
-        spread = torch.linalg.eigvalsh(near.transpose(-1, -2) @ near / k).clamp_min(0).sqrt()  # (B, N, 3)
-        shares = spread / spread.sum(-1, keepdim=True).clamp_min(1e-9)
-        distance = (p - p.mean(1, keepdim=True)).norm(dim=-1, keepdim=True)
-        return torch.cat([shares, spread[..., 2:], distance], -1)
+        c = near.transpose(-1, -2) @ near / k  # (B, N, 3, 3)
+        trace = c.diagonal(dim1=-2, dim2=-1).sum(-1)
+        second = 0.5 * (trace.square() - (c * c).sum((-1, -2)))  # the sum of the principal 2 x 2 minors
+        det = (c[..., 0, 0] * (c[..., 1, 1] * c[..., 2, 2] - c[..., 1, 2] * c[..., 2, 1])
+               - c[..., 0, 1] * (c[..., 1, 0] * c[..., 2, 2] - c[..., 1, 2] * c[..., 2, 0])
+               + c[..., 0, 2] * (c[..., 1, 0] * c[..., 2, 1] - c[..., 1, 1] * c[..., 2, 0]))
+        t = trace.clamp_min(1e-12)
+        distance = (p - p.mean(1, keepdim=True)).norm(dim=-1)
+        return torch.stack([t.sqrt(), second / t.square(), det / t.pow(3), distance], -1)
 
 
 def weighted_centroid(points: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:

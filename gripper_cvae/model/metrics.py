@@ -7,6 +7,8 @@
   full range of motion (:func:`keypoint_reach`).
 * :class:`PoseError`: for any-frame models, the rotation (degrees) and translation (mm) errors
   of the root frame's pose and the keypoint error in the cloud's frame (mm).
+* :func:`hand_metrics`: for ``segment`` models, how well the hand mask tells the hand's points
+  from foreign ones (torchmetrics' binary accuracy, recall and specificity).
 
 Both accept predictions of shape ``(B, J)``, or ``(B, K, J)`` for K latent samples, in which
 case each cloud's best candidate (lowest error, chosen with the ground truth) is scored: the
@@ -41,6 +43,7 @@ from __future__ import annotations
 
 import torch
 from torchmetrics import Metric, MetricCollection
+from torchmetrics.classification import BinaryAccuracy, BinaryRecall, BinarySpecificity
 
 from .pose import apply, rotation_error_deg, translation_error_mm
 
@@ -324,3 +327,11 @@ def keypoint_reach(gripper, samples: int = 1024, seed: int = 0) -> torch.Tensor:
     q = k.denormalise(torch.cat([uniform, corners, torch.zeros(1, k.num_joints), torch.ones(1, k.num_joints)]))
     kp = gripper.keypoints_of(q)  # (S, P, 3)
     return torch.stack([torch.pdist(kp[:, p]).max() for p in range(kp.shape[1])])
+
+
+def hand_metrics(prefix: str) -> MetricCollection:
+    """How well a ``segment`` model tells the hand's points (label 1) from foreign ones:
+    ``hand_accuracy`` (all points), ``hand_kept`` (share of the hand's points judged the hand's)
+    and ``foreign_rejected`` (share of the foreign points judged foreign), at probability 0.5."""
+    return MetricCollection({"hand_accuracy": BinaryAccuracy(), "hand_kept": BinaryRecall(),
+                             "foreign_rejected": BinarySpecificity()}, prefix=prefix)

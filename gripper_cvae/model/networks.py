@@ -33,7 +33,7 @@ class PointNet(nn.Module):
         super().__init__()
         layers: list[nn.Module] = []
         for a, b in zip([in_features, *widths[:-1]], widths):
-            layers += [nn.Linear(a, b), _PointBatchNorm(b), nn.ReLU()]
+            layers += [nn.Linear(a, b), PointBatchNorm(b), nn.ReLU()]
         self.net = nn.Sequential(*layers)
         self._folded: list[tuple[torch.Tensor, torch.Tensor]] | None = None
         self.register_load_state_dict_post_hook(lambda module, _keys: module._unfold())
@@ -91,7 +91,7 @@ class PointNet(nn.Module):
         return super()._apply(fn, *args, **kwargs)
 
 
-class _PointBatchNorm(nn.BatchNorm1d):
+class PointBatchNorm(nn.BatchNorm1d):
     """BatchNorm over every point of every cloud: ``(B, N, C) -> (B, N, C)``."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
