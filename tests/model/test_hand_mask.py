@@ -65,13 +65,31 @@ def test_a_segment_model_learns_the_mask_from_the_labels_alone(pincer):
         opt.zero_grad()
         trained.losses(sampler.sample(32, seeded_generator(0, 2 + step)))["segment"].backward()
         opt.step()
-    # measured: 0.50 before (half the points are the hand's), 0.78 after 120 steps
-    assert before < 0.6 and accuracy() > 0.74
+    # measured: 0.50 before (half the points are the hand's), 0.81 after 120 steps
+    assert before < 0.6 and accuracy() > 0.76
     metrics = trained.eval().val_metrics["hand"]
     metrics.update(trained.hand(test["points"]), test["hand"].long())
     scores = metrics.compute()
     assert {"val/hand_accuracy", "val/hand_kept", "val/foreign_rejected"} == set(scores)
     assert scores["val/hand_accuracy"].item() == pytest.approx(accuracy(), abs=1e-6)
+
+
+def test_the_any_frame_table_scores_the_hand_mask(pincer):
+    from gripper_cvae.evaluation.pose_table import posed_clouds, score_poses
+
+    predictor = Predictor(GripperCVAE(str(pincer), pose=True, segment=True, **TINY).eval())
+    clouds = posed_clouds(predictor, SCENE, 24)
+    with torch.inference_mode():
+        answer = predictor.predict(clouds["points"])
+        numbers = score_poses(predictor.predict, predictor, clouds, batch_size=10)
+    assert answer.hand.shape == clouds["hand"].shape and 0 < (~clouds["hand"]).float().mean() < 1
+    said_hand = answer.hand > 0.5
+    assert numbers["hand/accuracy_pct"] == pytest.approx(100 * (said_hand == clouds["hand"]).float().mean().item())
+    rejected = (~said_hand[~clouds["hand"]]).float().mean().item()
+    assert numbers["hand/foreign_rejected_pct"] == pytest.approx(100 * rejected)
+    complete = posed_clouds(predictor, Sensor(camera=True), 8)  # no foreign points: nothing to reject
+    with torch.inference_mode():
+        assert "hand/foreign_rejected_pct" not in score_poses(predictor.predict, predictor, complete)
 
 
 def test_refinement_ignores_points_of_weight_zero(pincer):
