@@ -34,6 +34,7 @@ from .metrics import PoseError, configuration_errors, hand_metrics, keypoint_rea
 from .networks import PointNet, mlp
 from .pose import PoseNet, ResidualPose, canonical, compose, invert, perturb, pose_loss
 
+
 class Estimate(NamedTuple):
     """What :meth:`GripperCVAE.estimate` reads from ``(B, N, 3)`` clouds."""
 
@@ -326,21 +327,21 @@ class GripperCVAE(L.LightningModule):
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
         bs = len(batch["joints"])
-        estimate = self.estimate(batch["points"])
         if self.hparams.pose:  # the losses read the perturbed truth; the metrics, the model's own answer
             out = self.losses(batch)
-            features = (None, estimate.features)
+            estimate = self.estimate(batch["points"])
+            features, pose, hand = (None, estimate.features), estimate.pose, estimate.hand
         else:
-            features = self.features(batch["points"], estimate.hand)
+            hand = self.hand(batch["points"])
+            features = self.features(batch["points"], hand)
             out = self.losses(batch, features)
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         pred = self.decode_joints(features[1])
         if "pose" in metrics:
-            metrics["pose"].update(pred, estimate.pose, batch["joints"], batch["pose"])
+            metrics["pose"].update(pred, pose, batch["joints"], batch["pose"])
         if "hand" in metrics:
             labels = batch.get("hand")
-            metrics["hand"].update(estimate.hand, torch.ones_like(estimate.hand, dtype=torch.long) if labels is None
-                                   else labels.long())
+            metrics["hand"].update(hand, torch.ones_like(hand, dtype=torch.long) if labels is None else labels.long())
         metrics["mean"].update(pred, batch["joints"])
         if "best" in metrics:
             metrics["best"].update(self.decode_joints(features[1], self.hparams.best_of), batch["joints"])

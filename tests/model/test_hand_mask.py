@@ -133,3 +133,17 @@ def test_init_from_copies_the_weights_it_has_and_starts_a_new_head_fresh(pincer,
                               "--model.init_from", str(ckpt), "--data.sensor.camera", "true",
                               "--data.sensor.object", "sphere", *CSV)]) == 0
     assert f"weights from {ckpt}; fresh: hand_mask" in capsys.readouterr().out
+
+
+def test_a_root_frame_segment_model_validates_with_its_mask(pincer, tmp_path):
+    import lightning as L
+
+    from gripper_cvae.data.datamodule import GripperDataModule
+
+    model = GripperCVAE(str(pincer), segment=True, **TINY)
+    trainer = L.Trainer(max_steps=2, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu", enable_checkpointing=False)
+    trainer.fit(model, GripperDataModule(str(pincer), num_points=64, batch_size=16, batches_per_epoch=2, val_size=32,
+                                         sensor=Sensor(object="sphere")))
+    metrics = trainer.callback_metrics
+    assert {"val/hand_accuracy", "val/hand_kept", "val/foreign_rejected", "val/segment", "val/joint_rad"} <= set(metrics)
