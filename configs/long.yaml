@@ -1,5 +1,6 @@
 # The shipped Allegro models (docs/pretrained.md): more capacity and a longer, step-bounded budget
-# than the default, trained on one CPU thread each. Combine with the default and a cloud kind:
+# than the default, trained on one CPU thread each (the dense and handprint ones then resumed to
+# 90,000 steps: docs/training.md, "A longer budget"). Combine with the default and a cloud kind:
 # gripper-cvae fit --config configs/default.yaml --config configs/long.yaml [--config configs/handprint.yaml]
 # Per-point widths 64-128 and a 384-wide decoder answer in about 0.23 ms at batch 1 (docs/training.md).
 trainer:
