@@ -5,8 +5,7 @@ hand's. ``GripperCVAE(segment=True)`` adds :class:`HandMask`, a PointNet segment
 (each point's own features beside the cloud's pooled features, then a per-point MLP), trained
 from the sensor's labels (``batch["hand"]``, binary cross-entropy). Besides its coordinates each
 point gets the shape of its neighbourhood (:func:`local_shape`), which no rotation changes: a
-table is flat where a finger is not. Its
-probabilities then weight everything downstream:
+table is flat where a finger is not. Its probabilities then weight everything downstream:
 
 * the PointNets' max pooling (:meth:`~gripper_cvae.model.networks.PointNet.forward`'s
   ``weights``): a point judged foreign adds nothing to the cloud's features;
@@ -71,7 +70,7 @@ def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Ten
     invariants (the coefficients of its characteristic polynomial, so the same information as
     its eigenvalues, from products and sums that every exporter takes): the spread
     ``sqrt(tr C)``, and the shape ``I2 / tr(C)^2`` and ``det C / tr(C)^3`` (a line: both near 0;
-    a plane: the second near 0); then the point's distance from the cloud's centroid. Spread and
+    a plane: the last near 0); then the point's distance from the cloud's centroid. Spread and
     distance are in the units of ``points``. In float32, outside autocast.
     """
     with torch.autocast(device_type=points.device.type, enabled=False):
