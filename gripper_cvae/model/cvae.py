@@ -46,6 +46,9 @@ class Estimate(NamedTuple):
     """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point is the hand's; else ``None``."""
 
 
+METRIC_STATE = ("val_metrics.", "test_metrics.")
+"""State-dict prefixes of the metrics: nothing in them is a weight to load or copy."""
+
 RMSE_EPS = 1e-10
 """Added under the RMSE's square root (normalised joints squared): a 1e-5 floor on the loss."""
 
@@ -219,7 +222,7 @@ class GripperCVAE(L.LightningModule):
     def hand(self, points: torch.Tensor) -> torch.Tensor | None:
         """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point of ``(B, N, 3)``
         clouds is the hand's, detached (``None`` without the head)."""
-        if not self.hparams.get("segment"):
+        if not self.hparams.segment:
             return None
         return torch.sigmoid(self.hand_mask(points)).detach()
 
@@ -279,7 +282,7 @@ class GripperCVAE(L.LightningModule):
         """
         hp = self.hparams
         points, out, hand = batch["points"], {}, None
-        if hp.get("segment"):  # the mask learns from the labels; the rest reads its answer, detached
+        if hp.segment:  # the mask learns from the labels; the rest reads its answer, detached
             logits = self.hand_mask(points)
             labels = batch.get("hand")
             labels = torch.ones_like(logits) if labels is None else labels.to(logits.dtype)
@@ -374,7 +377,7 @@ class GripperCVAE(L.LightningModule):
 
     def on_fit_start(self) -> None:
         # after Lightning's restore: a resumed fit has its own weights, a fresh one may start from init_from
-        if self.hparams.get("init_from") and self.trainer.ckpt_path is None:
+        if self.hparams.init_from and self.trainer.ckpt_path is None:
             fresh = self.initialise_from(self.hparams.init_from)
             if self.trainer.is_global_zero:
                 print(f"gripper-cvae: weights from {self.hparams.init_from}"
@@ -409,8 +412,8 @@ class GripperCVAE(L.LightningModule):
         if meta and meta.get("joint_names") != self.gripper.joint_names:
             raise GripperError(f"init_from: the checkpoint is for gripper '{meta.get('gripper')}', this model "
                                f"for '{self.gripper.name}'", file=path)
-        theirs = {k: v for k, v in ckpt["state_dict"].items() if not k.startswith(("val_metrics.", "test_metrics."))}
-        own = {k: v for k, v in self.state_dict().items() if not k.startswith(("val_metrics.", "test_metrics."))}
+        theirs = {k: v for k, v in ckpt["state_dict"].items() if not k.startswith(METRIC_STATE)}
+        own = {k: v for k, v in self.state_dict().items() if not k.startswith(METRIC_STATE)}
         wrong = [f"{k} {tuple(v.shape)} (this model: {tuple(own[k].shape)})" for k, v in theirs.items()
                  if k in own and v.shape != own[k].shape]
         if wrong:
@@ -430,7 +433,7 @@ class GripperCVAE(L.LightningModule):
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
         # metrics hold nothing to restore; older checkpoints carry their scale buffers under old names
-        for key in [k for k in checkpoint.get("state_dict", {}) if k.startswith(("val_metrics.", "test_metrics."))]:
+        for key in [k for k in checkpoint.get("state_dict", {}) if k.startswith(METRIC_STATE)]:
             del checkpoint["state_dict"][key]
         meta = checkpoint.get("gripper_cvae", {})
         if meta and meta["joint_names"] != self.gripper.joint_names:

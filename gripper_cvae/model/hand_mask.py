@@ -27,7 +27,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .networks import PointNet, PointBatchNorm, mlp
+from .networks import PointBatchNorm, PointNet, max_over_points, mlp
 
 NEIGHBOURS = 16
 """Points in each point's neighbourhood for :func:`local_shape`."""
@@ -58,8 +58,7 @@ class HandMask(nn.Module):
         centred = (points - points.mean(1, keepdim=True)) * self.scale  # hand sizes
         inputs = torch.cat([centred, local_shape(centred, self.neighbours).to(centred.dtype)], -1)
         h = self.points.per_point(self.inputs(inputs))  # (B, N, F)
-        # max() routes the gradient by index (PointNet.forward says why not amax in training)
-        pooled = (h.max(1, keepdim=True).values if torch.is_grad_enabled() else h.amax(1, keepdim=True)).expand_as(h)
+        pooled = max_over_points(h, keepdim=True).expand_as(h)
         return self.head(torch.cat([h, pooled], -1)).squeeze(-1).float()
 
 

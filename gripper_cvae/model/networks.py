@@ -18,6 +18,15 @@ def mlp(sizes: list[int], last_activation: bool = False) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def max_over_points(h: torch.Tensor, keepdim: bool = False) -> torch.Tensor:
+    """``(B, N, F)`` -> ``(B, F)`` (``(B, 1, F)`` with ``keepdim``): with autograd ``max()``, which
+    routes the gradient by index; ``amax()``'s backward builds and normalises a tie mask over
+    every point, measured 2x slower for (500, 512, 128) activations. Without it, ``amax()``."""
+    if torch.is_grad_enabled():
+        return h.max(dim=1, keepdim=keepdim).values
+    return h.amax(dim=1, keepdim=keepdim)
+
+
 class PointNet(nn.Module):
     """Shared per-point MLP (Linear, BatchNorm, ReLU) + max pooling: ``(B, N, 3) -> (B, widths[-1])``
     (``(B, N, in_features)`` for points with more than their coordinates).
@@ -44,12 +53,9 @@ class PointNet(nn.Module):
         cannot raise the pooled value (a soft mask of points that are not the hand's). In training,
         BatchNorm's batch statistics still count every point."""
         if weights is not None:
-            h = self.per_point(points) * weights[..., None].to(points.dtype)
-            return h.max(dim=1).values if torch.is_grad_enabled() else h.amax(dim=1)
+            return max_over_points(self.per_point(points) * weights[..., None].to(points.dtype))
         if self.training or torch.is_grad_enabled() or torch.compiler.is_compiling():
-            # max() routes the gradient by index; amax()'s backward builds and normalises a tie
-            # mask over every point, measured 2x slower for (500, 512, 128) activations
-            return self.net(points).max(dim=1).values
+            return max_over_points(self.net(points))
         *hidden, (weight, bias) = self._inference_layers()
         h = points
         for w, b in hidden:
