@@ -33,6 +33,12 @@ def model_and_clouds(args: argparse.Namespace) -> tuple[GripperCVAE, torch.Tenso
     return model, joints, clouds_of(model, joints, args.seed)
 
 
+def optimiser_of(model: GripperCVAE) -> torch.optim.Optimizer:
+    """The optimiser the model trains with in a fit (its ``configure_optimizers``), without the scheduler."""
+    configured = model.configure_optimizers()
+    return configured["optimizer"] if isinstance(configured, dict) else configured
+
+
 def train_step(model: GripperCVAE, optimiser: torch.optim.Optimizer, batch: dict, bf16: bool) -> None:
     """One full training step of the model alone: loss (bf16 autocast if asked), backward, optimiser."""
     with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():

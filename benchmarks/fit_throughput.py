@@ -29,7 +29,7 @@ from pathlib import Path
 import torch
 from lightning.pytorch.callbacks import Timer
 
-from common import train_step
+from common import optimiser_of, train_step
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.cli.lightning import configured, run_lightning_cli
@@ -45,7 +45,7 @@ def model_alone(config: Path, steps: int) -> float:
     bf16 = "bf16" in str(cli.config.trainer.precision)
     sampler = PairSampler(model.gripper, cli.config.data.cloud, cli.config.data.num_points)
     batches = [sampler.sample(batch_size, seeded_generator(0, i)) for i in range(16)]
-    optimiser = torch.optim.Adam(model.parameters(), lr=1e-3)
+    optimiser = optimiser_of(model)
 
     for i in range(20):  # warm-up
         train_step(model, optimiser, batches[i % len(batches)], bf16)

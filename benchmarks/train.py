@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from common import train_step
+from common import optimiser_of, train_step
 
 from gripper_cvae.allocator import keep_freed_memory
 from gripper_cvae.cli.lightning import configured
@@ -67,7 +67,7 @@ def main() -> None:
     batch = PairSampler(gripper, num_points=args.num_points).sample(args.batch, seeded_generator(0))
     train: dict[str, list[float]] = {c: [] for c in models}
     latency: dict[tuple[str, int], list[float]] = {(c, b): [] for c in models for b in (1, 100)}
-    optimisers = {c: torch.optim.Adam(m.parameters(), lr=1e-3) for c, (m, _) in models.items()}
+    optimisers = {c: optimiser_of(m) for c, (m, _) in models.items()}
 
     for _ in range(args.rounds):
         for config, (model, bf16) in models.items():

@@ -44,17 +44,43 @@ from .sensor import Sensor
 TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE = range(6)  # random streams (seeded_generator keys)
 
 
-class OnTheFlyBatches(Dataset):
-    """Map-style dataset whose item ``i`` is training batch ``i``, generated on demand."""
+CHUNK_SAMPLES = 512
+"""Pairs generated in one go: small batches are drawn ``CHUNK_SAMPLES // batch_size`` at a time
+(:meth:`PairSampler.sample_batches`), which halves the data's cost at batch 64."""
 
-    def __init__(self, sampler: PairSampler, batch_size: int, seed: int):
-        self.sampler, self.batch_size, self.seed = sampler, batch_size, seed
+
+def chunk_batches(batch_size: int) -> int:
+    """How many batches of ``batch_size`` pairs one chunk holds (at least 1)."""
+    return max(1, CHUNK_SAMPLES // batch_size)
+
+
+class OnTheFlyBatches(Dataset):
+    """Map-style dataset whose item ``i`` is training batch ``i``, generated on demand.
+
+    Item ``i`` is a pure function of ``(seed, i)`` however it is computed: a miss draws it
+    together with the items this reader will ask for next, ``i + stride``, ``i + 2 stride``, ...
+    (``stride``: the ranks times the dataloader workers, whose index streams interleave), and
+    keeps those for their turn. A guess that is wrong (a resume, a changed worker count) only
+    costs a fresh draw.
+    """
+
+    def __init__(self, sampler: PairSampler, batch_size: int, seed: int, stride: int = 1):
+        self.sampler, self.batch_size, self.seed, self.stride = sampler, batch_size, seed, stride
+        self.chunk = chunk_batches(batch_size)
+        self._ready: dict[int, dict[str, torch.Tensor]] = {}
 
     def __len__(self) -> int:  # unbounded stream; the index sampler decides what is drawn
         return 2**62
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        return self.sampler.sample(self.batch_size, seeded_generator(self.seed, TRAIN, index))
+        batch = self._ready.pop(index, None)
+        if batch is None:
+            indices = [index + j * self.stride for j in range(self.chunk)]
+            batches = self.sampler.sample_batches(self.batch_size, [seeded_generator(self.seed, TRAIN, i)
+                                                                    for i in indices])
+            self._ready = dict(zip(indices[1:], batches[1:]))
+            batch = batches[0]
+        return batch
 
 
 class ShuffledBatches(Dataset):
@@ -128,7 +154,9 @@ class GripperDataModule(L.LightningDataModule):
         gripper: built-in name or folder path of the gripper plugin.
         cloud: point cloud kind: ``dense``, ``handprint`` or ``cluster``.
         num_points: points per cloud ``N``.
-        batch_size: pairs per batch.
+        batch_size: pairs per training batch.
+        eval_batch_size: pairs per validation and test batch: the figures do not depend on it,
+            and larger batches evaluate faster (about 2x at 500 than at 64 on a CPU).
         num_samples: ``None`` for on-the-fly training data; ``M`` for the paper's fixed-size mode.
         holdout_fraction: fixed-size mode: share of ``M`` held out for validation/test.
         batches_per_epoch: on-the-fly mode: global training batches per epoch.
@@ -151,7 +179,7 @@ class GripperDataModule(L.LightningDataModule):
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
-                 batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
+                 batch_size: int = 500, eval_batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
                  units: Literal["m", "mm"] = "m", topic: str | None = None, sensor: Sensor | None = None,
@@ -165,6 +193,9 @@ class GripperDataModule(L.LightningDataModule):
         self.hparams["sensor"] = self.sensor.to_dict()  # plain values, for the same reason
         self.gripper_spec = gripper
         self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size
+        if eval_batch_size < 1:
+            raise GripperError(f"data.eval_batch_size must be at least 1, got {eval_batch_size}")
+        self.eval_batch_size = eval_batch_size
         self.num_samples, self.holdout_fraction = num_samples, holdout_fraction
         self.batches_per_epoch, self.val_size, self.test_size = batches_per_epoch, val_size, test_size
         self.delta, self.seed, self.num_workers, self.path = delta, seed, num_workers, path
@@ -227,10 +258,14 @@ class GripperDataModule(L.LightningDataModule):
             self._val = self._test = {k: v[n_train:] for k, v in data.items()}
 
     def _generate(self, n: int, stream: int) -> dict[str, torch.Tensor]:
-        """``n`` pairs, generated in chunks of ``batch_size``, chunk ``i`` from ``(seed, stream, i)``."""
-        chunks = [self.pair_sampler.sample(min(self.batch_size, n - start), seeded_generator(self.seed, stream, i))
-                  for i, start in enumerate(range(0, n, self.batch_size))]
-        return {k: torch.cat([c[k] for c in chunks]) for k in chunks[0]}
+        """``n`` pairs, generated in batches of ``batch_size``, batch ``i`` from ``(seed, stream, i)``."""
+        full, rest = divmod(n, self.batch_size)
+        step = chunk_batches(self.batch_size)
+        batches = [b for first in range(0, full, step) for b in self.pair_sampler.sample_batches(
+            self.batch_size, [seeded_generator(self.seed, stream, i) for i in range(first, min(first + step, full))])]
+        if rest:
+            batches.append(self.pair_sampler.sample(rest, seeded_generator(self.seed, stream, full)))
+        return {k: torch.cat([b[k] for b in batches]) for k in batches[0]}
 
     def _loader(self, dataset: Dataset, sampler=None) -> DataLoader:
         return DataLoader(dataset, batch_size=None, sampler=sampler, num_workers=self.num_workers,
@@ -240,7 +275,8 @@ class GripperDataModule(L.LightningDataModule):
         self.setup("fit")
         rank, world = (self.trainer.global_rank, self.trainer.world_size) if self.trainer else (0, 1)
         if self._train is None:
-            dataset = OnTheFlyBatches(self.train_pair_sampler, self.batch_size, self.seed)
+            dataset = OnTheFlyBatches(self.train_pair_sampler, self.batch_size, self.seed,
+                                      stride=world * max(self.num_workers, 1))
             per_epoch = self.batches_per_epoch
         else:
             dataset = ShuffledBatches(self._train, self.batch_size, self.seed, world)
@@ -249,11 +285,11 @@ class GripperDataModule(L.LightningDataModule):
 
     def val_dataloader(self) -> DataLoader:
         self.setup("validate")
-        return self._loader(FixedBatches(self._val, self.batch_size))
+        return self._loader(FixedBatches(self._val, self.eval_batch_size))
 
     def test_dataloader(self) -> DataLoader:
         self.setup("test")
-        return self._loader(FixedBatches(self._test, self.batch_size))
+        return self._loader(FixedBatches(self._test, self.eval_batch_size))
 
     def predict_dataloader(self) -> DataLoader:
         if self.path is None:

@@ -225,8 +225,21 @@ class CloudSampler(torch.nn.Module):
         Returns:
             ``(B, N, 3)`` points in the root frame, metres.
         """
-        local = self.sample_local(-(-cloud_frames.shape[0] // GROUP), generator)
-        return self.transform(local, cloud_frames)
+        return self.many([cloud_frames], [generator])[0]
+
+    def many(self, cloud_frames: list[torch.Tensor], generators: list[torch.Generator | None]) -> list[torch.Tensor]:
+        """:meth:`forward` of several batches in one :meth:`transform`, each batch drawing its
+        surface points from its own generator: ``[(B_i, C, 3, 4)]`` -> ``[(B_i, N, 3)]`` metres."""
+        sizes = [len(f) for f in cloud_frames]
+        groups = [-(-b // GROUP) for b in sizes]
+        local = [self.sample_local(g, gen) for g, gen in zip(groups, generators)]
+        if len(cloud_frames) == 1:
+            return [self.transform(local[0], cloud_frames[0])]
+        # each batch padded to whole groups, so that its groups meet their own draws
+        padded = [torch.cat([f, f.new_zeros(g * GROUP - b, *f.shape[1:])]) for f, b, g in zip(cloud_frames, sizes, groups)]
+        out = self.transform(torch.cat(local), torch.cat(padded))
+        starts = [GROUP * sum(groups[:i]) for i in range(len(sizes))]
+        return [out[a:a + b] for a, b in zip(starts, sizes)]
 
     def transform(self, local: torch.Tensor, cloud_frames: torch.Tensor) -> torch.Tensor:
         """Move link-frame points by their links' frames.

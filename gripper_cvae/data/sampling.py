@@ -69,26 +69,48 @@ class PairSampler(torch.nn.Module):
         Returns:
             ``points``: ``(n, N, 3)`` metres in the root frame (in a camera's frame with
             ``sensor.camera``); ``joints``: ``(n, J)`` radians; with ``sensor.camera``, ``pose``
-            ``(n, 4, 4)``: the root frame's pose in the cloud's frame; with a sensor object or
+            ``(n, 4, 4)``: the root frame's pose in the camera's frame; with a sensor object or
             table, ``hand`` ``(n, N)`` bool: which points are the hand's.
         """
-        frames, qs, have = [], [], 0
-        while have < n:
-            draw = int((n - have) / self.acceptance * 1.03) + 16
-            q = self.uniform_joints(draw, generator)
+        return self.sample_batches(n, [generator])[0]
+
+    def sample_batches(self, n: int, generators: list[torch.Generator | None]) -> list[dict[str, torch.Tensor]]:
+        """One batch of ``n`` pairs per generator, each exactly what :meth:`sample` gives for it.
+
+        Every random number of batch ``b`` comes from ``generators[b]``, in :meth:`sample`'s
+        order; only the deterministic work (kinematics, collision, moving the surface points)
+        runs once over all the batches, which at small ``n`` costs about what one batch does
+        (the per-call overhead dominates: ``benchmarks/data_pipeline.py``).
+        """
+        k = len(generators)
+        frames: list[list[torch.Tensor]] = [[] for _ in range(k)]
+        qs: list[list[torch.Tensor]] = [[] for _ in range(k)]
+        have = [0] * k
+        pending = list(range(k))
+        while pending:
+            draws = [self.uniform_joints(int((n - have[b]) / self.acceptance * 1.03) + 16, generators[b])
+                     for b in pending]
+            q = torch.cat(draws) if len(draws) > 1 else draws[0]
             cloud_frames = self.gripper.cloud_frames(q)
             free = self.collision.free(self.gripper.keypoints(cloud_frames))
-            keep = torch.nonzero(free).squeeze(1)[: n - have]
-            frames.append(cloud_frames[keep])
-            qs.append(q[keep])
-            have += len(keep)
-        frames, q = (torch.cat(x) if len(x) > 1 else x[0] for x in (frames, qs))
-        points = self.clouds(frames, generator)
+            for b, rows in zip(pending, torch.arange(len(q)).split([len(d) for d in draws])):
+                keep = rows[free[rows]][: n - have[b]]
+                frames[b].append(cloud_frames[keep])
+                qs[b].append(q[keep])
+                have[b] += len(keep)
+            pending = [b for b in pending if have[b] < n]
+        frames, joints = ([torch.cat(x) if len(x) > 1 else x[0] for x in per] for per in (frames, qs))
+        clouds = self.clouds.many(frames, generators)
         if not self.sensor.active:
-            return {"points": points, "joints": q}
+            return [{"points": p, "joints": q} for p, q in zip(clouds, joints)]
+        return [self._observe(p, q, f, g) for p, q, f, g in zip(clouds, joints, frames, generators)]
+
+    def _observe(self, points: torch.Tensor, joints: torch.Tensor, frames: torch.Tensor,
+                 generator: torch.Generator | None) -> dict[str, torch.Tensor]:
+        """One batch as the sensor gives it (:meth:`Sensor.observe`), with the labels it asks for."""
         grasp = self.gripper.grasp_region(frames) if self.sensor.object != "none" else None
         seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal)
-        out = {"points": seen["points"], "joints": q}
+        out = {"points": seen["points"], "joints": joints}
         if self.sensor.camera:
             out["pose"] = seen["pose"]
         if self.sensor.foreign:

@@ -395,7 +395,10 @@ class GripperCVAE(L.LightningModule):
                 group["lr"] = lr
 
     def configure_optimizers(self):
-        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        # the fused kernel updates every parameter in one pass: 0.24 ms a step against 0.84 for
+        # the per-tensor loop on CPU (docs/training.md, the real loop)
+        fused = self.device.type in ("cpu", "cuda")
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr, fused=fused or None)
         if self.hparams.lr_schedule != "plateau":
             return optimizer
         plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)

@@ -22,8 +22,7 @@ def test_batches_have_the_documented_shapes(pincer):
     assert batch["points"].shape == (16, 64, 3) and batch["joints"].shape == (16, 3)
     g = dm.gripper
     assert torch.all(batch["joints"] >= g.kinematics.lower) and torch.all(batch["joints"] <= g.kinematics.upper)
-    val = list(dm.val_dataloader())
-    assert [len(b["joints"]) for b in val] == [16, 16, 8]
+    assert sum(len(b["joints"]) for b in dm.val_dataloader()) == 40
     assert sum(len(b["joints"]) for b in dm.test_dataloader()) == 24
 
 
@@ -126,3 +125,51 @@ def test_uniform_share_out_of_range_or_with_fixed_data_is_refused(pincer):
         make_dm(pincer, uniform_share=1.5)
     with pytest.raises(GripperError, match="applies to on-the-fly training data"):
         make_dm(pincer, uniform_share=0.5, num_samples=200)
+
+
+def test_batches_drawn_together_are_the_batches_drawn_one_by_one(pincer):
+    # the chunked draw only batches the deterministic work: each batch keeps its own random stream
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+    from gripper_cvae.data.sensor import Sensor
+    from gripper_cvae.gripper.gripper import load_gripper
+
+    for sensor in (None, Sensor(view=True, noise_mm=1.0, object="sphere", camera=True)):
+        sampler = PairSampler(load_gripper(pincer), "dense", 64, sensor=sensor)
+        for n in (16, 300):  # one group of clouds per batch, and more than one (padded) group
+            together = sampler.sample_batches(n, [seeded_generator(1, i) for i in range(5)])
+            alone = [sampler.sample(n, seeded_generator(1, i)) for i in range(5)]
+            assert all(a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+                       for a, b in zip(together, alone))
+            assert len({fingerprint(b) for b in together}) == 5
+
+
+def test_on_the_fly_items_do_not_depend_on_the_order_they_are_asked_for(pincer):
+    dm = make_dm(pincer, batch_size=8)  # 64 batches a chunk
+    dm.setup()
+    dataset = dm.train_dataloader().dataset
+    assert dataset.chunk == 64
+    in_order = [fingerprint(dataset[i]) for i in range(6)]
+    dataset._ready.clear()
+    jumping = {i: fingerprint(dataset[i]) for i in (5, 2, 3, 0, 4, 1)}  # misses and hits of the prefetch
+    assert [jumping[i] for i in range(6)] == in_order
+    fresh = make_dm(pincer, batch_size=8)
+    fresh.setup()
+    strided = fresh.train_dataloader().dataset
+    strided.stride = 2  # how a rank of two reads: 1, 3, 5, ...
+    assert [fingerprint(strided[i]) for i in (1, 3, 5)] == [in_order[i] for i in (1, 3, 5)]
+    assert sorted(strided._ready)[:2] == [7, 9]  # the prefetch follows the stride
+
+
+def test_evaluation_batches_have_their_own_size_and_the_same_pairs(pincer):
+    import pytest
+
+    from gripper_cvae.errors import GripperError
+
+    small, large = make_dm(pincer, eval_batch_size=16), make_dm(pincer, eval_batch_size=500)
+    small.setup(), large.setup()
+    assert [len(b["joints"]) for b in small.val_dataloader()] == [16, 16, 8]
+    assert [len(b["joints"]) for b in large.val_dataloader()] == [40]
+    assert torch.equal(torch.cat([b["points"] for b in small.val_dataloader()]),
+                       next(iter(large.val_dataloader()))["points"])
+    with pytest.raises(GripperError, match="eval_batch_size"):
+        make_dm(pincer, eval_batch_size=0)
