@@ -1,7 +1,7 @@
 """Training throughput of the real loop beside the model alone, in one run.
 
 Usage: python benchmarks/fit_throughput.py [--config configs/default.yaml] [--steps 3000]
-       [--alone-steps 600] [--threads 2] [FIT OPTION ...]
+       [--alone-steps 600] [--rounds 3] [--threads 2] [FIT OPTION ...]
 
 Options it does not know go to the fit command (e.g. ``--trainer.logger false``).
 
@@ -14,14 +14,16 @@ Options it does not know go to the fit command (e.g. ``--trainer.logger false``)
    step, every validation, every checkpoint.
 3. The model alone again, so that a change of the machine's load during the run shows.
 
-It prints samples/s of each and the CLI's share of the model alone's (the mean of the two
-model-alone figures).
+Steps 2 and 3 repeat ``--rounds`` times. It prints samples/s of each run, each fit's share of
+the mean of the two model-alone runs around it, and the medians: on a shared VM, separate runs
+of the same fit differ by 15% or more, so one round says little.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -71,22 +73,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", default="configs/default.yaml")
     parser.add_argument("--steps", type=int, default=3000, help="CLI training steps")
-    parser.add_argument("--alone-steps", type=int, default=600, help="model-alone steps, before and after")
+    parser.add_argument("--alone-steps", type=int, default=600, help="model-alone steps, before and after each fit")
+    parser.add_argument("--rounds", type=int, default=3, help="fits, each between two model-alone runs")
     parser.add_argument("--threads", type=int, default=2)
     args, extra = parser.parse_known_args()
     config = Path(args.config) if Path(args.config).exists() else ROOT / args.config
     os.environ.setdefault("WANDB_SILENT", "true")
     torch.set_num_threads(args.threads)
     keep_freed_memory()  # as the CLI does
-    before = model_alone(config, args.alone_steps)
-    fit, batch_size = cli_fit(config, args.steps, extra)
-    torch.set_num_threads(args.threads)
-    after = model_alone(config, args.alone_steps)
-    alone = (before + after) / 2
-    print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads")
-    print(f"model alone: {before:.0f} samples/s before, {after:.0f} after")
-    print(f"gripper-cvae fit, {args.steps} steps, validation included: {fit:.0f} samples/s, "
-          f"{100 * fit / alone:.0f}% of the model alone")
+    alone = [model_alone(config, args.alone_steps)]
+    fits = []
+    for _ in range(args.rounds):
+        fit, batch_size = cli_fit(config, args.steps, extra)
+        torch.set_num_threads(args.threads)
+        fits.append(fit)
+        alone.append(model_alone(config, args.alone_steps))
+    shares = [fit / ((a + b) / 2) for fit, a, b in zip(fits, alone, alone[1:])]
+    print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads, {args.rounds} rounds")
+    print("model alone (samples/s): " + ", ".join(f"{a:.0f}" for a in alone))
+    print(f"gripper-cvae fit, {args.steps} steps, validation included (samples/s): "
+          + ", ".join(f"{f:.0f}" for f in fits))
+    print("share of the model alone around each fit: " + ", ".join(f"{100 * s:.0f}%" for s in shares))
+    print(f"median: fit {statistics.median(fits):.0f} samples/s, {100 * statistics.median(shares):.0f}% "
+          f"of the model alone ({statistics.median(alone):.0f} samples/s)")
 
 
 if __name__ == "__main__":
