@@ -1,9 +1,11 @@
 """Data pipeline throughput: FK, FK + self-collision filter, full (cloud, joints) pipeline.
 
-Usage: python benchmarks/data_pipeline.py [--gripper allegro] [--batch 4096] [--repeats 5]
+Usage: python benchmarks/data_pipeline.py [--gripper allegro] [--batch 4096] [--train-batch 64] [--repeats 5]
 
 Prints samples per second on this machine (all its cores, as torch uses them), per cloud
-kind, and the ratio of our level-batched FK to pytorch-kinematics' own batched FK.
+kind, and the ratio of our level-batched FK to pytorch-kinematics' own batched FK; then the
+cost of one training batch of ``--train-batch`` dense clouds, drawn alone and drawn with the
+others of its chunk as the training data does (:class:`~gripper_cvae.data.datamodule.OnTheFlyBatches`).
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ import pytorch_kinematics as pk
 import torch
 
 from gripper_cvae import load_gripper
+from gripper_cvae.data.datamodule import chunk_batches
 from gripper_cvae.data.point_clouds import CloudKind
-from gripper_cvae.data.sampling import PairSampler
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.timing import median_ms
 
 
@@ -29,6 +32,7 @@ def main() -> None:
     parser.add_argument("--gripper", default="allegro")
     parser.add_argument("--batch", type=int, default=4096)
     parser.add_argument("--num-points", type=int, default=512)
+    parser.add_argument("--train-batch", type=int, default=64, help="the training batch size to time")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     g = load_gripper(args.gripper)
@@ -56,6 +60,13 @@ def main() -> None:
         print(f"{kind.value:<10} FK + filter: {configs:>10,.0f} configs/s ({configs * sampler.acceptance:>9,.0f} "
               f"accepted/s, acceptance {sampler.acceptance:.1%}); full pipeline: {full:>9,.0f} accepted "
               f"{sampler.clouds.num_points}-point clouds/s")
+
+    sampler, size = PairSampler(g, CloudKind.DENSE, args.num_points), args.train_batch
+    chunk = chunk_batches(size)
+    alone = median_ms(lambda: [sampler.sample(size, seeded_generator(0, i)) for i in range(chunk)], n) / chunk
+    together = median_ms(lambda: sampler.sample_batches(size, [seeded_generator(0, i) for i in range(chunk)]), n) / chunk
+    print(f"a training batch of {size} dense clouds: {alone:.2f} ms drawn alone, {together:.2f} ms drawn "
+          f"{chunk} at a time (the same batches)")
 
 
 if __name__ == "__main__":

@@ -95,7 +95,7 @@ class Gripper:
 
     def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
         """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres,
-        row-major (reductions over the last axis of the frames' batch-innermost layout run ~20x slower)."""
+        row-major (a reduction over the last axis of the frames' batch-innermost layout is far slower)."""
         return transform_points(cloud_frames, self.keypoints_local.to(cloud_frames)).contiguous()
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:

@@ -395,8 +395,8 @@ class GripperCVAE(L.LightningModule):
                 group["lr"] = lr
 
     def configure_optimizers(self):
-        # the fused kernel updates every parameter in one pass: 0.24 ms a step against 0.84 for
-        # the per-tensor loop on CPU (docs/training.md, the real loop)
+        # the fused kernel updates every parameter in one pass instead of a loop over the
+        # tensors (docs/training.md, "The real loop")
         fused = self.device.type in ("cpu", "cuda")
         optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr, fused=fused or None)
         if self.hparams.lr_schedule != "plateau":
