@@ -14,4 +14,5 @@ model:
 data:
   batch_size: 256
   batches_per_epoch: 500       # a validation every 500 steps
-  seed: 1                      # a training stream the model has not seen
+  # data.seed stays the model's own: it also lays out the clouds' slots (the cells each point is
+  # drawn from), and a handprint model measured 35% worse on another seed's layout
