@@ -176,6 +176,9 @@ class GripperDataModule(L.LightningDataModule):
         uniform_share: share of the training clouds whose points are area-uniform random on each
             link rather than evenly spread (as other samplers and sensors give them); validation
             and test clouds stay evenly spread, so that the figures compare across configs.
+        layouts: training clouds come from this many cell layouts (the seed's own and others,
+            one drawn per batch: :class:`PairSampler`), so that the model does not learn one
+            sampler's cells; validation and test keep the seed's own layout.
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
@@ -183,7 +186,7 @@ class GripperDataModule(L.LightningDataModule):
                  batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
                  units: Literal["m", "mm"] = "m", topic: str | None = None, sensor: Sensor | None = None,
-                 uniform_share: float = 0.0):
+                 uniform_share: float = 0.0, layouts: int = 1):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
             raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
@@ -205,13 +208,19 @@ class GripperDataModule(L.LightningDataModule):
             raise GripperError("data.uniform_share applies to on-the-fly training data; the fixed-size mode "
                                "(data.num_samples) draws its clouds once: leave uniform_share at 0")
         self.uniform_share = uniform_share
+        if layouts < 1:
+            raise GripperError(f"data.layouts must be at least 1, got {layouts}")
+        if layouts > 1 and num_samples is not None:
+            raise GripperError("data.layouts applies to on-the-fly training data; the fixed-size mode "
+                               "(data.num_samples) draws its clouds once: leave layouts at 1")
+        self.layouts = layouts
         if units not in UNITS:
             raise GripperError(f"data.units must be one of {sorted(UNITS)}, got {units!r}")
         self.units, self.topic = units, topic
         self.frames: list[Frame] = []  # predict: the clouds as read (labels, stamps, counts)
         self.consumed = 0  # training batches this rank has consumed (checkpointed)
         self._sampler: PairSampler | None = None  # validation, test (evenly spread clouds)
-        self._train_sampler: PairSampler | None = None  # training, when uniform_share > 0
+        self._train_sampler: PairSampler | None = None  # training, when uniform_share > 0 or layouts > 1
         self._train: dict[str, torch.Tensor] | None = None  # fixed-size mode only
         self._val: dict[str, torch.Tensor] | None = None
         self._test: dict[str, torch.Tensor] | None = None
@@ -229,13 +238,13 @@ class GripperDataModule(L.LightningDataModule):
 
     @property
     def train_pair_sampler(self) -> PairSampler:
-        """The training stream's sampler: :attr:`pair_sampler` unless ``uniform_share`` > 0."""
-        if not self.uniform_share:
+        """The training stream's sampler: :attr:`pair_sampler` unless ``uniform_share`` > 0 or ``layouts`` > 1."""
+        if not self.uniform_share and self.layouts == 1:
             return self.pair_sampler
         if self._train_sampler is None:
             self._train_sampler = PairSampler(self.gripper, self.cloud, self.num_points, self.delta,
                                               surface_seed=self.seed, sensor=self.sensor,
-                                              uniform_share=self.uniform_share)
+                                              uniform_share=self.uniform_share, layouts=self.layouts)
         return self._train_sampler
 
     def prepare_data(self) -> None:

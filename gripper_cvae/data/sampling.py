@@ -17,6 +17,12 @@ from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from .sensor import Sensor
 
 
+def layout_seed(seed: int, k: int) -> int:
+    """The surface seed of cell layout ``k`` of data seed ``seed`` (0: the seed's own); far from
+    the small seeds a user picks, so that another seed's own layout stays unseen in training."""
+    return seed + 1000 * k
+
+
 def seeded_generator(*key: int) -> torch.Generator:
     """A torch generator whose stream is a pure function of ``key`` (e.g. seed, stream, index)."""
     state = np.random.SeedSequence([int(k) for k in key]).generate_state(1, dtype=np.uint64)[0]
@@ -36,18 +42,26 @@ class PairSampler(torch.nn.Module):
             or single views; default: perfect clouds.
         uniform_share: share of the clouds with area-uniform random points instead of evenly
             spread ones (:class:`~gripper_cvae.data.point_clouds.CloudSampler`).
+        layouts: how many cell layouts the clouds come from: the surface seed's own and
+            ``layouts - 1`` others (:func:`layout_seed`), one drawn for each batch, so that a model
+            does not learn one sampler's cells (docs/training.md, "Clouds from other samplers").
     """
 
     def __init__(self, gripper: Gripper, kind: CloudKind | str = CloudKind.DENSE, num_points: int = 512,
                  delta: float | None = None, surface_seed: int = 0, sensor: Sensor | None = None,
-                 uniform_share: float = 0.0):
+                 uniform_share: float = 0.0, layouts: int = 1):
         super().__init__()
+        if layouts < 1:
+            raise GripperError(f"layouts must be at least 1, got {layouts}")
         self.gripper = gripper
         self.sensor = sensor or Sensor()
         self.kinematics = gripper.kinematics
         self.collision = SelfCollision(gripper, delta)
         self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, num_points, surface_seed,
                                    uniform_share)
+        seeds = [layout_seed(surface_seed, k) for k in range(1, layouts)]
+        self.other_layouts = torch.nn.ModuleList(
+            CloudSampler(gripper, SurfaceSamples(gripper, s), kind, num_points, s, uniform_share) for s in seeds)
         # fixed at construction so that a batch depends only on its generator, never on
         # what this process drew before (workers and ranks must agree)
         self.acceptance = self.acceptance_rate(4096)
@@ -100,10 +114,25 @@ class PairSampler(torch.nn.Module):
                 have[b] += len(keep)
             pending = [b for b in pending if have[b] < n]
         frames, joints = ([torch.cat(x) if len(x) > 1 else x[0] for x in per] for per in (frames, qs))
-        clouds = self.clouds.many(frames, generators)
+        clouds = self._clouds(frames, generators)
         if not self.sensor.active:
             return [{"points": p, "joints": q} for p, q in zip(clouds, joints)]
         return [self._observe(p, q, f, g) for p, q, f, g in zip(clouds, joints, frames, generators)]
+
+    def _clouds(self, frames: list[torch.Tensor], generators: list[torch.Generator | None]) -> list[torch.Tensor]:
+        """Each batch's clouds from its frames, with one layout drawn per batch when there are several."""
+        if not len(self.other_layouts):
+            return self.clouds.many(frames, generators)
+        layouts = [self.clouds, *self.other_layouts]
+        pick = [int(torch.randint(len(layouts), (), generator=g)) for g in generators]  # before the points
+        clouds: list[torch.Tensor | None] = [None] * len(frames)
+        for index, layout in enumerate(layouts):
+            batches = [b for b, p in enumerate(pick) if p == index]
+            if batches:
+                drawn = layout.many([frames[b] for b in batches], [generators[b] for b in batches])
+                for b, cloud in zip(batches, drawn):
+                    clouds[b] = cloud
+        return clouds
 
     def _observe(self, points: torch.Tensor, joints: torch.Tensor, frames: torch.Tensor,
                  generator: torch.Generator | None) -> dict[str, torch.Tensor]:

@@ -133,8 +133,8 @@ def test_batches_drawn_together_are_the_batches_drawn_one_by_one(pincer):
     from gripper_cvae.data.sensor import Sensor
     from gripper_cvae.gripper.gripper import load_gripper
 
-    for sensor in (None, Sensor(view=True, noise_mm=1.0, object="sphere", camera=True)):
-        sampler = PairSampler(load_gripper(pincer), "dense", 64, sensor=sensor)
+    for sensor, layouts in ((None, 1), (Sensor(view=True, noise_mm=1.0, object="sphere", camera=True), 1), (None, 3)):
+        sampler = PairSampler(load_gripper(pincer), "dense", 64, sensor=sensor, layouts=layouts)
         for n in (16, 300):  # one group of clouds per batch, and more than one (padded) group
             together = sampler.sample_batches(n, [seeded_generator(1, i) for i in range(5)])
             alone = [sampler.sample(n, seeded_generator(1, i)) for i in range(5)]
@@ -173,3 +173,39 @@ def test_evaluation_batches_have_their_own_size_and_the_same_pairs(pincer):
                        next(iter(large.val_dataloader()))["points"])
     with pytest.raises(GripperError, match="eval_batch_size"):
         make_dm(pincer, eval_batch_size=0)
+
+
+def test_each_batch_comes_from_one_cell_layout_and_the_batches_from_several(pincer):
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+    from gripper_cvae.gripper.gripper import load_gripper
+
+    g = load_gripper(pincer)
+    sampler = PairSampler(g, "dense", 64, layouts=3)
+    layouts = [sampler.clouds, *sampler.other_layouts]
+    used = []
+    for i in range(12):
+        batch = sampler.sample(2, seeded_generator(2, i))
+        frames = g.cloud_frames(batch["joints"][:1])[0]  # (C, 3, 4)
+        matches = []
+        for layout in layouts:  # every surface point of the layout, moved by every link's frame
+            candidates = torch.einsum("cij,pj->cpi", frames[:, :, :3], layout.pool) + frames[:, None, :, 3]
+            nearest = torch.cdist(batch["points"][0], candidates.reshape(-1, 3),
+                                  compute_mode="donot_use_mm_for_euclid_dist").min(1).values
+            matches.append(bool(nearest.max() < 1e-6))
+        assert sum(matches) == 1, matches
+        used.append(matches.index(True))
+    assert set(used) == {0, 1, 2}
+
+
+def test_layouts_and_eval_batch_size_are_checked(pincer):
+    import pytest
+
+    from gripper_cvae.errors import GripperError
+
+    with pytest.raises(GripperError, match="data.layouts must be at least 1"):
+        make_dm(pincer, layouts=0)
+    with pytest.raises(GripperError, match="data.layouts applies to on-the-fly"):
+        make_dm(pincer, layouts=2, num_samples=100)
+    dm = make_dm(pincer, layouts=2)
+    dm.setup()
+    assert len(dm.train_pair_sampler.other_layouts) == 1 and not len(dm.pair_sampler.other_layouts)
