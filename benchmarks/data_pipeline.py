@@ -64,7 +64,8 @@ def main() -> None:
     sampler, size = PairSampler(g, CloudKind.DENSE, args.num_points), args.train_batch
     chunk = chunk_batches(size)
     alone = median_ms(lambda: [sampler.sample(size, seeded_generator(0, i)) for i in range(chunk)], n) / chunk
-    together = median_ms(lambda: sampler.sample_batches(size, [seeded_generator(0, i) for i in range(chunk)]), n) / chunk
+    together = median_ms(lambda: sampler.sample_batches(size, [seeded_generator(0, i) for i in range(chunk)]),
+                         n) / chunk
     print(f"a training batch of {size} dense clouds: {alone:.2f} ms drawn alone, {together:.2f} ms drawn "
           f"{chunk} at a time (the same batches)")
 

@@ -156,7 +156,7 @@ class GripperDataModule(L.LightningDataModule):
         num_points: points per cloud ``N``.
         batch_size: pairs per training batch.
         eval_batch_size: pairs per validation and test batch: the figures do not depend on it,
-            and larger batches evaluate faster (about 2x at 500 than at 64 on a CPU).
+            and fewer, larger batches evaluate faster (docs/training.md, "The real loop").
         num_samples: ``None`` for on-the-fly training data; ``M`` for the paper's fixed-size mode.
         holdout_fraction: fixed-size mode: share of ``M`` held out for validation/test.
         batches_per_epoch: on-the-fly mode: global training batches per epoch.
@@ -182,8 +182,9 @@ class GripperDataModule(L.LightningDataModule):
     """
 
     def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
-                 batch_size: int = 500, eval_batch_size: int = 500, num_samples: int | None = None, holdout_fraction: float = 0.2,
-                 batches_per_epoch: int = 100, val_size: int = 2000, test_size: int = 2000,
+                 batch_size: int = 500, eval_batch_size: int = 500, num_samples: int | None = None,
+                 holdout_fraction: float = 0.2, batches_per_epoch: int = 100, val_size: int = 2000,
+                 test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
                  units: Literal["m", "mm"] = "m", topic: str | None = None, sensor: Sensor | None = None,
                  uniform_share: float = 0.0, layouts: int = 1):

@@ -236,7 +236,8 @@ class CloudSampler(torch.nn.Module):
         if len(cloud_frames) == 1:
             return [self.transform(local[0], cloud_frames[0])]
         # each batch padded to whole groups, so that its groups meet their own draws
-        padded = [torch.cat([f, f.new_zeros(g * GROUP - b, *f.shape[1:])]) for f, b, g in zip(cloud_frames, sizes, groups)]
+        padded = [torch.cat([f, f.new_zeros(g * GROUP - b, *f.shape[1:])])
+                  for f, b, g in zip(cloud_frames, sizes, groups)]
         out = self.transform(torch.cat(local), torch.cat(padded))
         starts = [GROUP * sum(groups[:i]) for i in range(len(sizes))]
         return [out[a:a + b] for a, b in zip(starts, sizes)]

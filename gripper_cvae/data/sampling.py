@@ -83,7 +83,7 @@ class PairSampler(torch.nn.Module):
         Returns:
             ``points``: ``(n, N, 3)`` metres in the root frame (in a camera's frame with
             ``sensor.camera``); ``joints``: ``(n, J)`` radians; with ``sensor.camera``, ``pose``
-            ``(n, 4, 4)``: the root frame's pose in the camera's frame; with a sensor object or
+            ``(n, 4, 4)``: the root frame's pose in the cloud's frame; with a sensor object or
             table, ``hand`` ``(n, N)`` bool: which points are the hand's.
         """
         return self.sample_batches(n, [generator])[0]
