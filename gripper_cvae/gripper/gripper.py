@@ -94,9 +94,8 @@ class Gripper:
         return self.kinematics.frames(q, self.cloud_link_index)
 
     def keypoints(self, cloud_frames: torch.Tensor) -> torch.Tensor:
-        """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres,
-        row-major (a reduction over the last axis of the frames' batch-innermost layout is far slower)."""
-        return transform_points(cloud_frames, self.keypoints_local.to(cloud_frames)).contiguous()
+        """Keypoints in the root frame: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, C, 3)`` metres."""
+        return transform_points(cloud_frames, self.keypoints_local.to(cloud_frames))
 
     def keypoints_of(self, q: torch.Tensor) -> torch.Tensor:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""

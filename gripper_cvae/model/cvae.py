@@ -395,10 +395,7 @@ class GripperCVAE(L.LightningModule):
                 group["lr"] = lr
 
     def configure_optimizers(self):
-        # the fused kernel updates every parameter in one pass instead of a loop over the
-        # tensors (docs/training.md, "The real loop")
-        fused = self.device.type in ("cpu", "cuda")
-        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr, fused=fused or None)
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
         if self.hparams.lr_schedule != "plateau":
             return optimizer
         plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)

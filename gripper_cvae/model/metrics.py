@@ -66,7 +66,8 @@ def joint_error(pred: torch.Tensor, target: torch.Tensor, joints: list[int] | No
 
 def keypoint_errors(pred_kp: torch.Tensor, target_kp: torch.Tensor) -> torch.Tensor:
     """Distance of each keypoint: ``(B, [K,] P, 3)`` vs ``(B, P, 3)`` metres -> ``(B, [K,] P)`` metres."""
-    return (pred_kp - (target_kp[:, None] if pred_kp.dim() == 4 else target_kp)).norm(dim=-1)
+    # row-major first: FK's keypoints come batch-innermost, on which norm(dim=-1) takes a far slower path
+    return (pred_kp - (target_kp[:, None] if pred_kp.dim() == 4 else target_kp)).contiguous().norm(dim=-1)
 
 
 def cartesian_error(pred_kp: torch.Tensor, target_kp: torch.Tensor, keypoints: list[int] | None = None

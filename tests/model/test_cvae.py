@@ -207,8 +207,7 @@ def test_inference_folds_batchnorm_and_refreshes_after_updates():
 
 
 def test_plateau_schedule_halves_the_learning_rate_on_a_validation_plateau(pincer):
-    adam = GripperCVAE(str(pincer), **TINY).configure_optimizers()
-    assert isinstance(adam, torch.optim.Adam) and adam.param_groups[0]["fused"]  # one kernel for every tensor
+    assert isinstance(GripperCVAE(str(pincer), **TINY).configure_optimizers(), torch.optim.Adam)
     config = GripperCVAE(str(pincer), lr=1e-3, lr_schedule="plateau", lr_patience=1, **TINY).configure_optimizers()
     assert config["lr_scheduler"]["monitor"] == "val/joint_rad"
     plateau, optimizer = config["lr_scheduler"]["scheduler"], config["optimizer"]
