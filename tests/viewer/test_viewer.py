@@ -195,8 +195,15 @@ def render_in_browser(viewer: Viewer, folder: Path, height: int = 480, width: in
     client = next(iter(viewer.server.get_clients().values()))
     time.sleep(1.0)  # the camera set on connect reaches the page
 
-    def render() -> np.ndarray:
-        return client.get_render(height, width, transport_format="png", timeout=60)
+    def render(until=lambda image: True, within: float = 90.0) -> np.ndarray:
+        """The first render for which ``until(render)`` holds, polled: on a loaded machine the scene's
+        meshes and a slider's move reach the page's canvas seconds after the server sends them."""
+        deadline = time.monotonic() + within
+        while True:
+            image = client.get_render(height, width, transport_format="png", timeout=60)
+            if until(image) or time.monotonic() > deadline:
+                return image
+            time.sleep(0.5)
 
     def close() -> None:
         proc.kill()
@@ -217,6 +224,18 @@ def save_screenshot(image: np.ndarray, path: Path) -> None:
     Image.fromarray(on_white(image)).save(path)
 
 
+def blue_of(image: np.ndarray) -> np.ndarray:
+    """Pixels of the hand's meshes (HAND_COLOUR, shaded), ``(H, W)`` bool."""
+    rgb = image[..., :3].astype(int)
+    return (image[..., 3] > 0) & (rgb[..., 2] > rgb[..., 0] + 30)
+
+
+def coloured_of(image: np.ndarray) -> np.ndarray:
+    """Pixels of the cloud's green / red distance colours, ``(H, W)`` bool."""
+    rgb = image[..., :3].astype(int)
+    return (image[..., 3] > 0) & (np.abs(rgb[..., 1] - rgb[..., 0]) > 40)
+
+
 def test_a_headless_browser_draws_the_hand_and_a_slider_moves_it(tmp_path):
     """The README's screenshot is this test's render: GRIPPER_CVAE_SCREENSHOT=docs/viewer.png writes it there."""
     from gripper_cvae.model import load_model, pretrained_checkpoint
@@ -227,23 +246,19 @@ def test_a_headless_browser_draws_the_hand_and_a_slider_moves_it(tmp_path):
     viewer = Viewer(g, predictor, Clouds.of(batch["points"], batch["joints"]), port=free_port())
     render, close = render_in_browser(viewer, tmp_path / "chromium")
     try:
-        before = render()
-        drawn = before[..., 3] > 0
-        assert drawn.mean() > 0.02, "the 3D canvas is blank"
-        rgb = before[..., :3].astype(int)
-        blue = drawn & (rgb[..., 2] > rgb[..., 0] + 30)  # the hand's meshes (HAND_COLOUR, shaded)
-        assert HAND_COLOUR[2] > HAND_COLOUR[0] + 30 and blue.sum() > 2000, "no hand in the render"
-        coloured = drawn & (np.abs(rgb[..., 1] - rgb[..., 0]) > 40)  # the cloud's green / red distance colours
-        assert coloured.sum() > 200, "no distance-coloured points in the render"
+        before = render(until=lambda image: blue_of(image).sum() > 2000 and coloured_of(image).sum() > 200)
+        assert (before[..., 3] > 0).mean() > 0.02, "the 3D canvas is blank"
+        assert HAND_COLOUR[2] > HAND_COLOUR[0] + 30 and blue_of(before).sum() > 2000, "no hand in the render"
+        assert coloured_of(before).sum() > 200, "no distance-coloured points in the render"
         shot = Path(os.environ.get("GRIPPER_CVAE_SCREENSHOT", tmp_path / "viewer.png"))
         save_screenshot(before, shot)
         k = g.kinematics
         bend = int(torch.argmax(k.upper - k.lower))
         viewer.sliders[bend].value = float(k.upper[bend] if viewer.sliders[bend].value < 0 else k.lower[bend])
-        time.sleep(1.0)
-        after = render()
-        changed = (np.abs(after.astype(int) - before.astype(int)).sum(-1) > 60).mean()
-        assert changed > 0.002, f"moving a slider changed {changed:.2%} of the render"
+        def changed(image):
+            return (np.abs(image.astype(int) - before.astype(int)).sum(-1) > 60).mean()
+        share = changed(render(until=lambda image: changed(image) > 0.002, within=30.0))
+        assert share > 0.002, f"moving a slider changed {share:.2%} of the render"
     finally:
         close()
         viewer.server.stop()
