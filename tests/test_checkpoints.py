@@ -123,6 +123,12 @@ def test_a_fit_checkpoint_records_the_commit_and_config_of_every_session(pincer,
         assert entries[1]["commit"] == head.strip()
         assert isinstance(entries[1]["modified"], bool)
     assert load_model(tmp_path / "outputs/version_1/checkpoints/last.ckpt").provenance == entries
+    # a fine-tune from those weights lists the sessions that trained them, then its own
+    second = tmp_path / "outputs/version_1/checkpoints/last.ckpt"
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "1", "--model.init_from", str(second), *CSV)]) == 0
+    tuned = torch.load(tmp_path / "outputs/version_2/checkpoints/last.ckpt", weights_only=True)
+    chain = tuned["gripper_cvae"]["provenance"]
+    assert chain[:2] == entries and len(chain) == 3 and f"init_from: {second}" in chain[2]["config"]
 
 
 def test_a_checkpoint_for_inference_answers_as_the_full_one(pincer, tmp_path, monkeypatch):

@@ -405,7 +405,8 @@ class GripperCVAE(L.LightningModule):
     def initialise_from(self, path: str | Path) -> list[str]:
         """Copy the weights of the checkpoint at ``path`` (same gripper) into this model: every
         parameter and buffer of the same name and shape; returns the names it did not have, which
-        keep their fresh values. A parameter of another shape is refused with a
+        keep their fresh values. The checkpoint's provenance (the sessions that trained those
+        weights) goes before this model's own. A parameter of another shape is refused with a
         :class:`~gripper_cvae.errors.GripperError` naming it."""
         ckpt = read_checkpoint(path)
         meta = ckpt.get("gripper_cvae", {})
@@ -420,6 +421,7 @@ class GripperCVAE(L.LightningModule):
             raise GripperError(f"init_from: {len(wrong)} weights have another shape, e.g. {wrong[0]}: the "
                                f"checkpoint's widths differ from this model's", file=path)
         self.load_state_dict({k: v for k, v in theirs.items() if k in own}, strict=False)
+        self.provenance = [*meta.get("provenance", []), *self.provenance]
         return sorted({k.split(".")[0] for k in own if k not in theirs})
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
