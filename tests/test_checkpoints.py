@@ -113,7 +113,7 @@ def test_a_fit_checkpoint_records_the_commit_and_config_of_every_session(pincer,
     assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
     first = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
     assert main(["fit", *tiny(pincer, "--trainer.max_steps", "4", "--ckpt_path", str(first), *CSV)]) == 0
-    resumed = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=True)
+    resumed = torch.load(first, weights_only=True)  # the resumed session goes on in the run's folder
     entries = resumed["gripper_cvae"]["provenance"]
     assert len(entries) == 2  # the first session, then the resumed one
     assert "max_steps: 2" in entries[0]["config"] and "max_steps: 4" in entries[1]["config"]
@@ -122,13 +122,37 @@ def test_a_fit_checkpoint_records_the_commit_and_config_of_every_session(pincer,
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
         assert entries[1]["commit"] == head.strip()
         assert isinstance(entries[1]["modified"], bool)
-    assert load_model(tmp_path / "outputs/version_1/checkpoints/last.ckpt").provenance == entries
+    assert load_model(first).provenance == entries
     # a fine-tune from those weights lists the sessions that trained them, then its own
-    second = tmp_path / "outputs/version_1/checkpoints/last.ckpt"
-    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "1", "--model.init_from", str(second), *CSV)]) == 0
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "1", "--model.init_from", str(first), *CSV)]) == 0
     tuned = torch.load(tmp_path / "outputs/version_2/checkpoints/last.ckpt", weights_only=True)
     chain = tuned["gripper_cvae"]["provenance"]
-    assert chain[:2] == entries and len(chain) == 3 and f"init_from: {second}" in chain[2]["config"]
+    assert chain[:2] == entries and len(chain) == 3 and f"init_from: {first}" in chain[2]["config"]
+
+
+def test_a_resumed_fit_keeps_its_best_across_sessions_in_the_run_folder(pincer, tmp_path, monkeypatch):
+    import csv
+    import shutil
+
+    from tests.helpers import CSV, tiny
+
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "outputs/version_0/checkpoints"
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "8", *CSV)]) == 0  # validates at steps 4, 8
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "16", "--ckpt_path", str(run / "last.ckpt"), *CSV)]) == 0
+    assert not (tmp_path / "outputs/version_1/checkpoints").exists()  # the logs are version_1's, the checkpoints the run's
+    best = [p.name for p in run.glob("best-*.ckpt")]
+    val = [(float(r["val/joint_rad"]), int(r["epoch"])) for v in ("version_0", "version_1")
+           for r in csv.DictReader(open(tmp_path / "outputs" / v / "metrics.csv")) if r.get("val/joint_rad")]
+    assert len(val) == 4 and len(best) == 1  # top-1 over both sessions' four validations
+    assert best[0].startswith(f"best-epoch={min(val)[1]}-")
+    # a checkpoint moved out of its run resumes into a new folder, and the old run's files stay as they were
+    before = {p.name: p.stat().st_mtime_ns for p in run.iterdir()}
+    (tmp_path / "elsewhere").mkdir()
+    moved = shutil.copy(run / "last.ckpt", tmp_path / "elsewhere" / "x.ckpt")
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "20", "--ckpt_path", str(moved), *CSV)]) == 0
+    assert {p.name: p.stat().st_mtime_ns for p in run.iterdir()} == before
+    assert (tmp_path / "outputs/version_2/checkpoints/last.ckpt").exists()
 
 
 def test_a_checkpoint_for_inference_answers_as_the_full_one(pincer, tmp_path, monkeypatch):

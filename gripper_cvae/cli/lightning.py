@@ -132,8 +132,12 @@ class GripperCLI(LightningCLI):
                                                       RichProgressBar()], **kwargs)
 
     def before_fit(self) -> None:
-        """Record the code's commit and this run's full config in the model's checkpoints."""
+        """Record the code's commit and this run's full config in the model's checkpoints; a
+        resumed run keeps writing its checkpoints where it wrote them before."""
         self.model.provenance = [fit_entry(self.parser.dump(self.config, skip_none=False))]
+        ckpt = self.config[self.subcommand].get("ckpt_path")
+        if ckpt:
+            _resume_in_place(self.trainer, Path(ckpt))
 
     def before_predict(self) -> None:
         """``predict_step`` answers through a Predictor with this call's ``--predictor.*`` options."""
@@ -194,6 +198,20 @@ def _refuse_retired(hparams: dict, ckpt: str) -> None:
             f"predictor now (--predictor.select_of, --predictor.refine_steps). Python's load_model reads it as it "
             f"is; for the command line remove them once: python -c \"import torch; p='{ckpt}'; "
             f"c=torch.load(p, weights_only=True); {drop}; torch.save(c, p)\"", file=ckpt)
+
+
+def _resume_in_place(trainer, resumed: Path) -> None:
+    """Point each checkpoint callback at the folder its state in ``resumed`` recorded, when that is
+    the folder holding ``resumed`` (the run's own ``checkpoints/``). Lightning restores a callback's
+    best score and top-k only when the folders agree; the resumed run's new logger version would
+    give it a new one, where its first validation counts as "best" whatever the earlier sessions
+    reached. A recorded folder elsewhere is ignored (the file is a user's input), and Lightning
+    deletes an old top-k file only inside the callback's folder, never the file resumed from."""
+    states = read_checkpoint(resumed).get("callbacks", {})
+    for callback in trainer.checkpoint_callbacks:
+        recorded = states.get(callback.state_key, {}).get("dirpath")
+        if isinstance(recorded, str) and Path(recorded).resolve() == resumed.resolve().parent:
+            callback.dirpath = recorded  # the same string: Lightning compares it as saved
 
 
 def run_folder(trainer) -> Path:

@@ -225,7 +225,7 @@ def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp
     rows = list(csv.DictReader((tmp_path / "outputs/version_1/metrics.csv").open()))
     trained = [int(r["step"]) for r in rows if r.get("train/loss")]
     assert trained == list(range(killed_at["global_step"], 400))
-    done = torch.load(tmp_path / "outputs/version_1/checkpoints/last.ckpt", weights_only=True)
+    done = torch.load(last, weights_only=True)  # the resumed run goes on in the run's own checkpoints/
     assert done["global_step"] == 400
     assert done["GripperDataModule"]["consumed"] == 400  # the on-the-fly stream continued, not replayed
 
