@@ -3,9 +3,14 @@ dense clouds, a longer Allegro fit for the other cloud kinds and for sensor-like
 clouds (the validation clouds are then sensor-like too), and an any-frame Allegro fit.
 
 Budgets are training steps with a fixed seed, so a loaded machine trains the same model more
-slowly instead of a worse one; ``max_time`` is only a cap. Each bar is the ratio of the
-held-out joint error to the mid-range guess's, measured with these budgets and printed by
-``python -m pytest -m slow tests/test_learning.py -s``, times 1.25: a 25% regression fails.
+slowly instead of a worse one; ``max_time`` is only a cap. The fits run in fp32: bf16 autocast
+takes other kernels on CPUs with and without bf16 units (AMX, AVX512-BF16), and a short fit is
+chaotic enough that they ended far apart (the Ability hand's ratio 0.191 on one CI machine,
+0.313 on another). Each fit is scored by its best validation, the checkpoint a user keeps,
+rather than by its last, which one late Adam spike can move. Each bar is the ratio of that
+error to the mid-range guess's, the larger of seed 0's and seed 1's (``fit_and_compare``'s
+``seed``; the tests run seed 0), printed by ``python -m pytest -m slow tests/test_learning.py
+-s``, times 1.25.
 """
 
 from __future__ import annotations
@@ -25,18 +30,21 @@ pytestmark = pytest.mark.slow
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
-def fit_and_compare(tmp_path: Path, gripper: str, cloud: str, steps: int, *extra: str) -> tuple[float, float]:
-    """Train with configs/default.yaml through the CLI for ``steps`` steps (seed 0); returns the
-    last held-out ``val/joint_rad`` and the mid-range guess's error on the same configurations."""
+def fit_and_compare(tmp_path: Path, gripper: str, cloud: str, steps: int, *extra: str,
+                    seed: int = 0) -> tuple[float, float]:
+    """Train with configs/default.yaml in fp32 through the CLI for ``steps`` steps (weights seeded
+    with ``seed``); returns the best held-out ``val/joint_rad`` of its four validations and the
+    mid-range guess's error on the same configurations."""
     args = ["fit", "--config", str(CONFIGS / "default.yaml"), *extra, "--gripper", gripper, "--data.cloud", cloud,
             "--data.val_size", "1000", "--trainer.max_steps", str(steps), "--trainer.max_time", "00:00:20:00",
-            "--seed_everything", "0", "--trainer.val_check_interval", str(steps // 4),
+            "--trainer.precision", "32-true",
+            "--seed_everything", str(seed), "--trainer.val_check_interval", str(steps // 4),
             "--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs",
             "--data.batches_per_epoch", str(steps)]
     assert main(args) == 0
     rows = [r for r in csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()) if r["val/joint_rad"]]
     assert int(rows[-1]["step"]) == steps - 1, "the step budget, not the time cap, ended the run"
-    error = float(rows[-1]["val/joint_rad"])
+    error = min(float(r["val/joint_rad"]) for r in rows)
     # the same held-out configurations (a sensor changes the clouds only), answered with mid-range
     dm = GripperDataModule(gripper, cloud=cloud, val_size=1000, batch_size=256)
     dm.setup("fit")
@@ -47,12 +55,13 @@ def fit_and_compare(tmp_path: Path, gripper: str, cloud: str, steps: int, *extra
 
 
 SHORT_STEPS = 600
-# measured ratios: ability 0.191, allegro 0.595, barrett 0.128, ezgripper 0.274, inspire 0.242, leap 0.729,
-# robotiq_2f85 0.126, robotiq_3f 0.522, shadow 0.724 (the LEAP-type hand's thumb roll and the Shadow's
-# coupled distal joints are what the clouds leave most ambiguous)
-SHORT_BARS = {"ability": 0.24, "allegro": 0.75, "barrett": 0.16, "ezgripper": 0.35, "inspire": 0.31, "leap": 0.92,
-              "robotiq_2f85": 0.16, "robotiq_3f": 0.66, "shadow": 0.91}
-"""Error / mid-range bars after SHORT_STEPS dense steps: measured ratio x 1.25."""
+# measured ratios, seed 0 / seed 1: ability 0.266 / 0.232, allegro 0.562 / 0.590, barrett 0.096 / 0.132,
+# ezgripper 0.226 / 0.263, inspire 0.289 / 0.238, leap 0.722 / 0.749, robotiq_2f85 0.053 / 0.104,
+# robotiq_3f 0.546 / 0.544, shadow 0.709 / 0.718 (the LEAP-type hand's thumb roll and the Shadow's coupled
+# distal joints are what the clouds leave most ambiguous)
+SHORT_BARS = {"ability": 0.34, "allegro": 0.74, "barrett": 0.17, "ezgripper": 0.33, "inspire": 0.37, "leap": 0.94,
+              "robotiq_2f85": 0.13, "robotiq_3f": 0.69, "shadow": 0.90}
+"""Error / mid-range bars after SHORT_STEPS dense steps: the larger measured ratio x 1.25, rounded up."""
 
 
 @pytest.mark.parametrize("gripper", sorted(discover()))
@@ -67,9 +76,9 @@ def test_a_short_fit_of_every_built_in_gripper_beats_the_mid_range_guess(gripper
 
 
 LONG_STEPS = 1500
-# measured ratios: handprint 0.517, cluster 0.453, dense, sensor.yaml 0.583
-LONG_BARS = {"handprint": 0.65, "cluster": 0.57, "dense, sensor.yaml": 0.73}
-"""Error / mid-range bars of the Allegro's other kinds after LONG_STEPS steps: measured ratio x 1.25."""
+# measured ratios, seed 0 / seed 1: handprint 0.523 / 0.522, cluster 0.478 / 0.444, dense, sensor.yaml 0.581 / 0.582
+LONG_BARS = {"handprint": 0.66, "cluster": 0.60, "dense, sensor.yaml": 0.73}
+"""Error / mid-range bars of the Allegro's other kinds after LONG_STEPS steps: the larger measured ratio x 1.25."""
 
 
 @pytest.mark.parametrize("cloud, sensor", [("handprint", None), ("cluster", None), ("dense", "sensor.yaml")])
@@ -85,11 +94,13 @@ def test_a_longer_fit_of_other_cloud_kinds_beats_the_mid_range_guess(cloud, sens
 
 
 ANY_FRAME_STEPS = 1500
-# measured: rotation error 11.42 degrees, 77.3% of clouds within 10 degrees, joint error ratio 0.734
-ANY_FRAME_BARS = {"rotation_deg": 14.3, "converged_pct": 61.8, "ratio": 0.92}
+# measured at the best validation, seed 0 / seed 1: rotation error 17.43 / 11.19 degrees, 67.6% / 77.7% of
+# clouds within 10 degrees, joint error ratio 0.804 / 0.758
+ANY_FRAME_BARS = {"rotation_deg": 21.8, "converged_pct": 54.0, "ratio": 0.92}
 """Bars of an any-frame Allegro fit (complete clouds in a camera's frame, the rotation uniform over
-SO(3)) after ANY_FRAME_STEPS steps: the measured rotation error and joint ratio x 1.25, the share of
-converged clouds / 1.25."""
+SO(3)) after ANY_FRAME_STEPS steps: the larger measured rotation error x 1.25, the smaller share of
+converged clouds / 1.25, and a joint ratio clearly under the mid-range guess's (x 1.25 would be 1.0:
+the pose is what this fit learns first)."""
 
 
 def test_an_any_frame_fit_learns_the_pose_and_the_joints(tmp_path, monkeypatch):
@@ -97,7 +108,8 @@ def test_an_any_frame_fit_learns_the_pose_and_the_joints(tmp_path, monkeypatch):
     error, mid = fit_and_compare(tmp_path, "allegro", "dense", ANY_FRAME_STEPS, "--model.pose", "true",
                                  "--data.sensor.camera", "true")
     rows = [r for r in csv.DictReader((tmp_path / "outputs/version_0/metrics.csv").open()) if r["val/rotation_deg"]]
-    rotation, converged = float(rows[-1]["val/rotation_deg"]), float(rows[-1]["val/converged_pct"])
+    best = min(rows, key=lambda r: float(r["val/joint_rad"]))  # the validation fit_and_compare scored
+    rotation, converged = float(best["val/rotation_deg"]), float(best["val/converged_pct"])
     print(f"any frame: rotation error {rotation:.2f} degrees, {converged:.1f}% within 10 degrees, joint error "
           f"{error:.3f} rad after {ANY_FRAME_STEPS} steps, mid-range guess {mid:.3f} rad, ratio {error / mid:.3f}")
     assert rotation < ANY_FRAME_BARS["rotation_deg"] and converged > ANY_FRAME_BARS["converged_pct"]
