@@ -32,6 +32,9 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
     ev.add_argument("--refine-steps", type=int, default=8,
                     help="Gauss-Newton steps of the refinement column (0 skips it; default 8)")
     ev.add_argument("--refine-clouds", type=int, default=500, help="clouds refined (default 500)")
+    ev.add_argument("--pose-hypotheses", type=int, default=16,
+                    help="any-frame models: poses estimated per cloud, from it and K - 1 turns of it; the one "
+                         "that matches best is kept (default 16; 1: the cloud as it comes)")
     ev.add_argument("--sensor", action="append", default=[], metavar="FIELD=VALUE[,...]", type=_sensor,
                     help="add columns for clouds corrupted like a sensor's, e.g. 'noise_mm=1', 'view=true', "
                          "'dropout=0.5', 'outliers=0.05' (repeat for several)")
@@ -55,7 +58,8 @@ def run(args) -> int:
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
                      baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps,
                      refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,
-                     seed=args.seed, output=args.output, robot_name=args.robot_name, joint_names=args.joint_names)
+                     seed=args.seed, output=args.output, robot_name=args.robot_name, joint_names=args.joint_names,
+                     pose_hypotheses=args.pose_hypotheses)
     print(table.markdown())
     return 0
 

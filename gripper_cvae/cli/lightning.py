@@ -15,7 +15,9 @@
 * Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B;
   ``predict`` writes ``.npy`` + ``.csv`` joints.
 * ``predict`` answers through a :class:`~gripper_cvae.inference.Predictor`
-  (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps).
+  (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps);
+  an any-frame model's joints come from ``--joints_ckpt_path`` (a root-frame model; with
+  ``--frame any`` the gripper's shipped one) and its pose from ``--predictor.pose_hypotheses``.
 * Only LightningCLI's public hooks are overridden: ``add_arguments_to_parser``,
   ``parse_arguments``, ``instantiate_trainer``, ``before_fit`` (the commit and config go into
   the checkpoints: :mod:`gripper_cvae.provenance`), ``before_predict``, ``after_fit``.
@@ -44,8 +46,8 @@ from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
 from ..gripper.registry import find, gripper_name
 from ..inference.predictor import Predictor
-from ..model.cvae import GripperCVAE
-from ..model.pretrained import pretrained_checkpoint
+from ..model.cvae import GripperCVAE, load_model
+from ..model.pretrained import pretrained_checkpoint, pretrained_checkpoints
 from ..provenance import fit_entry
 
 DEFAULT_GRIPPER = "allegro"
@@ -70,6 +72,11 @@ class GripperCLI(LightningCLI):
                             help="predict without --ckpt_path: the gripper's shipped model of --data.cloud for "
                                  "clouds in its root frame (root), or its any-frame model (any: clouds in any "
                                  "frame, a camera's; it answers the root frame's pose too)")
+        parser.add_argument("--joints_ckpt_path", type=Optional[str], default=None,
+                            help="predict with an any-frame model: a root-frame model of the same gripper and cloud "
+                                 "kind answers the joints from the cloud moved into the estimated root frame "
+                                 "(default with --frame any and no --ckpt_path: the gripper's shipped root-frame "
+                                 "model of --data.cloud, if it ships one; 'none': the any-frame model's own)")
         parser.add_argument("--save_every_minutes", type=float, default=5.0,
                             help="also write last.ckpt every this many minutes of training within an epoch "
                                  "(0: only at epoch ends)")
@@ -94,7 +101,7 @@ class GripperCLI(LightningCLI):
         parser.link_arguments("save_every_minutes", "last.train_time_interval", compute_fn=_minutes)
 
         # --predictor.select_of and --predictor.refine_steps (used by predict); built in before_predict
-        parser.add_class_arguments(Predictor, "predictor", skip={"model"}, instantiate=False)
+        parser.add_class_arguments(Predictor, "predictor", skip={"model", "joint_model"}, instantiate=False)
 
     def parse_arguments(self, parser, args) -> None:
         """Lightning's parsing, then ``--ckpt_path`` resolved before Lightning reads it: ``last``,
@@ -108,8 +115,12 @@ class GripperCLI(LightningCLI):
         # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind, set
         # before Lightning reads the checkpoint's hyperparameters to build the model
         if sub == "predict" and not config.get("ckpt_path"):
-            config.ckpt_path = str(pretrained_checkpoint(config.gripper or DEFAULT_GRIPPER, config.data.cloud,
-                                                         config.get("frame", "root")))
+            gripper, frame = config.gripper or DEFAULT_GRIPPER, config.get("frame", "root")
+            config.ckpt_path = str(pretrained_checkpoint(gripper, config.data.cloud, frame))
+            if frame == "any" and config.get("joints_ckpt_path") is None:
+                config.joints_ckpt_path = _shipped_joint_model(gripper, config.data.cloud)
+        if config.get("joints_ckpt_path") == "none":
+            config.joints_ckpt_path = None
         ckpt = config.get("ckpt_path")
         if ckpt and ckpt not in ("last", "best", "hpc", "registry"):
             # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it
@@ -141,7 +152,10 @@ class GripperCLI(LightningCLI):
 
     def before_predict(self) -> None:
         """``predict_step`` answers through a Predictor with this call's ``--predictor.*`` options."""
-        self.model.predictor = Predictor(self.model, **self.config_init["predict"]["predictor"].as_dict())
+        path = self.config["predict"].get("joints_ckpt_path")
+        joint_model = load_model(path).to(self.model.device) if path else None
+        self.model.predictor = Predictor(self.model, joint_model=joint_model,
+                                         **self.config_init["predict"]["predictor"].as_dict())
 
     def after_fit(self) -> None:
         trainer = self.trainer
@@ -180,6 +194,12 @@ class RunConfig(SaveConfigCallback):
     def _write(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.parser.save(self.config, str(path), skip_none=False, overwrite=True, multifile=self.multifile)
+
+
+def _shipped_joint_model(gripper: str, cloud: str) -> str | None:
+    """The shipped root-frame model that answers the shipped any-frame model's joints, if there is one."""
+    shipped = pretrained_checkpoints(gripper)
+    return str(shipped[cloud]) if cloud in shipped else None
 
 
 def _minutes(minutes: float) -> timedelta | None:

@@ -177,7 +177,7 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
              best_of: int = 16, baseline_clouds: int = 100, baseline_steps: int = 100, refine_steps: int = 8,
              refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
              output: str | Path = "outputs/evaluate", robot_name: str | None = None,
-             joint_names: list[str] | None = None, log=print) -> Table:
+             joint_names: list[str] | None = None, pose_hypotheses: int = 16, log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
 
     ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
@@ -187,17 +187,19 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
 
     Any-frame models (``pose=True``) are scored in the any-frame table instead
     (:mod:`gripper_cvae.evaluation.pose_table`, ``any_frame.md``/``.csv``/``.json``, ``num_samples``
-    clouds per case); with no root-frame model among the checkpoints that table is returned.
+    clouds per case; ``pose_hypotheses`` poses per cloud, the best-matching kept: :class:`Predictor`);
+    with no root-frame model among the checkpoints that table is returned.
     """
-    models = _load_models(checkpoints)
+    models = _load_models(checkpoints, pose_hypotheses)
+    paths = {name: str(path) for name, path in zip(models, checkpoints)}  # before any-frame models leave ``models``
     posed = {name: p for name, p in models.items() if p.model.hparams.pose}
     if posed:
         pose_table = Table(best_of=1, time_batch=1, layout=list(POSE_ROWS))
         for name, predictor in posed.items():
             pose_table.columns.update(pose_columns(name, predictor, num_samples, refine_steps, refine_clouds, seed,
                                                    log))
-        for f in pose_table.write(Path(output), {"checkpoints": {n: str(p) for n, p in zip(models, checkpoints)
-                                                                 if n in posed}, "num_samples": num_samples,
+        for f in pose_table.write(Path(output), {"checkpoints": {n: paths[n] for n in posed}, "num_samples": num_samples,
+                                                 "pose_hypotheses": pose_hypotheses,
                                                  "cases": {c: s.to_dict() for c, s in CASES.items()}},
                                   stem="any_frame"):
             log(f"gripper-cvae: wrote {f}")
@@ -207,7 +209,7 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
         log(pose_table.markdown())
     gripper = next(iter(models.values())).model.gripper
     training = held_out_joints(gripper, num_samples, seed)
-    extra: dict = {"gripper": gripper.name, "checkpoints": {n: str(p) for n, p in zip(models, checkpoints)}}
+    extra: dict = {"gripper": gripper.name, "checkpoints": {n: paths[n] for n in models}}
     if joints_file is None:
         joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
     else:
@@ -234,20 +236,32 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     return table
 
 
-def _load_models(checkpoints: list[str | Path]) -> dict[str, Predictor]:
-    """Column name (the cloud kind, else the file's stem) -> the model's predictor; all of one gripper."""
+def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16) -> dict[str, Predictor]:
+    """Column name (the cloud kind, else the file's stem) -> the model's predictor; all of one gripper.
+
+    An any-frame model evaluated beside a root-frame model of its cloud kind answers its joints
+    through that model, as ``predict --frame any`` does (column ``<stem> (joints: <kind>)``)."""
     if not checkpoints:
         raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
-    models: dict[str, Predictor] = {}
-    for path in checkpoints:
-        model = load_model(path)
-        name = model.hparams.cloud if model.hparams.cloud not in models and not model.hparams.pose else Path(path).stem
-        models[name] = Predictor(model)
-    gripper = next(iter(models.values())).model.gripper
-    for model in (p.model for p in models.values()):
+    loaded = [(Path(path), load_model(path)) for path in checkpoints]
+    gripper = loaded[0][1].gripper
+    for path, model in loaded:
         if model.gripper.joint_names != gripper.joint_names:
             raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
-                               f"'{gripper.name}'; evaluate one gripper at a time", file=checkpoints[0])
+                               f"'{gripper.name}'; evaluate one gripper at a time", file=path)
+    root = {}
+    for _, model in loaded:
+        if not model.hparams.pose:
+            root.setdefault(model.hparams.cloud, model)
+    models: dict[str, Predictor] = {}
+    for path, model in loaded:
+        if not model.hparams.pose:
+            name = model.hparams.cloud if model.hparams.cloud not in models else path.stem
+            models[name] = Predictor(model)
+            continue
+        joint_model = root.get(model.hparams.cloud)
+        name = path.stem if joint_model is None else f"{path.stem} (joints: {joint_model.hparams.cloud})"
+        models[name] = Predictor(model, joint_model=joint_model, pose_hypotheses=pose_hypotheses)
     return models
 
 

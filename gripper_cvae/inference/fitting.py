@@ -84,6 +84,29 @@ class ChamferFit:
         return k.denormalise(u.detach())
 
 
+def chamfer_scores(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,
+                   observed_points: int = 128) -> torch.Tensor:
+    """How well each candidate's hand cloud matches its cloud: chamfer, lower is better.
+
+    Args:
+        hand: the gripper's differentiable cloud; a few dozen points rank candidates well.
+        points: ``(B, N, 3)`` observed clouds, one for all K candidates, or ``(B, K, N, 3)``, one
+            per candidate (e.g. a cloud moved into K pose hypotheses' root frames), metres.
+        candidates: ``(B, K, J)`` radians.
+        observed_points: at most this many observed points (an even stride) enter the chamfer.
+
+    Returns:
+        ``(B, K)`` mean squared metres.
+    """
+    b, k, j = candidates.shape
+    points = points[..., ::max(1, -(-points.shape[-2] // observed_points)), :]
+    if points.dim() == 3:
+        points = points[:, None].expand(-1, k, -1, -1)
+    with torch.no_grad():
+        model = hand(candidates.reshape(b * k, j))
+        return chamfer(model, points.reshape(b * k, *points.shape[2:])).view(b, k)
+
+
 def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,
                       observed_points: int = 128) -> torch.Tensor:
     """For each cloud, the candidate whose hand cloud is nearest (chamfer) to it.
@@ -97,10 +120,5 @@ def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.T
     Returns:
         ``(B, J)`` radians.
     """
-    b, k, j = candidates.shape
-    points = points[:, ::max(1, -(-points.shape[1] // observed_points))]
-    with torch.no_grad():
-        model = hand(candidates.reshape(b * k, j))
-        observed = points[:, None].expand(-1, k, -1, -1).reshape(b * k, *points.shape[1:])
-        pick = chamfer(model, observed).view(b, k).argmin(dim=1)
-    return candidates[torch.arange(b, device=candidates.device), pick]
+    pick = chamfer_scores(hand, points, candidates, observed_points).argmin(dim=1)
+    return candidates[torch.arange(candidates.shape[0], device=candidates.device), pick]

@@ -12,6 +12,15 @@ done with it at inference lives here, as a Lightning Trainer drives a module fro
 4. optionally, a few Gauss-Newton steps through FK refine the answer
    (:class:`~gripper_cvae.inference.refinement.Refiner`).
 
+An any-frame model (``pose=True``) estimates the root frame's pose first. Its predictor reads
+each cloud as it comes and turned by ``pose_hypotheses - 1`` fixed rotations, one pose
+hypothesis each, and keeps the hypothesis whose answer best matches the cloud (chamfer, no
+ground truth): a pose regressor's errors are mostly a wrong basin on some clouds, and another
+turn of the same cloud lands elsewhere. With a ``joint_model`` (a root-frame model of the same
+gripper and cloud kind) the joints are that model's answer to the cloud moved into the
+estimated root frame: a canonicalising front end, so the any-frame model only needs to get
+the pose right.
+
 ``Predictor(model)(batch, batch_idx)`` is what ``GripperCVAE.predict_step`` returns when it
 is the model's :attr:`~gripper_cvae.model.GripperCVAE.predictor` (``gripper-cvae predict``
 sets it from ``--predictor.select_of`` and ``--predictor.refine_steps``).
@@ -28,8 +37,8 @@ from ..data.input_checks import UNITS, InputRange
 from ..data.point_clouds import CloudSampler, SurfaceSamples
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
-from ..model.pose import canonical
-from .fitting import HandCloud, select_by_chamfer
+from ..model.pose import canonical, compose, pose_matrix, turns
+from .fitting import HandCloud, chamfer_scores, select_by_chamfer
 from .refinement import Refiner
 
 
@@ -61,6 +70,11 @@ class Predictor:
         select_of: for each predict batch (``gripper-cvae predict``), decode this many latent
             samples and keep the one that best matches the cloud (0 or 1: the prior mean).
         refine_steps: for each predict batch, Gauss-Newton steps after that (0: none).
+        joint_model: an any-frame model's joints from this root-frame model (same gripper and cloud
+            kind) reading the cloud in the estimated root frame; ``None``: the
+            any-frame model's own decoder.
+        pose_hypotheses: an any-frame model: poses estimated from the cloud and from ``K - 1``
+            turns of it (:func:`~gripper_cvae.model.pose.turns`); the best-matching one is kept.
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
@@ -74,10 +88,16 @@ class Predictor:
     gripper_cvae.errors.GripperError: cloud 0 (and 2 more) is ... m across ...: this looks like millimetres: pass `--data.units mm` (Python: units="mm")
     """
 
-    def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0):
+    def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
+                 joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
+        if pose_hypotheses < 1:
+            raise GripperError(f"pose_hypotheses must be >= 1, got {pose_hypotheses}")
+        if joint_model is not None:
+            _check_joint_model(model, joint_model)
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
+        self.joint_model, self.pose_hypotheses = joint_model, pose_hypotheses
         self.last_clamped: torch.Tensor | None = None  # (J,) values clamped onto the limits by the last call
         self.last_dropped: torch.Tensor | None = None  # (B,) non-finite points dropped from each cloud
         self._surface: SurfaceSamples | None = None  # read once for the three below
@@ -115,8 +135,8 @@ class Predictor:
         """
         points = self.check_points(points, units)
         model, k = self.model, self.model.kinematics
-        features, pose, hand = model.estimate(points)
-        raw = model.decode_joints(features, num_samples, generator, clamp=False)
+        features, pose, hand = self.estimate_pose(points) if model.hparams.pose else model.estimate(points)
+        raw = self._joint_decoder().decode_joints(features, num_samples, generator, clamp=False)
         q = raw.clamp(k.lower, k.upper)
         self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
         if select and num_samples > 1:
@@ -130,6 +150,37 @@ class Predictor:
             else:
                 q, pose = self.pose_refiner().refine_pose(points, q, pose, iterations=refine, weights=hand)
         return q if pose is None else PoseAnswer(q, pose, hand)
+
+    def estimate_pose(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """An any-frame model's reading of ``(B, N, 3)`` clouds (metres, any frame): the features
+        the joints are decoded from (the ``joint_model``'s when there is one), the root frame's
+        pose ``(B, 4, 4)`` and the hand mask ``(B, N)`` (``None`` unless a ``segment`` model).
+
+        The cloud is read as it comes and turned by each of ``pose_hypotheses - 1`` fixed
+        rotations, all in one batch; each reading's pose is turned back, and the one whose
+        answer at z = 0 best matches the cloud in that pose's root frame is kept
+        (:func:`~gripper_cvae.inference.fitting.chamfer_scores`).
+        """
+        model = self.model
+        b, n = points.shape[:2]
+        turn = turns(self.pose_hypotheses).to(points)  # (K, 3, 3), the identity first
+        k = turn.shape[0]
+        features, pose, hand = model.estimate((points[:, None] @ turn.transpose(1, 2)).reshape(b * k, n, 3))
+        back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)  # (B K, 4, 4)
+        pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
+        root = canonical(points.repeat_interleave(k, 0), pose).to(points.dtype)  # (B K, N, 3)
+        if self.joint_model is not None:
+            features = self.joint_model.estimate(root).features
+        if k > 1:
+            q = self._joint_decoder().decode_joints(features)
+            score = chamfer_scores(self.hand_cloud(), root.view(b, k, n, 3), q.view(b, k, -1))
+            pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
+            features, pose, hand = features[pick], pose[pick], None if hand is None else hand[pick]
+        return features, pose, hand
+
+    def _joint_decoder(self) -> GripperCVAE:
+        """The model whose decoder answers the joints: the ``joint_model`` of an any-frame model, else the model."""
+        return self.joint_model if self.joint_model is not None and self.model.hparams.pose else self.model
 
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,
@@ -212,3 +263,20 @@ class Predictor:
         if self._surface is None:
             self._surface = SurfaceSamples(self.model.gripper, OWN_SEED)
         return self._surface
+
+
+def _check_joint_model(model: GripperCVAE, joint_model: GripperCVAE) -> None:
+    """A ``joint_model`` must read what the any-frame ``model`` hands it: a cloud of the same
+    gripper and kind, in the root frame (its point count is the any-frame model's ``N``, which
+    max-pooled PointNets read at any count)."""
+    if not model.hparams.pose:
+        raise GripperError("joint_model answers an any-frame model's joints, but the model is a root-frame model "
+                           "(pose=False): use the root-frame model alone")
+    if joint_model.hparams.pose:
+        raise GripperError("joint_model must be a root-frame model (pose=False); got an any-frame model")
+    if joint_model.gripper.joint_names != model.gripper.joint_names:
+        raise GripperError(f"joint_model is for gripper '{joint_model.gripper.name}', the model for "
+                           f"'{model.gripper.name}': pair models of one gripper")
+    if joint_model.hparams.cloud != model.hparams.cloud:
+        raise GripperError(f"joint_model reads {joint_model.hparams.cloud!r} clouds, the any-frame model "
+                           f"{model.hparams.cloud!r} ones: pair models trained on the same kind of cloud")

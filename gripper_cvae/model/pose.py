@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import torch
-from pytorch_kinematics.transforms import matrix_to_quaternion, rotation_6d_to_matrix, so3_exp_map
+from pytorch_kinematics.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix, so3_exp_map
 from torch import nn
 
 from .hand_mask import weighted_centroid
@@ -77,6 +77,23 @@ def perturb(pose: torch.Tensor, degrees: float, metres: float, generator: torch.
     shift = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
     shift = shift * torch.rand(b, 1, generator=generator, **like) * metres
     return compose(pose, pose_matrix(so3_exp_map(axis * angle), shift))
+
+
+def turns(k: int, seed: int = 0) -> torch.Tensor:
+    """``(k, 3, 3)``: the identity, then ``k - 1`` rotations uniform over SO(3), the same for a seed
+    (normalised Gaussian quaternions are uniform on the unit sphere; pytorch-kinematics'
+    ``quaternion_to_matrix``). The turns an any-frame predictor reads a cloud in too, one pose
+    hypothesis each (:class:`~gripper_cvae.inference.Predictor`'s ``pose_hypotheses``).
+
+    >>> r = turns(4)
+    >>> r.shape, torch.equal(r[0], torch.eye(3)), torch.allclose(r @ r.transpose(1, 2), torch.eye(3).expand(4, 3, 3), atol=1e-6)
+    (torch.Size([4, 3, 3]), True, True)
+    """
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    generator = torch.Generator().manual_seed(seed)
+    quaternions = torch.nn.functional.normalize(torch.randn(k - 1, 4, generator=generator), dim=-1)
+    return torch.cat([torch.eye(3)[None], quaternion_to_matrix(quaternions)])
 
 
 def rotation_error_deg(estimate: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:

@@ -177,16 +177,17 @@ def test_an_any_frame_model_gets_the_any_frame_table(pincer, tmp_path):
                      refine_steps=2, refine_clouds=8, log=lambda *_: None)
     assert "dense" in table.columns and not any("any" in c for c in table.columns)  # Table I: root-frame models
     saved = json.loads((out / "any_frame.json").read_text())
-    expected = [f"any, {case}{suffix}" for case in CASES for suffix in ("", " + refinement (2 steps)")]
+    # beside a root-frame model of its cloud kind, the any-frame model answers the joints through it
+    expected = [f"any (joints: dense), {case}{suffix}" for case in CASES for suffix in ("", " + refinement (2 steps)")]
     assert list(saved["columns"]) == expected
     lines = (out / "any_frame.md").read_text().splitlines()
     assert len(lines) == 2 + len(POSE_ROWS) and lines[2].startswith("| Rotation error (degrees) |")
-    # the first column is the model's own answer on the complete clouds, scored as the metric says
-    predictor = Predictor(load_model(tmp_path / "any.ckpt"))
+    # the first column is the pair's answer on the complete clouds, scored as the metric says
+    predictor = Predictor(load_model(tmp_path / "any.ckpt"), joint_model=load_model(dense))
     clouds = posed_clouds(predictor, CASES["complete, random frame"], 24)
     with torch.inference_mode():
         answer = predictor.predict(clouds["points"])
-    column = saved["columns"]["any, complete, random frame"]
+    column = saved["columns"]["any (joints: dense), complete, random frame"]
     assert column["pose/rotation_deg"] == pytest.approx(rotation_error_deg(answer.pose, clouds["pose"]).mean().item(),
                                                         rel=1e-4)
     assert column["joint/rad"] == pytest.approx((answer.joints - clouds["joints"]).abs().mean().item(), rel=1e-4)

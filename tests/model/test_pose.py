@@ -17,7 +17,7 @@ from gripper_cvae.inference import PoseAnswer, Predictor
 from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.model.metrics import PoseError
 from gripper_cvae.model.pose import (apply, canonical, compose, invert, perturb, pose_matrix, rotation_error_deg,
-                                     translation_error_mm)
+                                     translation_error_mm, turns)
 from tests.helpers import CSV, tiny
 
 TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
@@ -114,3 +114,40 @@ def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkey
     shutil.copy(ckpt, pincer / "pretrained/dense-any-frame.ckpt")
     assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--data.path", "cam.npy", *CSV]) == 0
     assert np.allclose(np.load(tmp_path / "cam.poses.npy"), expected.pose.numpy(), atol=1e-5)
+    # with a shipped root-frame model of the same clouds too, that model answers the joints
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV)]) == 0
+    root = sorted(tmp_path.glob("outputs/version_*/checkpoints/last.ckpt"))[-1]
+    shutil.copy(root, pincer / "pretrained/dense.ckpt")
+    paired = Predictor(load_model(ckpt), joint_model=load_model(root)).predict(clouds)
+    assert not np.allclose(paired.joints.numpy(), expected.joints.numpy(), atol=1e-3)
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--data.path", "cam.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "cam.joints.npy"), paired.joints.numpy(), atol=1e-5)
+    assert np.allclose(np.load(tmp_path / "cam.poses.npy"), paired.pose.numpy(), atol=1e-5)
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--joints_ckpt_path", "none",
+                 "--data.path", "cam.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "cam.joints.npy"), expected.joints.numpy(), atol=1e-5)
+    # a joint model that cannot read the any-frame model's clouds is refused, naming why
+    assert main(["predict", "--ckpt_path", ckpt, "--joints_ckpt_path", ckpt, "--data.path", "cam.npy", *CSV]) == 2
+    assert "joint_model must be a root-frame model" in capsys.readouterr().err
+
+
+def test_a_joint_model_and_pose_hypotheses_are_checked(pincer):
+    any_frame = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    root = GripperCVAE(str(pincer), **TINY).eval()
+    with pytest.raises(GripperError, match="the model is a root-frame model"):
+        Predictor(root, joint_model=root)
+    with pytest.raises(GripperError, match="joint_model must be a root-frame model"):
+        Predictor(any_frame, joint_model=any_frame)
+    with pytest.raises(GripperError, match="joint_model reads 'handprint' clouds, the any-frame model 'dense' ones"):
+        Predictor(any_frame, joint_model=GripperCVAE(str(pincer), cloud="handprint", **TINY))
+    with pytest.raises(GripperError, match="pose_hypotheses must be >= 1, got 0"):
+        Predictor(any_frame, pose_hypotheses=0)
+
+
+def test_turns_are_uniform_rotations():
+    r = turns(4001, seed=3)
+    assert torch.allclose(torch.linalg.det(r), torch.ones(4001), atol=1e-5) and torch.equal(turns(5, 3), r[:5])
+    # uniform over SO(3): the mean of a uniform rotation matrix is zero, its angle's density (1 - cos) / pi
+    assert r[1:].mean(0).abs().max() < 0.05
+    angle = rotation_error_deg(r[1:], torch.eye(3).expand(4000, 3, 3))
+    assert (angle > 90).float().mean().item() == pytest.approx(0.5 + 1 / np.pi, abs=0.03)

@@ -70,14 +70,36 @@ def test_shipped_allegro_models_score_their_table_one_figure(kind):
     assert z0_error(pretrained_checkpoint("allegro", kind), 5000) == pytest.approx(documented, abs=TOLERANCE)
 
 
+def any_frame_predictor(name: str, **options) -> Predictor:
+    """The shipped any-frame model ``name``, its joints from the shipped root-frame model of its
+    cloud kind, as ``predict --frame any`` and ``evaluate`` pair them."""
+    model = load_model(pretrained_checkpoints("allegro")[name])
+    return Predictor(model, joint_model=load_model(pretrained_checkpoint("allegro", model.hparams.cloud)), **options)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ANY)
 def test_shipped_any_frame_models_score_their_figures(name):
     """docs/pretrained.md: the any-frame table of `gripper-cvae evaluate` (5,000 clouds per case)."""
-    column = f"{name}, complete, random frame"
+    predictor = any_frame_predictor(name)
+    column = f"{name} (joints: {predictor.model.hparams.cloud}), complete, random frame"
     rows = {r["Metric"]: r[column] for r in markdown_table(DOCS / "pretrained.md", "Metric", column)}
-    predictor = Predictor(load_model(pretrained_checkpoints("allegro")[name]))
     numbers = score_poses(predictor.predict, predictor, posed_clouds(predictor, CASES["complete, random frame"], 5000))
     assert numbers["joint/rad"] == pytest.approx(float(rows["Mean joint error (rad)"].split("±")[0]), abs=TOLERANCE)
     assert numbers["pose/rotation_deg"] == pytest.approx(float(rows["Rotation error (degrees)"].split("±")[0]),
                                                          abs=0.1)
+
+
+@pytest.mark.parametrize("name", ANY)
+def test_pose_hypotheses_and_a_root_frame_model_mend_the_any_frame_answers(name):
+    """Measured on 500 clouds (docs/inference.md): the any-frame model alone, one pose: 92.6% within
+    10 degrees, 4.97 degrees, 0.170 rad; with 8 pose hypotheses and the dense model's joints: 98.8%,
+    2.00 degrees, 0.089 rad."""
+    predictor = any_frame_predictor(name)
+    clouds = posed_clouds(predictor, CASES["complete, random frame"], 300)
+    alone = Predictor(predictor.model, pose_hypotheses=1)
+    before = score_poses(alone.predict, alone, clouds)
+    after = score_poses(predictor.predict, predictor, clouds)
+    assert after["pose/converged_pct"] >= before["pose/converged_pct"] + 3
+    assert after["pose/rotation_deg"] <= 0.6 * before["pose/rotation_deg"]
+    assert after["joint/rad"] <= 0.65 * before["joint/rad"]
