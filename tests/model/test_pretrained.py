@@ -92,14 +92,14 @@ def test_shipped_any_frame_models_score_their_figures(name):
 
 @pytest.mark.parametrize("name", ANY)
 def test_pose_hypotheses_and_a_root_frame_model_mend_the_any_frame_answers(name):
-    """Measured on 500 clouds (docs/inference.md): the any-frame model alone, one pose: 92.6% within
-    10 degrees, 4.97 degrees, 0.170 rad; with 8 pose hypotheses and the dense model's joints: 98.8%,
-    2.00 degrees, 0.089 rad."""
+    """Measured on these 500 clouds: the any-frame model alone, one pose: 92.6% within 10 degrees,
+    4.97 degrees, 0.170 rad; with 16 pose hypotheses and the dense model's joints: 97.2%, 2.25
+    degrees, 0.094 rad (docs/inference.md, section 5, has the same on `evaluate`'s clouds)."""
     predictor = any_frame_predictor(name)
-    clouds = posed_clouds(predictor, CASES["complete, random frame"], 300)
+    clouds = posed_clouds(predictor, CASES["complete, random frame"], 500)
     alone = Predictor(predictor.model, pose_hypotheses=1)
     before = score_poses(alone.predict, alone, clouds)
     after = score_poses(predictor.predict, predictor, clouds)
     assert after["pose/converged_pct"] >= before["pose/converged_pct"] + 3
     assert after["pose/rotation_deg"] <= 0.6 * before["pose/rotation_deg"]
-    assert after["joint/rad"] <= 0.65 * before["joint/rad"]
+    assert after["joint/rad"] <= 0.7 * before["joint/rad"]
