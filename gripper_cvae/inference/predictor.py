@@ -56,6 +56,10 @@ class PoseAnswer(NamedTuple):
 POSE_RIGID_STEPS = 3
 """An any-frame model's refinement: its first steps move the pose alone."""
 
+POSE_BATCH = 8192
+"""An any-frame model's readings (clouds times pose hypotheses) in one pass at most: 8,192 clouds of
+512 points take about 2 GB per 128-wide per-point layer."""
+
 OWN_SEED = 1
 """Seed of the predictor's own surface sample and clouds: not the training data's (0), as
 with a real sensor's points."""
@@ -163,6 +167,11 @@ class Predictor:
         """
         model = self.model
         b, n = points.shape[:2]
+        if b * self.pose_hypotheses > POSE_BATCH and b > 1:  # K readings of every cloud: bound the memory
+            step = max(1, POSE_BATCH // self.pose_hypotheses)
+            parts = [self.estimate_pose(points[i:i + step]) for i in range(0, b, step)]
+            return (torch.cat([p[0] for p in parts]), torch.cat([p[1] for p in parts]),
+                    None if parts[0][2] is None else torch.cat([p[2] for p in parts]))
         turn = turns(self.pose_hypotheses).to(points)  # (K, 3, 3), the identity first
         k = turn.shape[0]
         features, pose, hand = model.estimate((points[:, None] @ turn.transpose(1, 2)).reshape(b * k, n, 3))

@@ -151,3 +151,15 @@ def test_turns_are_uniform_rotations():
     assert r[1:].mean(0).abs().max() < 0.05
     angle = rotation_error_deg(r[1:], torch.eye(3).expand(4000, 3, 3))
     assert (angle > 90).float().mean().item() == pytest.approx(0.5 + 1 / np.pi, abs=0.03)
+
+
+def test_pose_hypotheses_of_many_clouds_are_read_in_bounded_passes(pincer, monkeypatch):
+    import gripper_cvae.inference.predictor as predictor_module
+
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    points = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(
+        10, seeded_generator(0, 4))["points"]
+    whole = Predictor(model, pose_hypotheses=4).predict(points)
+    monkeypatch.setattr(predictor_module, "POSE_BATCH", 8)  # two clouds' four readings per pass
+    chunked = Predictor(model, pose_hypotheses=4).predict(points)
+    assert torch.allclose(chunked.pose, whole.pose, atol=1e-5) and torch.allclose(chunked.joints, whole.joints, atol=1e-5)
