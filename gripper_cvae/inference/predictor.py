@@ -162,8 +162,9 @@ class Predictor:
 
         The cloud is read as it comes and turned by each of ``pose_hypotheses - 1`` fixed
         rotations, all in one batch; each reading's pose is turned back, and the one whose
-        answer at z = 0 best matches the cloud in that pose's root frame is kept
-        (:func:`~gripper_cvae.inference.fitting.chamfer_scores`).
+        answer at z = 0 (the any-frame model's own) best matches the cloud in that pose's root
+        frame is kept (:func:`~gripper_cvae.inference.fitting.chamfer_scores`); then the
+        ``joint_model``, if any, reads the cloud in that root frame.
         """
         model = self.model
         b, n = points.shape[:2]
@@ -178,13 +179,15 @@ class Predictor:
         back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)  # (B K, 4, 4)
         pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
         root = canonical(points.repeat_interleave(k, 0), pose).to(points.dtype)  # (B K, N, 3)
+        if k > 1:
+            # the any-frame model's own joints rank its poses (better than the joint model's, measured
+            # in docs/inference.md, and without K passes of the larger model)
+            score = chamfer_scores(self.hand_cloud(), root.view(b, k, n, 3), model.decode_joints(features).view(b, k, -1))
+            pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
+            features, pose, root = features[pick], pose[pick], root[pick]
+            hand = None if hand is None else hand[pick]
         if self.joint_model is not None:
             features = self.joint_model.estimate(root).features
-        if k > 1:
-            q = self._joint_decoder().decode_joints(features)
-            score = chamfer_scores(self.hand_cloud(), root.view(b, k, n, 3), q.view(b, k, -1))
-            pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
-            features, pose, hand = features[pick], pose[pick], None if hand is None else hand[pick]
         return features, pose, hand
 
     def _joint_decoder(self) -> GripperCVAE:

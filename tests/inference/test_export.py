@@ -63,7 +63,7 @@ def test_an_any_frame_model_exports_its_pose_too(pincer, tmp_path):
 
     model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
     x = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(5, seeded_generator(1))["points"]
-    expected = Predictor(model).predict(x)
+    expected = Predictor(model, pose_hypotheses=1).predict(x)  # the exported graph: one reading of the cloud
     joints, pose = onnx_session(export(model, tmp_path / "pose.onnx")).run(None, {"points": x.numpy()})
     assert np.abs(joints - expected.joints.numpy()).max() < 1e-5 and np.abs(pose - expected.pose.numpy()).max() < 1e-5
 
