@@ -141,12 +141,13 @@ class Refiner:
             for step in range(steps):
                 p = observed if inverse is None else transform_points(inverse[:, None], observed)
                 scale = self._scale(step, steps)
-                frames, d_frames = self._frames_and_derivatives(q)
+                rigid = inverse is not None and step < self.rigid_steps
+                if not (rigid and step > 0):  # a rigid step holds the joints: the first one's frames serve
+                    frames, d_frames = self._frames_and_derivatives(q)
                 if step % self.match_every == 0 or inverse is not None:  # a moved cloud needs new matches
                     match = self._match(p, frames, scale)
                     if point_weight is not None:
                         match = (match[0], match[1] * point_weight)
-                rigid = inverse is not None and step < self.rigid_steps
                 delta = self._step(q, p, match, frames, d_frames, with_pose=inverse is not None, rigid=rigid)
                 q = q + delta[:, :q.shape[1]]
                 if inverse is not None:
@@ -202,9 +203,16 @@ class Refiner:
         m = transform_points(pose, local[..., :3])  # (B, N, 3)
         normal = transform_normals(pose, self.fine_normal[index])
         r = ((p - m) * normal).sum(-1)  # (B, N) point-to-plane residuals, metres
+        share = weight / weight.sum(-1, keepdim=True).clamp_min(1)
+        if with_pose:  # d r_i / d(omega, v) = (p_i x n_i, n_i): the pose's rows and columns
+            e = torch.cat([torch.linalg.cross(p, normal), normal], -1)  # (B, N, 6)
+            se = e * share[..., None]
+            h_pp, g_p = se.transpose(1, 2) @ e, (se * r[..., None]).sum(1)
+            if rigid:  # the pose's block alone: the joints' terms are not built
+                h_pp = h_pp + torch.diag_embed(self.damping * h_pp.diagonal(dim1=1, dim2=2) + 1e-12)
+                return torch.cat([torch.zeros_like(q), -torch.linalg.solve(h_pp, g_p[..., None]).squeeze(-1)], 1)
         # d r_i = -a_i . d vec(F_link): a_i = n_i (x) [local_i, 1], 12 numbers per point
         a = (normal[..., :, None] * local[..., None, :]).reshape(b, n, 12)
-        share = weight / weight.sum(-1, keepdim=True).clamp_min(1)
         onehot = p.new_zeros(b, n, frames.shape[1]).scatter_(2, link[..., None], 1.0)
         onehot = onehot * share[..., None]  # (B, N, C)
         moments = (onehot.transpose(1, 2) @ (a[..., :, None] * a[..., None, :]).reshape(b, n, 144))
@@ -214,15 +222,9 @@ class Refiner:
         h_c, g_c = self._collision_terms(frames, d_frames)
         hessian = hessian + torch.diag_embed(h_l) + h_c
         gradient = gradient + g_l + g_c
-        if with_pose:  # d r_i / d(omega, v) = (p_i x n_i, n_i): the pose's rows and columns
-            e = torch.cat([torch.linalg.cross(p, normal), normal], -1)  # (B, N, 6)
-            se = e * share[..., None]
+        if with_pose:
             cross = onehot.transpose(1, 2) @ (e[..., :, None] * a[..., None, :]).reshape(b, n, 72)  # (B, C, 72)
             h_pq = -torch.einsum("bcpx,bcxj->bpj", cross.view(b, -1, 6, 12), d_frames)  # (B, 6, J)
-            h_pp, g_p = se.transpose(1, 2) @ e, (se * r[..., None]).sum(1)
-            if rigid:
-                h_pp = h_pp + torch.diag_embed(self.damping * h_pp.diagonal(dim1=1, dim2=2) + 1e-12)
-                return torch.cat([torch.zeros_like(q), -torch.linalg.solve(h_pp, g_p[..., None]).squeeze(-1)], 1)
             hessian = torch.cat([torch.cat([hessian, h_pq.transpose(1, 2)], 2), torch.cat([h_pq, h_pp], 2)], 1)
             gradient = torch.cat([gradient, g_p], 1)
         diag = hessian.diagonal(dim1=1, dim2=2)
