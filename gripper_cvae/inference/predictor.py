@@ -140,7 +140,8 @@ class Predictor:
         points = self.check_points(points, units)
         model, k = self.model, self.model.kinematics
         features, pose, hand = self.estimate_pose(points) if model.hparams.pose else model.estimate(points)
-        raw = self._joint_decoder().decode_joints(features, num_samples, generator, clamp=False)
+        decoder = model if self.joint_model is None else self.joint_model  # only an any-frame model has one
+        raw = decoder.decode_joints(features, num_samples, generator, clamp=False)
         q = raw.clamp(k.lower, k.upper)
         self.last_clamped = (q != raw).reshape(-1, k.num_joints).sum(0)
         if select and num_samples > 1:
@@ -189,10 +190,6 @@ class Predictor:
         if self.joint_model is not None:
             features = self.joint_model.estimate(root).features
         return features, pose, hand
-
-    def _joint_decoder(self) -> GripperCVAE:
-        """The model whose decoder answers the joints: the ``joint_model`` of an any-frame model, else the model."""
-        return self.joint_model if self.joint_model is not None and self.model.hparams.pose else self.model
 
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,
