@@ -6,9 +6,10 @@ maps the same name onto this folder.
 """
 
 from .beta_schedule import BetaSchedule
+from .fit_limit import FitLimit
 from .last_checkpoint import LastCheckpoint
 from .prediction_writer import PredictionWriter
 from .throughput import Throughput
 from .validation_plots import ValidationPlots
 
-__all__ = ["BetaSchedule", "LastCheckpoint", "PredictionWriter", "Throughput", "ValidationPlots"]
+__all__ = ["BetaSchedule", "FitLimit", "LastCheckpoint", "PredictionWriter", "Throughput", "ValidationPlots"]

@@ -19,13 +19,15 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 
 class LastCheckpoint(ModelCheckpoint):
     """Args: every_n_train_steps: save every this many steps within an epoch (0: off);
-    train_time_interval: or every this much training time (ignored with steps)."""
+    train_time_interval: or every this much training time (ignored with steps);
+    dirpath: the folder of ``last.ckpt`` (default: the run's ``checkpoints/``, as Lightning's)."""
 
-    def __init__(self, every_n_train_steps: int = 0, train_time_interval: timedelta | None = None):
+    def __init__(self, every_n_train_steps: int = 0, train_time_interval: timedelta | None = None,
+                 dirpath: str | None = None):
         interval = ({"every_n_train_steps": every_n_train_steps} if every_n_train_steps > 0
                     else {"train_time_interval": train_time_interval} if train_time_interval else {})
         # every_n_epochs=0: the epoch-end save is ours (below), not a second trigger of the base class
-        super().__init__(save_top_k=0, save_last=True, every_n_epochs=0, **interval)
+        super().__init__(dirpath=dirpath, save_top_k=0, save_last=True, every_n_epochs=0, **interval)
 
     def on_train_epoch_end(self, trainer, pl_module) -> None:
         super().on_train_epoch_end(trainer, pl_module)

@@ -10,6 +10,9 @@ import torch
 from lightning.pytorch.callbacks import BasePredictionWriter
 from pytorch_kinematics.transforms import matrix_to_quaternion
 
+from gripper_cvae.data.cloud_files import files_in
+from gripper_cvae.outputs import check_outputs, staged
+
 
 class PredictionWriter(BasePredictionWriter):
     """Writes the predicted joints (radians) of all clouds of a ``predict`` run.
@@ -20,48 +23,86 @@ class PredictionWriter(BasePredictionWriter):
             ``clouds.joints.csv``: a header, then one row per cloud: where it came from
             (``cloud``: ``file``, ``file[i]`` or ``bag:topic[i]``), its ``time`` (a message's
             stamp or a file's modification time, seconds since the epoch; empty for the clouds
-            of one array), the finite ``points`` it had, the ``nan_dropped`` ones, then the
-            joints under their URDF names. For an any-frame model also ``clouds.poses.npy``
+            of one array), the finite ``points`` it had, the ``nan_dropped`` ones, ``fit_mm``
+            (the mean distance of its points from the answered hand's surface) and ``fit``
+            (``poor`` beyond the model's limit, else ``ok``: :meth:`~gripper_cvae.inference.Predictor.fit_limit`),
+            then the joints under their URDF names. For an any-frame model also ``clouds.poses.npy``
             (``(N, 4, 4)``: the root frame's pose in each cloud's frame, metres) and the CSV
             columns ``x y z`` (metres) and ``qw qx qy qz`` (its rotation as a unit quaternion).
     """
 
-    COLUMNS = ["cloud", "time", "points", "nan_dropped"]
+    COLUMNS = ["cloud", "time", "points", "nan_dropped", "fit_mm", "fit"]
     POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
     def __init__(self, output: str | None = None):
         super().__init__(write_interval="epoch")
         self.output = output
+        self.inputs: list[Path] = []
+        """Files this run reads besides the clouds and ``--ckpt_path`` (a joint model's checkpoint):
+        an output never replaces one of them."""
         self.written: list[Path] = []
+
+    def files(self, trainer, pose: bool) -> list[Path]:
+        """The ``.npy`` and ``.csv`` (and ``.poses.npy``) this run writes."""
+        stem = Path(self.output) if self.output else _default_stem(Path(trainer.datamodule.path))
+        files = [stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")]
+        if pose:
+            files.append(stem.with_name(stem.name.removesuffix(".joints") + ".poses.npy"))
+        return files
+
+    def read(self, trainer) -> list[Path]:
+        """Every file this run reads: the clouds (each file of a folder), the checkpoints."""
+        path = Path(trainer.datamodule.path)
+        return [path, *files_in(path), *([Path(trainer.ckpt_path)] if trainer.ckpt_path else []), *self.inputs]
+
+    def on_predict_start(self, trainer, pl_module) -> None:
+        """Refuse an output that is an input before any cloud is answered."""
+        check_outputs(self.files(trainer, bool(pl_module.hparams.pose)), self.read(trainer))
 
     def write_on_epoch_end(self, trainer, pl_module, predictions, batch_indices) -> None:
         joints = torch.cat([p["joints"].cpu() for p in predictions]).numpy()
         clamped = sum(p["clamped"].cpu() for p in predictions)
+        fit = torch.cat([p["fit_mm"].cpu() for p in predictions]).tolist()
+        poor = torch.cat([p["poor_fit"].cpu() for p in predictions]).tolist()
         poses = torch.cat([p["pose"].cpu() for p in predictions]) if "pose" in predictions[0] else None
         frames = trainer.datamodule.frames
-        stem = Path(self.output) if self.output else Path(trainer.datamodule.path).with_suffix(".joints")
-        stem.parent.mkdir(parents=True, exist_ok=True)
-        npy, csv_path = stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")
-        np.save(npy, joints.astype(np.float32))
-        self.written = [npy, csv_path]
+        files = self.files(trainer, poses is not None)
         pose_columns, pose_rows = [], [[] for _ in joints]
         if poses is not None:
-            poses_npy = stem.with_name(stem.name.removesuffix(".joints") + ".poses.npy")
-            np.save(poses_npy, poses.numpy().astype(np.float32))
-            self.written.append(poses_npy)
             quaternion = matrix_to_quaternion(poses[:, :3, :3].double())
             pose_columns = self.POSE_COLUMNS
             pose_rows = torch.cat([poses[:, :3, 3].double(), quaternion], 1).tolist()
-        with csv_path.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(self.COLUMNS + list(pl_module.gripper.joint_names) + pose_columns)
-            for frame, q, pose in zip(frames, joints.tolist(), pose_rows):
-                time = "" if frame.time is None else f"{frame.time:.9f}"
-                writer.writerow([frame.label, time, len(frame.points), frame.dropped, *q, *pose])
+        # every file whole or none: a failure leaves an earlier run's outputs as they were
+        with staged(files, self.read(trainer)) as partial:
+            with partial[0].open("wb") as fh:
+                np.save(fh, joints.astype(np.float32))
+            if poses is not None:
+                with partial[2].open("wb") as fh:
+                    np.save(fh, poses.numpy().astype(np.float32))
+            with partial[1].open("w", newline="", encoding="utf-8") as fh:
+                writer = csv.writer(fh)
+                writer.writerow(self.COLUMNS + list(pl_module.gripper.joint_names) + pose_columns)
+                for frame, q, pose, mm, bad in zip(frames, joints.tolist(), pose_rows, fit, poor):
+                    time = "" if frame.time is None else f"{frame.time:.9f}"
+                    writer.writerow([frame.label, time, len(frame.points), frame.dropped, f"{mm:.2f}",
+                                     "poor" if bad else "ok", *q, *pose])
+        self.written = files
+        npy, csv_path = files[:2]
         print(f"gripper-cvae: wrote {len(joints)} joint configurations (radians) to {npy} and {csv_path}"
-              + (f", and their poses to {self.written[-1]}" if poses is not None else ""))
+              + (f", and their poses to {files[2]}" if poses is not None else ""))
         print(f"gripper-cvae: {input_report(frames, pl_module.hparams.num_points)}")
         print(f"gripper-cvae: {clamping_report(clamped, pl_module.gripper.joint_names)}")
+        if any(poor):
+            labels = [f.label for f, bad in zip(frames, poor) if bad]
+            print(f"gripper-cvae: warning: {len(labels)} cloud(s) lie farther from their answered hand than clouds "
+                  f"like the model's training ones ({pl_module.fit_limit_mm:.1f} mm; column fit = poor), e.g. "
+                  f"{', '.join(labels[:3])}: they are probably not this hand, or not in the frame the model reads; "
+                  f"--predictor.strict true refuses them")
+
+
+def _default_stem(path: Path) -> Path:
+    """``clouds.npy`` -> ``clouds.joints``; a folder or a bag ``scans`` -> ``scans.joints``."""
+    return path.with_suffix(".joints") if path.is_file() else path.with_name(path.name + ".joints")
 
 
 def input_report(frames, n: int) -> str:

@@ -41,7 +41,7 @@ def read_torch_file(path: str | Path, what: str = "checkpoint") -> Any:
             warnings.simplefilter("ignore", UserWarning)
             return torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises UnpicklingError, RuntimeError, EOFError, ... for bad files
-        raise GripperError(_reason(exc, what), file=path) from None
+        raise GripperError(_reason(exc, what, data[:4] == b"PK\x03\x04"), file=path) from None
 
 
 def read_checkpoint(path: str | Path) -> dict:
@@ -55,14 +55,15 @@ def read_checkpoint(path: str | Path) -> dict:
     return ckpt
 
 
-def _reason(exc: Exception, what: str) -> str:
+def _reason(exc: Exception, what: str, zipped: bool = False) -> str:
+    """Why ``torch.load`` failed, in words; ``zipped``: the file starts as torch.save's zip does."""
     text = str(exc)
     wanted = re.search(r"GLOBAL ([\w.]+)", text)
     if wanted:  # the restricted unpickler met a global (a class or function to call): the file wants to run code
         return (f"refused: the file asks to load the Python object '{wanted.group(1)}', and a {what} written by "
                 f"gripper-cvae holds only tensors and plain values; nothing from the file was run. Use a {what} "
                 f"you trust")
-    if isinstance(exc, (EOFError, RuntimeError)):
+    if isinstance(exc, (EOFError, RuntimeError)) or zipped:  # torch.save's format, cut short or damaged
         first = text.splitlines()[0].split(". This is")[0][:160] if text else type(exc).__name__
         return f"is not a readable {what}: it is truncated or corrupt ({type(exc).__name__}: {first})"
     return f"is not a readable {what}: it is not a file written by torch.save ({type(exc).__name__})"

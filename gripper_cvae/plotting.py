@@ -8,6 +8,7 @@ from pathlib import Path
 import torch
 
 from .gripper.gripper import Gripper
+from .outputs import staged
 
 
 def pyplot():
@@ -98,8 +99,11 @@ def beta_figure(values: list[float], unit: str):
     return fig
 
 
-def save(fig, path: Path) -> Path:
-    """Write ``fig`` as PNG and close it."""
-    fig.savefig(path, dpi=90)
-    pyplot().close(fig)
+def save(fig, path: Path, dpi: int = 90) -> Path:
+    """Write ``fig`` as PNG (whole or not at all: :func:`~gripper_cvae.outputs.staged`) and close it."""
+    try:
+        with staged([path]) as (partial,):
+            fig.savefig(partial, dpi=dpi, format="png")
+    finally:
+        pyplot().close(fig)
     return path

@@ -14,7 +14,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gripper_cvae"
 STACK = ["gripper", "data", "model", "inference", "evaluation", "viewer", "cli"]
 """The subpackages, lowest first: each may import the ones before it and the shared modules."""
 
-SHARED = {"errors", "transforms", "checkpoints", "timing", "allocator", "provenance"}
+SHARED = {"errors", "transforms", "checkpoints", "timing", "allocator", "provenance", "outputs"}
 """Modules every subpackage may use; they import no subpackage (``plotting`` and the callbacks
 draw a gripper and sit above it)."""
 
@@ -65,7 +65,8 @@ def test_the_callbacks_import_from_the_top_level_folder():
     import gripper_cvae.callbacks as callbacks
 
     assert Path(callbacks.__file__).resolve().parent.name == "callbacks"
-    assert {"BetaSchedule", "LastCheckpoint", "PredictionWriter", "Throughput", "ValidationPlots"} <= set(dir(callbacks))
+    assert {"BetaSchedule", "FitLimit", "LastCheckpoint", "PredictionWriter", "Throughput",
+            "ValidationPlots"} <= set(dir(callbacks))
 
 
 def test_the_command_line_parser_loads_without_lightning():

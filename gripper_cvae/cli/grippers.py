@@ -24,6 +24,7 @@ from ..gripper.gripper import load_gripper
 from ..gripper.manifest import load_manifest
 from ..gripper.onboarding import new_gripper
 from ..gripper.registry import discover
+from .options import positive
 
 
 def add_parser(sub, common: argparse.ArgumentParser) -> None:
@@ -34,14 +35,14 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
                     parents=[common]).set_defaults(fn=list_grippers)
     check = gsub.add_parser("check", help="load a gripper and report its facts and problems", parents=[common])
     check.add_argument("gripper", help="built-in name or folder path")
-    check.add_argument("--num-points", type=int, default=512, help="points per cloud (default 512)")
-    check.add_argument("--configs", type=int, default=10_000, help="uniform configurations for the acceptance rate")
+    check.add_argument("--num-points", type=positive, default=512, help="points per cloud (default 512)")
+    check.add_argument("--configs", type=positive, default=10_000, help="uniform configurations for the acceptance rate")
     check.set_defaults(fn=_check)
     show = gsub.add_parser("show", help="write a PNG of the hand and its three cloud kinds", parents=[common])
     show.add_argument("gripper", help="built-in name or folder path")
     show.add_argument("-o", "--output", help="PNG path (default: <name>.png)")
-    show.add_argument("--num-points", type=int, default=512)
-    show.add_argument("--configs", type=int, default=3, help="random configurations shown")
+    show.add_argument("--num-points", type=positive, default=512)
+    show.add_argument("--configs", type=positive, default=3, help="random configurations shown")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(fn=_show)
     new = gsub.add_parser("new", help="write a starter gripper folder with every default derived from a URDF",
@@ -180,7 +181,4 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
                    zlim=(mid[2] - half, mid[2] + half), xlabel="x mm", ylabel="y mm", zlabel="z mm")
     fig.suptitle(f"{g.name}: {g.num_joints} joints, {num_points} points per cloud")
     fig.tight_layout()
-    output = output or Path(f"{g.name}.png")
-    fig.savefig(output, dpi=80)
-    plt.close(fig)
-    return output
+    return plotting.save(fig, Path(output or f"{g.name}.png"), dpi=80)

@@ -12,8 +12,10 @@
   fails when there is none.
 * Every checkpoint is read with ``torch.load(weights_only=True)`` (:mod:`gripper_cvae.checkpoints`);
   with ``--ckpt_path`` and no ``--gripper``, the checkpoint's own gripper is used.
-* Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B;
-  ``predict`` writes ``.npy`` + ``.csv`` joints.
+* Callbacks: the beta schedule, samples/s in a rich progress bar, per-epoch images in W&B, the
+  fit limit (:class:`~gripper_cvae.callbacks.FitLimit`); ``predict`` writes ``.npy`` + ``.csv``
+  joints, each cloud's ``fit_mm`` and whether it fits poorly (``--predictor.strict true`` refuses
+  such clouds).
 * ``predict`` answers through a :class:`~gripper_cvae.inference.Predictor`
   (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps);
   an any-frame model's joints come from ``--joints_ckpt_path`` (a root-frame model; with
@@ -40,11 +42,11 @@ from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
 from ..allocator import keep_freed_memory
-from ..callbacks import BetaSchedule, LastCheckpoint, PredictionWriter, Throughput, ValidationPlots
+from ..callbacks import BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, Throughput, ValidationPlots
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
-from ..gripper.registry import find, gripper_name
+from ..gripper.registry import checkpoint_gripper, find, gripper_name
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
 from ..model.pretrained import pretrained_checkpoint, pretrained_checkpoints
@@ -95,6 +97,7 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
         parser.add_lightning_class_args(ValidationPlots, "plots")
+        parser.add_lightning_class_args(FitLimit, "fit_limit")
         # after the monitored checkpoint, so that trainer.checkpoint_callback stays the monitored one
         parser.add_lightning_class_args(LastCheckpoint, "last")
         parser.link_arguments("save_every_n_steps", "last.every_n_train_steps")
@@ -109,9 +112,16 @@ class GripperCLI(LightningCLI):
         super().parse_arguments(parser, args)
         sub = self.config.get("subcommand")
         config = self.config[sub] if sub else self.config  # no subcommand: built with run=False
-        if config.get("ckpt_path") == "last":  # Lightning's own "last" looks only in this new run's folder
-            config.ckpt_path = str(_last_checkpoint(Path(config.trainer.default_root_dir or "outputs"),
-                                                    config.gripper or DEFAULT_GRIPPER, config.data.cloud))
+        _refuse_lambda_callbacks(config.trainer.get("callbacks"))
+        if config.get("weights_only") is False:
+            raise GripperError("--weights_only false is refused: gripper-cvae reads every checkpoint with "
+                               "torch.load(weights_only=True), and a checkpoint written by `gripper-cvae fit` needs "
+                               "nothing more; a file that needs the unrestricted loader is not one of ours")
+        # Lightning's own names, resolved to a file here so that the restricted read below checks it first
+        if config.get("ckpt_path") in KEYWORD_CHECKPOINTS or str(config.get("ckpt_path")).startswith("registry:"):
+            config.ckpt_path = str(_keyword_checkpoint(config.ckpt_path,
+                                                       Path(config.trainer.default_root_dir or "outputs"),
+                                                       config.gripper or DEFAULT_GRIPPER, config.data.cloud))
         # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind, set
         # before Lightning reads the checkpoint's hyperparameters to build the model
         if sub == "predict" and not config.get("ckpt_path"):
@@ -122,15 +132,21 @@ class GripperCLI(LightningCLI):
         if config.get("joints_ckpt_path") == "none":
             config.joints_ckpt_path = None
         ckpt = config.get("ckpt_path")
-        if ckpt and ckpt not in ("last", "best", "hpc", "registry"):
+        if ckpt:
             # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it
-            hparams = read_checkpoint(ckpt)["hyper_parameters"]
-            _refuse_retired(hparams, ckpt)
-            if config.gripper is None and hparams.get("gripper"):
-                config.gripper = str(hparams["gripper"])  # the checkpoint knows its gripper
+            checkpoint = read_checkpoint(ckpt)
+            _refuse_retired(checkpoint["hyper_parameters"], ckpt)
+            if config.gripper is None:  # a known gripper the checkpoint names; never a folder path inside it
+                config.gripper = checkpoint_gripper(checkpoint, ckpt)
         if "weights_only" in config and config.weights_only is None:
             config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
         config.gripper = config.gripper or DEFAULT_GRIPPER
+        config.data.gripper = config.model.gripper = config.gripper
+
+    def before_instantiate_classes(self) -> None:
+        """The gripper chosen in :meth:`parse_arguments` builds the model and the data, whatever the
+        checkpoint's hyperparameters (which Lightning lays over the config after parsing) say."""
+        config = self.config[self.config.subcommand] if self.config.get("subcommand") else self.config
         config.data.gripper = config.model.gripper = config.gripper
 
     def instantiate_trainer(self, **kwargs):
@@ -153,7 +169,9 @@ class GripperCLI(LightningCLI):
     def before_predict(self) -> None:
         """``predict_step`` answers through a Predictor with this call's ``--predictor.*`` options."""
         path = self.config["predict"].get("joints_ckpt_path")
-        joint_model = load_model(path).to(self.model.device) if path else None
+        joint_model = load_model(path, gripper=self.config["predict"].gripper).to(self.model.device) if path else None
+        for writer in (c for c in self.trainer.callbacks if isinstance(c, PredictionWriter)):
+            writer.inputs = [Path(path)] if path else []  # never overwritten by an output
         self.model.predictor = Predictor(self.model, joint_model=joint_model,
                                          **self.config_init["predict"]["predictor"].as_dict())
 
@@ -194,6 +212,17 @@ class RunConfig(SaveConfigCallback):
     def _write(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.parser.save(self.config, str(path), skip_none=False, overwrite=True, multifile=self.multifile)
+
+
+def _refuse_lambda_callbacks(callbacks) -> None:
+    """A config's ``LambdaCallback`` calls whatever functions its fields name (``on_fit_start: os.system``):
+    a config file is an input, and an input never runs code; refused with what to do instead."""
+    for i, callback in enumerate(callbacks if isinstance(callbacks, list) else [callbacks] if callbacks else []):
+        path = callback.get("class_path", "") if hasattr(callback, "get") else type(callback).__name__
+        if str(path).rsplit(".", 1)[-1] == "LambdaCallback":
+            raise GripperError(f"trainer.callbacks[{i}] is a LambdaCallback, which calls the Python functions its "
+                               f"fields name; gripper-cvae runs no function named in a config: write a Callback "
+                               f"class in a module of your own and give its class_path")
 
 
 def _shipped_joint_model(gripper: str, cloud: str) -> str | None:
@@ -243,23 +272,54 @@ def run_folder(trainer) -> Path:
     return Path(logger.save_dir or trainer.default_root_dir, str(logger.name or ""), version)
 
 
-def _last_checkpoint(root: Path, gripper: str, cloud: str) -> Path:
-    """The newest ``last*.ckpt`` under ``root`` trained on ``gripper`` with ``cloud`` clouds."""
+KEYWORD_CHECKPOINTS = ("last", "best", "hpc", "registry")
+"""``--ckpt_path`` words Lightning resolves itself; :func:`_keyword_checkpoint` resolves them first."""
+
+
+def _keyword_checkpoint(word: str, root: Path, gripper: str, cloud: str) -> Path:
+    """The file ``--ckpt_path last|best|hpc`` means, so that it is checked before Lightning reads it.
+
+    ``last`` and ``best``: the newest ``last*.ckpt`` or monitored ``best*.ckpt`` under ``root``
+    trained on ``gripper`` with ``cloud`` clouds (Lightning's own ``last`` looks only in the new
+    run's folder, and its ``best`` exists only in the process that trained); ``hpc``: Lightning's
+    newest ``hpc_ckpt_<N>.ckpt`` in ``root``; ``registry`` (a download) is refused."""
+    if word.startswith("registry"):
+        raise GripperError("--ckpt_path registry downloads a model from Lightning's registry; gripper-cvae reads "
+                           "only checkpoint files it can check: pass the file's path")
+    if word == "hpc":
+        found = sorted(root.glob("hpc_ckpt_*.ckpt"), key=lambda p: _hpc_number(p))
+        if not found:
+            raise GripperError(f"--ckpt_path hpc: no hpc_ckpt_<N>.ckpt in '{root}' (Lightning writes them there "
+                               f"when a SLURM job is preempted); pass --trainer.default_root_dir or the file's path")
+        print(f"gripper-cvae: --ckpt_path hpc is {found[-1]}")
+        return found[-1]
     name = gripper_name(find(gripper))
-    found = []
-    for path in root.rglob("last*.ckpt"):
+    found, broken = [], []
+    for path in root.rglob(f"{word}*.ckpt"):
         try:
             meta = read_checkpoint(path).get("gripper_cvae", {})
-        except GripperError:
-            continue  # a broken file is not a run to resume
+        except GripperError as exc:
+            broken.append(str(exc))
+            continue
         if meta.get("gripper") == name and meta.get("cloud") == cloud:
             found.append(path)
+    what = "resume" if word == "last" else "read"
     if not found:
-        raise GripperError(f"--ckpt_path last: no last.ckpt of gripper '{name}' with {cloud} clouds under '{root}' "
-                           f"to resume; start a new run without --ckpt_path, or pass the checkpoint's path")
+        corrupt = f"; unreadable: {'; '.join(broken)}" if broken else ""
+        raise GripperError(f"--ckpt_path {word}: no readable {word}*.ckpt of gripper '{name}' with {cloud} clouds "
+                           f"under '{root}' to {what}{corrupt}. Pass the checkpoint's path, or start a new run "
+                           f"without --ckpt_path")
     newest = max(found, key=lambda p: p.stat().st_mtime)
-    print(f"gripper-cvae: resuming from {newest}")
+    for reason in broken:
+        print(f"gripper-cvae: warning: skipped {reason}")
+    print(f"gripper-cvae: resuming from {newest}" if word == "last" else f"gripper-cvae: --ckpt_path {word} is {newest}")
     return newest
+
+
+def _hpc_number(path: Path) -> int:
+    """``hpc_ckpt_12.ckpt`` -> 12 (Lightning's numbering); -1 for another name."""
+    number = path.stem.removeprefix("hpc_ckpt_")
+    return int(number) if number.isdigit() else -1
 
 
 PARSER_KWARGS = {"prog": "gripper-cvae", "parser_mode": "omegaconf"}

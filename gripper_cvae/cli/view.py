@@ -45,16 +45,15 @@ def run(args) -> int:
     predictor = None
     if args.ckpt_path or args.clouds:
         ckpt = args.ckpt_path or pretrained_checkpoint(args.gripper or "allegro", args.cloud)
-        predictor = Predictor(load_model(ckpt))
+        predictor = Predictor(load_model(ckpt, gripper=args.gripper))  # another gripper's checkpoint is refused
         gripper = predictor.model.gripper
-        if args.gripper and load_gripper(args.gripper, log=lambda *_: None).joint_names != gripper.joint_names:
-            raise GripperError(f"the checkpoint is for gripper '{gripper.name}', not '{args.gripper}'", file=ckpt)
     else:
         gripper = load_gripper(args.gripper or "allegro")
     if args.rerun:
         if not args.clouds:
             raise GripperError("--rerun records clouds: give a cloud file, a bag or a folder")
-        count = write_recording(predictor, cloud_files.read_clouds(args.clouds, args.units, args.topic), args.rerun)
+        count = write_recording(predictor, cloud_files.read_clouds(args.clouds, args.units, args.topic), args.rerun,
+                                inputs=[args.clouds, *cloud_files.files_in(args.clouds), ckpt])
         print(f"gripper-cvae: wrote {args.rerun} ({count} clouds with their predicted hands; replay: rerun "
               f"{args.rerun})")
         return 0

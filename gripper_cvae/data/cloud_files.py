@@ -19,6 +19,7 @@ chosen ones. Both draws are seeded by the cloud's index, so a file always gives 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,7 +67,7 @@ def read_clouds(path: str | Path, units: str = "m", topic: str | None = None) ->
     if _is_bag(path):
         frames = _bag_frames(path, topic)
     elif path.is_dir():
-        files = sorted(p for p in path.iterdir() if p.suffix.lower() in SUFFIXES or _is_bag(p))
+        files = files_in(path)
         if not files:
             raise GripperError(f"holds no cloud files ({', '.join(SUFFIXES)})", file=path)
         frames = (f for file in files for f in read_clouds(file, "m", topic))
@@ -78,9 +79,34 @@ def read_clouds(path: str | Path, units: str = "m", topic: str | None = None) ->
         yield frame
 
 
+def files_in(path: str | Path) -> list[Path]:
+    """The cloud files :func:`read_clouds` reads in a folder (none for a file or a bag)."""
+    path = Path(path)
+    if not path.is_dir() or _is_bag(path):
+        return []
+    return sorted(p for p in path.iterdir() if p.suffix.lower() in SUFFIXES or _is_bag(p))
+
+
+def label(name: str) -> str:
+    """A file name as a printable, UTF-8-safe label: bytes that are not UTF-8 (which Python keeps
+    as surrogates, ``os.fsdecode``) are written as ``\\xNN``, so a CSV row or a message never fails on them.
+
+    >>> label(os.fsdecode(b"scan-\\xff.npy"))
+    'scan-\\\\xff.npy'
+    """
+    return os.fsencode(name).decode("utf-8", "backslashreplace")
+
+
+FPS_POOL = 32
+"""A cloud of more than ``FPS_POOL x n`` points first keeps a seeded uniform subset of that many:
+farthest-point sampling costs ``P x n``, and a 10-million-point cloud took minutes before its
+input check could say anything; 32 candidates a slot still cover the hand evenly."""
+
+
 def resample(points: torch.Tensor, n: int, seed: int = 0) -> torch.Tensor:
-    """``(P, 3)`` -> ``(n, 3)``: farthest-point subset when ``P > n``, all points plus random repeats
-    when ``P < n`` (the rule in the module docstring), seeded by ``seed``."""
+    """``(P, 3)`` -> ``(n, 3)``: farthest-point subset when ``P > n`` (of at most ``FPS_POOL x n``
+    uniformly drawn candidates), all points plus random repeats when ``P < n`` (the rule in the
+    module docstring), seeded by ``seed``."""
     p = len(points)
     if p == 0:
         raise GripperError("a cloud with no finite points cannot be answered")
@@ -89,6 +115,8 @@ def resample(points: torch.Tensor, n: int, seed: int = 0) -> torch.Tensor:
     rng = np.random.default_rng(seed)
     if p < n:
         return torch.cat([points, points[torch.from_numpy(rng.integers(p, size=n - p))]])
+    if p > FPS_POOL * n:
+        points = points[torch.from_numpy(np.sort(rng.choice(p, FPS_POOL * n, replace=False)))]
     return points[torch.from_numpy(farthest_points(points.numpy(), n, rng))]
 
 
@@ -146,28 +174,48 @@ def _file_frames(path: Path) -> Iterator[Frame]:
     if suffix in ARRAY_SUFFIXES:
         arr = _read_array(path)
         if arr.ndim == 2:
-            yield _finite(arr, path.name, path.stat().st_mtime, path)
+            yield _finite(arr, label(path.name), path.stat().st_mtime, path)
             return
         for i, cloud in enumerate(arr):
-            yield _finite(cloud, f"{path.name}[{i}]", None, path)
+            yield _finite(cloud, f"{label(path.name)}[{i}]", None, path)
     elif suffix == ".ply":
-        yield _finite(_read_ply(path), path.name, path.stat().st_mtime, path)
+        yield _finite(_read_ply(path), label(path.name), path.stat().st_mtime, path)
     elif suffix == ".pcd":
-        yield _finite(_read_pcd(path), path.name, path.stat().st_mtime, path)
+        yield _finite(_read_pcd(path), label(path.name), path.stat().st_mtime, path)
     else:
         raise GripperError(f"is not a cloud file this tool reads; expected one of {', '.join(SUFFIXES)}", file=path)
+
+
+def real_numbers(array: np.ndarray, file: Path, what: str = "values") -> np.ndarray:
+    """``array`` if it holds real numbers (floats, integers); a :class:`GripperError` naming
+    ``file`` for text, objects, booleans or complex numbers (whose imaginary part would be lost)."""
+    kind = array.dtype.kind
+    if kind not in "fiu":
+        names = {"c": "complex numbers", "U": "text", "S": "bytes", "O": "Python objects", "b": "true/false values",
+                 "V": "records", "M": "dates", "m": "time spans"}
+        raise GripperError(f"holds {names.get(kind, array.dtype.name)} (dtype {array.dtype}); expected {what} as "
+                           f"real numbers (float or integer)", file=file)
+    return array
 
 
 def _read_array(path: Path) -> np.ndarray:
     try:
         data = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise GripperError(f"is not a readable {path.suffix} array ({exc})", file=path) from None
-    if isinstance(data, np.lib.npyio.NpzFile):
-        names = list(data.files)
-        if "points" not in names and len(names) != 1:
-            raise GripperError(f"holds arrays {names}; expected one named 'points' (or a single array)", file=path)
-        data = data["points" if "points" in names else names[0]]
+        if isinstance(data, np.lib.npyio.NpzFile):
+            with data:
+                names = list(data.files)
+                if "points" not in names and len(names) != 1:
+                    raise GripperError(f"holds arrays {names}; expected one named 'points' (or a single array)",
+                                       file=path)
+                data = data["points" if "points" in names else names[0]]
+    except GripperError:
+        raise
+    except Exception as exc:  # numpy and zipfile raise ValueError, OSError, BadZipFile, EOFError, ...
+        reason = ("it holds Python objects, which are never unpickled" if "allow_pickle" in str(exc)
+                  else f"{type(exc).__name__}: {exc}")
+        raise GripperError(f"is not a readable {path.suffix} array ({reason}); expected (N, P, 3) or (P, 3) "
+                           f"numbers", file=path) from None
+    real_numbers(data, path, "points")
     if data.ndim not in (2, 3) or data.shape[-1] != 3:
         raise GripperError(f"expected clouds of shape (N, P, 3) or (P, 3), got {data.shape}", file=path)
     if data.size == 0:
@@ -235,7 +283,7 @@ def _bag_frames(path: Path, topic: str | None) -> Iterator[Frame]:
         for i, (connection, _, raw) in enumerate(reader.messages(connections=connections)):
             msg = reader.deserialize(raw, connection.msgtype)
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            yield _finite(pointcloud2_xyz(msg, path), f"{path.name}:{topic}[{i}]", stamp, path)
+            yield _finite(pointcloud2_xyz(msg, path), f"{label(path.name)}:{topic}[{i}]", stamp, path)
     finally:
         reader.close()
 
@@ -246,11 +294,25 @@ def pointcloud2_xyz(msg, file: Path | None = None) -> np.ndarray:
     fields = {f.name: f for f in msg.fields}
     if not {"x", "y", "z"} <= set(fields):
         raise GripperError(f"a PointCloud2 message has fields {list(fields)}; expected x, y and z", file=file)
+    for c in "xyz":
+        if fields[c].datatype not in _DATATYPES:
+            raise GripperError(f"a PointCloud2 message's field {c} has datatype {fields[c].datatype}; expected one "
+                               f"of sensor_msgs/PointField's 1-8", file=file)
     order = ">" if msg.is_bigendian else "<"
-    dtype = np.dtype({"names": ["x", "y", "z"],
-                      "formats": [order + _DATATYPES[fields[c].datatype] for c in "xyz"],
-                      "offsets": [fields[c].offset for c in "xyz"], "itemsize": msg.point_step})
+    formats = [np.dtype(order + _DATATYPES[fields[c].datatype]) for c in "xyz"]
+    end = max(fields[c].offset + f.itemsize for c, f in zip("xyz", formats))
+    height, width, point_step, row_step = (int(v) for v in (msg.height, msg.width, msg.point_step, msg.row_step))
     data = np.asarray(msg.data, dtype=np.uint8)
-    rows = data.reshape(msg.height, msg.row_step)[:, :msg.width * msg.point_step]  # row padding dropped
+    problem = (f"point_step {point_step} is smaller than its x, y, z fields need ({end} bytes)" if point_step < end
+               else f"row_step {row_step} is smaller than width {width} x point_step {point_step}"
+               if row_step < width * point_step
+               else f"it has {len(data)} bytes of data where height {height} x row_step {row_step} = "
+                    f"{height * row_step} are needed" if len(data) < height * row_step
+               else None)
+    if problem:
+        raise GripperError(f"a PointCloud2 message is malformed: {problem}", file=file)
+    dtype = np.dtype({"names": ["x", "y", "z"], "formats": formats,
+                      "offsets": [fields[c].offset for c in "xyz"], "itemsize": point_step})
+    rows = data[:height * row_step].reshape(height, row_step)[:, :width * point_step]  # row padding dropped
     points = np.frombuffer(np.ascontiguousarray(rows).tobytes(), dtype=dtype)
     return np.stack([points["x"], points["y"], points["z"]], axis=-1).astype(np.float64)

@@ -190,7 +190,15 @@ class GripperDataModule(L.LightningDataModule):
                  uniform_share: float = 0.0, layouts: int = 1):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
-            raise ValueError(f"cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
+            raise GripperError(f"data.cloud must be one of {[k.value for k in CloudKind]}, got {cloud!r}")
+        for name, value in (("num_points", num_points), ("batch_size", batch_size),
+                            ("batches_per_epoch", batches_per_epoch), ("val_size", val_size),
+                            ("test_size", test_size), *((("num_samples", num_samples),) if num_samples is not None
+                                                        else ())):
+            if value < 1:
+                raise GripperError(f"data.{name} must be at least 1, got {value}")
+        if num_workers < 0:
+            raise GripperError(f"data.num_workers must be 0 or more, got {num_workers}")
         gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
         self.sensor = sensor or Sensor()
         self.save_hyperparameters(ignore=["sensor"])

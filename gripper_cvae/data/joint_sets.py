@@ -35,6 +35,7 @@ from ..checkpoints import read_torch_file
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
+from .cloud_files import real_numbers
 
 POSE_VALUES = 9
 """MultiDex ``qpos`` starts with 3 translation and 6 rot6d values before the joints."""
@@ -126,7 +127,12 @@ def _read_multidex(path: Path, gripper: Gripper, robot_name: str | None) -> tupl
         if not isinstance(record, (tuple, list)) or len(record) < 3 or record[0] is None:
             raise GripperError("each record must be (qpos, object_name, robot_name)", file=path,
                                field=f"metadata[{i}]")
-        qpos.append(np.asarray(torch.as_tensor(record[0], dtype=torch.float64)).reshape(-1))
+        try:
+            qpos.append(np.asarray(torch.as_tensor(record[0], dtype=torch.float64)).reshape(-1))
+        except (TypeError, ValueError, RuntimeError):
+            raise GripperError(f"qpos must be numbers (a tensor or a list of floats), got "
+                               f"{type(record[0]).__name__} {str(record[0])[:60]!r}", file=path,
+                               field=f"metadata[{i}].qpos") from None
         objects.append(str(record[1]))
         robots.append(str(record[2]))
     if not qpos:
@@ -147,8 +153,12 @@ def _read_multidex(path: Path, gripper: Gripper, robot_name: str | None) -> tupl
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.reader(f))
+    except UnicodeDecodeError as exc:
+        raise GripperError(f"is not UTF-8 text (byte {exc.start}: {exc.reason}); expected a CSV with a header of "
+                           f"joint names and one configuration per row", file=path) from None
     if not rows:
         raise GripperError("is empty; expected a header of joint names and one configuration per row", file=path)
     names = [n.strip() for n in rows[0]]
@@ -171,7 +181,10 @@ def _read_npy(path: Path) -> tuple[np.ndarray, list[str] | None]:
         raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
     if arr.dtype.names:  # structured: the field names are the joint names
         names = list(arr.dtype.names)
+        for n in names:
+            real_numbers(arr[n], path, f"joint field {n!r}")
         return np.stack([arr[n].astype(np.float64) for n in names], axis=-1).reshape(-1, len(names)), names
+    real_numbers(arr, path, "joint values")
     if arr.ndim != 2:
         raise GripperError(f"expected (M, J) radians, got shape {arr.shape}", file=path)
     return arr.astype(np.float64), None

@@ -97,8 +97,18 @@ class SurfaceSamples:
     def _read(self, path: Path) -> bool:
         if not path.is_file():
             return False
-        data = np.load(path, allow_pickle=False)
-        self.points, self.normals, self.link = data["points"], data["normals"], data["link"]
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                points, normals, link = data["points"], data["normals"], data["link"]
+        except Exception as exc:  # a truncated or foreign file: numpy and zipfile raise many kinds
+            print(f"gripper-cvae: the surface-sample cache {path} is unreadable ({type(exc).__name__}); sampling "
+                  f"it again")
+            return False
+        if not (points.ndim == normals.ndim == 2 and points.shape == normals.shape and points.shape[-1] == 3
+                and link.shape == points.shape[:1]):
+            print(f"gripper-cvae: the surface-sample cache {path} holds arrays of the wrong shapes; sampling it again")
+            return False
+        self.points, self.normals, self.link = points, normals, link
         return True
 
     def _sample(self, meshes: list, counts: np.ndarray, seed: int) -> None:

@@ -41,6 +41,7 @@ from ..inference.fitting import ChamferFit, HandCloud, select_by_chamfer
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
 from ..model.metrics import PAPER_BATCH
+from ..outputs import output_folder, staged
 from ..timing import median_ms, threads
 from .pose_table import CASES, POSE_ROWS, pose_columns
 
@@ -105,16 +106,17 @@ class Table:
         return "\n".join(lines) + "\n"
 
     def write(self, folder: Path, extra: dict, stem: str = "table") -> list[Path]:
-        folder.mkdir(parents=True, exist_ok=True)
-        md, csv_path, js = (folder / f"{stem}{suffix}" for suffix in (".md", ".csv", ".json"))
-        md.write_text(self.markdown())
-        with csv_path.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["metric", *self.columns])
-            writer.writerows(self.rows())
-        js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of, "time_batch": self.time_batch,
-                                  **extra}, indent=2))
-        return [md, csv_path, js]
+        """``<stem>.md``, ``.csv`` and ``.json`` in ``folder``, the three written together or not at all."""
+        files = [folder / f"{stem}{suffix}" for suffix in (".md", ".csv", ".json")]
+        with staged(files) as (md, csv_path, js):
+            md.write_text(self.markdown())
+            with csv_path.open("w", newline="") as f:
+                writer = csv.writer(f)
+                writer.writerow(["metric", *self.columns])
+                writer.writerows(self.rows())
+            js.write_text(json.dumps({"columns": self.columns, "best_of": self.best_of,
+                                      "time_batch": self.time_batch, **extra}, indent=2))
+        return files
 
 
 def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None = None) -> torch.Tensor:
@@ -177,7 +179,8 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
              best_of: int = 16, baseline_clouds: int = 100, baseline_steps: int = 100, refine_steps: int = 8,
              refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
              output: str | Path = "outputs/evaluate", robot_name: str | None = None,
-             joint_names: list[str] | None = None, pose_hypotheses: int = 16, log=print) -> Table:
+             joint_names: list[str] | None = None, pose_hypotheses: int = 16, gripper: str | Path | None = None,
+             log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
 
     ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
@@ -188,9 +191,24 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     Any-frame models (``pose=True``) are scored in the any-frame table instead
     (:mod:`gripper_cvae.evaluation.pose_table`, ``any_frame.md``/``.csv``/``.json``, ``num_samples``
     clouds per case; ``pose_hypotheses`` poses per cloud, the best-matching kept: :class:`Predictor`);
-    with no root-frame model among the checkpoints that table is returned.
+    with no root-frame model among the checkpoints that table is returned. ``gripper``: the
+    gripper's name or folder (default: the known gripper the checkpoints name).
+
+    Every input is read and every option checked before the first file is written, so that a
+    mistake costs nothing that was there before; each file is written whole or not at all.
     """
-    models = _load_models(checkpoints, pose_hypotheses)
+    for name, value, least in (("num_samples", num_samples, 1), ("best_of", best_of, 1),
+                               ("baseline_clouds", baseline_clouds, 0), ("baseline_steps", baseline_steps, 0),
+                               ("refine_steps", refine_steps, 0), ("refine_clouds", refine_clouds, 0),
+                               ("pose_hypotheses", pose_hypotheses, 1)):
+        if value < least:
+            raise GripperError(f"{name} must be at least {least}, got {value}")
+    folder = output_folder(output, inputs=[*checkpoints, *([joints_file] if joints_file else [])])
+    models = _load_models(checkpoints, pose_hypotheses, gripper)
+    external = None
+    if joints_file is not None:  # read now: a missing or bad file is named before anything is computed
+        external = _external_joints(joints_file, next(iter(models.values())).model.gripper, joint_names,
+                                    robot_name, log)
     paths = {name: str(path) for name, path in zip(models, checkpoints)}  # before any-frame models leave ``models``
     posed = {name: p for name, p in models.items() if p.model.hparams.pose}
     if posed:
@@ -198,7 +216,7 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
         for name, predictor in posed.items():
             pose_table.columns.update(pose_columns(name, predictor, num_samples, refine_steps, refine_clouds, seed,
                                                    log))
-        for f in pose_table.write(Path(output), {"checkpoints": {n: paths[n] for n in posed}, "num_samples": num_samples,
+        for f in pose_table.write(folder, {"checkpoints": {n: paths[n] for n in posed}, "num_samples": num_samples,
                                                  "pose_hypotheses": pose_hypotheses,
                                                  "cases": {c: s.to_dict() for c, s in CASES.items()}},
                                   stem="any_frame"):
@@ -210,10 +228,10 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     gripper = next(iter(models.values())).model.gripper
     training = held_out_joints(gripper, num_samples, seed)
     extra: dict = {"gripper": gripper.name, "checkpoints": {n: paths[n] for n in models}}
-    if joints_file is None:
+    if external is None:
         joints, extra["dataset"] = training, {"name": "held-out uniform", "configurations": num_samples}
     else:
-        joints, extra["dataset"] = _external_joints(joints_file, gripper, joint_names, robot_name, log)
+        joints, extra["dataset"] = external
     extra["training_statistics"] = {"normalised_std": float(gripper.kinematics.normalise(training).std())}
     table = Table(best_of=best_of, time_batch=min(TIME_BATCH, len(joints)))
     clouds = {name: _model_columns(table, name, model, joints, sensors, seed, log) for name, model in models.items()}
@@ -226,7 +244,6 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     if baseline_clouds:
         extra["baseline"] = _baseline_column(table, models[base], clouds[base][:baseline_clouds], joints,
                                              baseline_steps, seed)
-    folder = Path(output)
     files = table.write(folder, extra)
     figures = _figures(models[base], clouds[base], extra["checkpoints"], training,
                        joints if joints_file else None, folder)
@@ -236,14 +253,15 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     return table
 
 
-def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16) -> dict[str, Predictor]:
+def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16,
+                 gripper: str | Path | None = None) -> dict[str, Predictor]:
     """Column name (the cloud kind, else the file's stem) -> the model's predictor; all of one gripper.
 
     An any-frame model evaluated beside a root-frame model of its cloud kind answers its joints
     through that model, as ``predict --frame any`` does (column ``<stem> (joints: <kind>)``)."""
     if not checkpoints:
         raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
-    loaded = [(Path(path), load_model(path)) for path in checkpoints]
+    loaded = [(Path(path), load_model(path, gripper=gripper)) for path in checkpoints]
     gripper = loaded[0][1].gripper
     for path, model in loaded:
         if model.gripper.joint_names != gripper.joint_names:

@@ -36,7 +36,8 @@ class AssetSource:
     """
 
     wheel: Optional[str] = None
-    """A pinned PyPI wheel, ``"name==version"``, fetched once without dependencies."""
+    """A pinned PyPI wheel, ``"name==version"`` (a project name and one exact version, by the
+    ``packaging`` library's rules), fetched once without dependencies; nothing else is accepted."""
     sha256: Optional[str] = None
     """The wheel's sha256 (full hex digest; required with ``wheel``)."""
     package: Optional[str] = None
@@ -167,9 +168,7 @@ def load_manifest(path: Path) -> Manifest:
         if (src.wheel is None) == (src.package is None):
             raise GripperError("set exactly one of 'wheel' or 'package'", file=path, field="model.source")
         if src.wheel is not None:
-            if "==" not in src.wheel:
-                raise GripperError(f"expected 'name==version', got {src.wheel!r}", file=path,
-                                   field="model.source.wheel")
+            parse_pin(src.wheel, path)
             if not src.sha256 or len(src.sha256) != 64:
                 raise GripperError("expected the wheel's full sha256 hex digest (64 characters)",
                                    file=path, field="model.source.sha256")
@@ -192,6 +191,43 @@ def load_manifest(path: Path) -> Manifest:
         if vec is not None and len(vec) != 3:
             raise GripperError(f"expected 3 numbers [x, y, z], got {vec}", file=path, field=name)
     return manifest
+
+
+def parse_pin(value: str, file: Path | None = None) -> tuple[str, str]:
+    """``model.source.wheel`` -> ``(project, version)``: a PyPI project name and one exact version.
+
+    Parsed by the ``packaging`` library (PEP 508 names, PEP 440 versions), so that the value
+    pip receives, and the cache folder named after it, can only be ``project==version``: a
+    local path, a URL, an option (``--log=...``), extras, markers, ranges and wildcards are
+    refused with a :class:`GripperError` naming ``file`` and the field. ``project`` is
+    canonical (``Mani_Skill`` -> ``mani-skill``), ``version`` normalised (``01.0`` -> ``1.0``).
+
+    >>> parse_pin("Mani_Skill==3.0.1")
+    ('mani-skill', '3.0.1')
+    >>> parse_pin("./h/p==1")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gripper_cvae.errors.GripperError: field 'model.source.wheel': expected a PyPI project name and one exact version, ...
+    """
+    from packaging.requirements import InvalidRequirement, Requirement
+    from packaging.utils import canonicalize_name
+    from packaging.version import InvalidVersion, Version
+
+    expected = (f"expected a PyPI project name and one exact version, 'name==version' (e.g. 'mani-skill==3.0.1'), "
+                f"got {value!r}")
+    try:
+        requirement = Requirement(value)
+    except InvalidRequirement:
+        raise GripperError(expected, file=file, field="model.source.wheel") from None
+    specifiers = list(requirement.specifier)
+    if (requirement.url or requirement.extras or requirement.marker or len(specifiers) != 1
+            or specifiers[0].operator != "==" or "*" in specifiers[0].version):
+        raise GripperError(expected, file=file, field="model.source.wheel")
+    try:
+        version = Version(specifiers[0].version)
+    except InvalidVersion:
+        raise GripperError(expected, file=file, field="model.source.wheel") from None
+    return canonicalize_name(requirement.name), str(version)
 
 
 def relative_path(value: str, file: Path, field: str) -> PurePosixPath:

@@ -22,6 +22,7 @@ import torch
 import yaml
 
 from ..errors import GripperError
+from ..outputs import check_outputs, staged
 from .collision import SelfCollision
 from .manifest import MANIFEST_NAME
 
@@ -42,6 +43,9 @@ def new_gripper(folder: str | Path, urdf: str | Path, force: bool = False, confi
     manifest = folder / MANIFEST_NAME
     if not urdf.is_file():
         raise GripperError("URDF file not found", file=urdf)
+    if folder.exists() and not folder.is_dir():
+        raise GripperError("is a file; expected the folder to create (or an existing gripper folder)", file=folder)
+    check_outputs([manifest], inputs=[urdf])
     if manifest.exists() and not force:
         raise GripperError("the folder already has a gripper.yaml; pass --force to overwrite it", file=manifest)
     urdf_ref = os.path.relpath(urdf, folder) if urdf.anchor == folder.anchor else str(urdf)
@@ -75,10 +79,8 @@ def new_gripper(folder: str | Path, urdf: str | Path, force: bool = False, confi
         "finger_groups": groups,
     })
     header = _header(urdf, guesses, delta, acceptance, groups)
-    folder.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=folder, prefix=f".{MANIFEST_NAME}-", delete=False) as tmp:
-        tmp.write(header + yaml.safe_dump(body, sort_keys=False, width=100, default_flow_style=None))
-    os.replace(tmp.name, manifest)  # atomic: the old manifest or the new one, never a stub
+    with staged([manifest], inputs=[urdf], log=log) as (partial,):  # the old manifest or the new one, never a stub
+        partial.write_text(header + yaml.safe_dump(body, sort_keys=False, width=100, default_flow_style=None))
     guesses = [
         f"joints.actuated: {k.num_joints} movable joints without <mimic> ({', '.join(k.joint_names)})",
         f"palm.link: {g.palm_link} (the first link with geometry from the root)",

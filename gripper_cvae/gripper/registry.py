@@ -70,3 +70,24 @@ def find(spec: str | Path) -> Path:
         raise GripperError(f"no gripper named '{spec}'; known grippers: {sorted(grippers)}. "
                            f"Pass a folder path, or add its parent folder to GRIPPER_CVAE_PATH")
     return grippers[str(spec)]
+
+
+def checkpoint_gripper(checkpoint: dict, file: str | Path) -> str:
+    """The gripper a checkpoint was trained on, when it names a known one (a built-in or one on
+    ``GRIPPER_CVAE_PATH``): its ``gripper`` hyperparameter, else the name it records.
+
+    A checkpoint is untrusted input, and a gripper folder can fetch a wheel: a folder path
+    recorded inside one is a hint, never loaded on its own. The user passes that folder
+    explicitly (``--gripper PATH``; Python: ``load_model(path, gripper=PATH)``) if they trust it.
+    """
+    recorded = [checkpoint.get("hyper_parameters", {}).get("gripper"),
+                checkpoint.get("gripper_cvae", {}).get("gripper")]
+    known = discover()
+    for value in recorded:
+        if isinstance(value, str) and value in known:
+            return value
+    hint = next((v for v in recorded if isinstance(v, str) and v), None)
+    raise GripperError(f"was trained on the gripper {hint!r}, which is neither a built-in gripper nor one on "
+                       f"GRIPPER_CVAE_PATH (known: {sorted(known)}); a gripper folder named inside a checkpoint is "
+                       f"never loaded on its own: pass it yourself with --gripper PATH (Python: "
+                       f"load_model(path, gripper=PATH)) if you trust that folder", file=file)

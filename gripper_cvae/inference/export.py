@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -24,6 +25,7 @@ from torch import nn
 
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
+from ..outputs import staged
 
 FORMATS = {"onnx": ".onnx", "torch-export": ".pt2"}
 """Export format -> file suffix."""
@@ -58,16 +60,23 @@ class InferenceGraph(nn.Module):
         return (points, torch.zeros(batch, m.hparams.latent_dim)) if self.latent else (points,)
 
 
-def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: bool = False) -> Path:
+def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: bool = False,
+           inputs: Sequence[str | Path] = ()) -> Path:
     """Write the inference graph of ``model`` to ``path`` (``.onnx`` or ``.pt2``); returns the path.
 
     Inputs are named ``points`` (and ``z``), the outputs ``joints`` (and ``pose`` for an any-frame
-    model); the batch size is dynamic.
+    model); the batch size is dynamic. ``path`` is written whole or not at all, and refused when it
+    is one of ``inputs`` (the checkpoint it came from): :func:`~gripper_cvae.outputs.staged`.
     """
     if format not in FORMATS:
         raise GripperError(f"export format must be one of {sorted(FORMATS)}, got {format!r}")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    with staged([path], inputs) as (partial,):
+        _write(model, partial, format, latent)
+    return path
+
+
+def _write(model: GripperCVAE, path: Path, format: str, latent: bool) -> None:
     graph = InferenceGraph(model.cpu(), latent)
     inputs = graph.example_inputs()
     batch = torch.export.Dim("batch", min=1, max=1 << 16)
@@ -89,7 +98,6 @@ def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: b
                                   verbose=False).save(str(path))
     finally:
         registry.setLevel(level)
-    return path
 
 
 def onnx_session(path: str | Path, threads: int = 1):

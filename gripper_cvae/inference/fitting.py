@@ -7,13 +7,15 @@
   projected into their limits after every step; all clouds of a batch fitted at once.
 * :func:`select_by_chamfer`: of K candidate configurations per cloud, the one whose hand
   cloud best matches the observed cloud, without ground truth.
+* :class:`SurfaceDistance`: how far each observed point lies from the hand's surface at given
+  joints (the viewer's colours, the predictor's fit check).
 """
 
 from __future__ import annotations
 
 import torch
 
-from ..data.point_clouds import CloudSampler
+from ..data.point_clouds import CloudSampler, SurfaceSamples
 from ..data.sampling import seeded_generator
 from ..gripper.gripper import Gripper
 from ..transforms import transform_points
@@ -54,6 +56,37 @@ class HandCloud:
         """``(B, J)`` radians -> ``(B, P, 3)`` metres in the root frame."""
         # a gather of each point's link frame: fine for a few hundred points, and differentiable
         return transform_points(self.gripper.cloud_frames(q), self.local, self.link)
+
+
+class SurfaceDistance:
+    """Distance from cloud points to the gripper's surface at configurations.
+
+    The surface is a sample of the link meshes (``surface``, e.g. the predictor's own, seed 1),
+    moved by FK; a point's distance is to its nearest sample, so it is accurate to about the
+    sample spacing (a few millimetres on the Allegro with the 2,048 samples kept by default).
+
+    Args:
+        gripper: the gripper.
+        surface: its surface samples (link frames).
+        points: keep every ``S / points``-th sample (an even stride over the links); ``None``: all.
+    """
+
+    def __init__(self, gripper: Gripper, surface: SurfaceSamples, points: int | None = 2048):
+        self.gripper = gripper
+        keep = slice(None, None, max(1, len(surface.points) // points) if points else 1)
+        self.local = torch.from_numpy(surface.points[keep])
+        self.link = torch.from_numpy(surface.link[keep]).long()
+
+    def to(self, device: torch.device | str) -> SurfaceDistance:
+        self.local, self.link = self.local.to(device), self.link.to(device)
+        return self
+
+    def __call__(self, points: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """``(B, N, 3)`` metres and ``(B, J)`` radians -> ``(B, N)`` metres."""
+        surface = transform_points(self.gripper.cloud_frames(q), self.local, self.link)  # (B, S, 3)
+        squares = (points * points).sum(-1)[:, :, None] + (surface * surface).sum(-1)[:, None, :]
+        d = torch.baddbmm(squares, points, surface.transpose(1, 2), alpha=-2)  # one GEMM, as in chamfer
+        return d.amin(dim=2).clamp_min(0).sqrt()
 
 
 class ChamferFit:

@@ -38,7 +38,7 @@ from ..data.point_clouds import CloudSampler, SurfaceSamples
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
 from ..model.pose import canonical, compose, pose_matrix, turns
-from .fitting import HandCloud, chamfer_scores, select_by_chamfer
+from .fitting import HandCloud, SurfaceDistance, chamfer_scores, select_by_chamfer
 from .refinement import Refiner
 
 
@@ -52,6 +52,12 @@ class PoseAnswer(NamedTuple):
     hand: torch.Tensor | None = None
     """``(B, N)`` in [0, 1] for a ``segment`` model: whether each of the (resampled) points is the hand's."""
 
+
+FIT_MARGIN = 3.0
+FIT_QUANTILE = 0.99
+"""A cloud is flagged as poorly fitted when the distance between it and its answered hand
+(:meth:`Predictor.fit_mm`) exceeds ``FIT_MARGIN`` x the ``FIT_QUANTILE`` quantile of that
+distance over clouds like the training ones (:meth:`Predictor.fit_limit`)."""
 
 POSE_RIGID_STEPS = 3
 """An any-frame model's refinement: its first steps move the pose alone."""
@@ -79,6 +85,8 @@ class Predictor:
             any-frame model's own decoder.
         pose_hypotheses: an any-frame model: poses estimated from the cloud and from ``K - 1``
             turns of it (:func:`~gripper_cvae.model.pose.turns`); the best-matching one is kept.
+        strict: for each predict batch, refuse clouds whose answer fits them poorly
+            (:meth:`fit_limit`) instead of flagging them.
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
@@ -93,7 +101,7 @@ class Predictor:
     """
 
     def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
-                 joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16):
+                 joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         if pose_hypotheses < 1:
@@ -101,13 +109,14 @@ class Predictor:
         if joint_model is not None:
             _check_joint_model(model, joint_model)
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
-        self.joint_model, self.pose_hypotheses = joint_model, pose_hypotheses
+        self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
         self.last_clamped: torch.Tensor | None = None  # (J,) values clamped onto the limits by the last call
         self.last_dropped: torch.Tensor | None = None  # (B,) non-finite points dropped from each cloud
         self._surface: SurfaceSamples | None = None  # read once for the three below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
         self._pose_refiner: Refiner | None = None
+        self._fit_surface: SurfaceDistance | None = None
 
     @torch.no_grad()
     def predict(self, points, num_samples: int = 1, generator: torch.Generator | None = None,
@@ -193,15 +202,60 @@ class Predictor:
 
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> ``{"joints": (B, J) radians,
-        "clamped": (J,) counts}``, with ``select_of`` and ``refine_steps``."""
+        "clamped": (J,) counts, "fit_mm": (B,), "poor_fit": (B,) bool}``, with ``select_of`` and
+        ``refine_steps`` (and ``"pose"`` for an any-frame model); with ``strict``, a poorly
+        fitted cloud is refused instead of flagged."""
         k = self.select_of
         # batch i's latent samples come from seed i: the same command gives the same joints
         generator = torch.Generator(device=self.model.device).manual_seed(batch_idx) if k > 1 else None
-        answer = self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
+        points = self.check_points(batch["points"])
+        answer = self.predict(points, num_samples=max(k, 1), generator=generator, select=k > 1,
                               refine=self.refine_steps)
-        if isinstance(answer, PoseAnswer):
-            return {"joints": answer.joints, "pose": answer.pose, "clamped": self.last_clamped}
-        return {"joints": answer, "clamped": self.last_clamped}
+        clamped = self.last_clamped  # before fit_limit's own answers, if it measures them
+        joints, pose = (answer.joints, answer.pose) if isinstance(answer, PoseAnswer) else (answer, None)
+        fit = self.fit_mm(points, joints, pose)
+        limit = self.fit_limit()
+        poor = fit > limit
+        if self.strict and poor.any():
+            i = int(poor.nonzero()[0, 0])
+            raise GripperError(f"cloud {i} of predict batch {batch_idx} (and {int(poor.sum()) - 1} more) lies "
+                               f"{float(fit[i]):.1f} mm from its answered hand, where clouds like this model's "
+                               f"training ones lie within {limit:.1f} mm: it is probably not this hand, or not "
+                               f"in the frame the model reads; refused (--predictor.strict)")
+        out = {"joints": joints, "clamped": clamped, "fit_mm": fit, "poor_fit": poor}
+        return out if pose is None else {**out, "pose": pose}
+
+    def fit_mm(self, points: torch.Tensor, joints: torch.Tensor, pose: torch.Tensor | None = None) -> torch.Tensor:
+        """How far each cloud lies from the hand answered for it: ``(B,)`` millimetres, the mean
+        distance of the ``(B, N, 3)`` cloud's points (moved into the answered root frame when
+        ``pose`` ``(B, 4, 4)`` is given) from the hand's surface at ``joints`` ``(B, J)`` radians
+        (:class:`~gripper_cvae.inference.fitting.SurfaceDistance`). One way, from the cloud: a
+        view that sees one side of the hand fits as well as a complete cloud."""
+        if self._fit_surface is None:
+            self._fit_surface = SurfaceDistance(self.model.gripper, self.surface()).to(self.model.device)
+        root = points if pose is None else canonical(points, pose).to(points.dtype)
+        return torch.cat([self._fit_surface(root[i:i + 64], joints[i:i + 64]).mean(-1)
+                          for i in range(0, len(root), 64)]) * 1e3  # in 64s: (64, N, S) distances at most
+
+    def fit_limit(self, points: torch.Tensor | None = None) -> float:
+        """The largest :meth:`fit_mm` of a cloud like the training ones: ``FIT_MARGIN`` x the
+        ``FIT_QUANTILE`` quantile over ``points`` (``(B, N, 3)``; default 256 of :meth:`own_clouds`).
+
+        Fit records it from validation clouds (drawn like the training ones) in every checkpoint
+        (:attr:`GripperCVAE.fit_limit_mm`); without ``points`` a recorded value is returned, else it
+        is measured once on the predictor's own clouds and kept on the model."""
+        model = self.model
+        if points is None and model.fit_limit_mm is not None:
+            return model.fit_limit_mm
+        own = points is None
+        points = self.own_clouds(256) if own else points
+        with torch.no_grad():
+            answer = self.predict(points)
+        joints, pose = (answer.joints, answer.pose) if isinstance(answer, PoseAnswer) else (answer, None)
+        limit = FIT_MARGIN * float(torch.quantile(self.fit_mm(points, joints, pose), FIT_QUANTILE))
+        if own:
+            model.fit_limit_mm = limit
+        return limit
 
     def check_points(self, points, units: str = "m") -> torch.Tensor:
         """Clouds in ``units`` -> ``(B, N, 3)`` metres on the model's device, refused with a

@@ -29,6 +29,7 @@ from ..checkpoints import read_checkpoint
 from ..data.input_checks import InputRange
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
+from ..gripper.registry import checkpoint_gripper
 from .hand_mask import HandMask
 from .metrics import PoseError, configuration_errors, hand_metrics, keypoint_reach
 from .networks import PointNet, mlp
@@ -187,6 +188,9 @@ class GripperCVAE(L.LightningModule):
             for metrics, prefix in ((self.val_metrics, "val/"), (self.test_metrics, "test/")):
                 metrics["hand"] = hand_metrics(prefix)
         self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
+        # how far this model's answers may lie from clouds like its training ones, in mm (checkpointed;
+        # set by the CLI's FitLimit callback at every validation, else by the Predictor once)
+        self.fit_limit_mm: float | None = None
         self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
         # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
         self.provenance: list[dict] = []
@@ -430,6 +434,8 @@ class GripperCVAE(L.LightningModule):
                                       "beta": self.beta}
         if self.input_range is not None:  # fit records it; a model built in code has none
             checkpoint["gripper_cvae"]["input_range"] = self.input_range.to_dict()
+        if self.fit_limit_mm is not None:
+            checkpoint["gripper_cvae"]["fit_limit_mm"] = self.fit_limit_mm
         if self.provenance:
             checkpoint["gripper_cvae"]["provenance"] = self.provenance
 
@@ -446,18 +452,30 @@ class GripperCVAE(L.LightningModule):
         self.beta = float(meta.get("beta", self.beta))
         if "input_range" in meta:
             self.input_range = InputRange.from_dict(meta["input_range"])
+        if "fit_limit_mm" in meta:
+            self.fit_limit_mm = float(meta["fit_limit_mm"])
         # a resumed fit: the earlier sessions first, then this one's entry (set before the load)
         self.provenance = [*meta.get("provenance", []), *self.provenance]
         if meta:  # the checkpoint's cloud kind and point count, whatever the CLI defaults said
             self.hparams.update(cloud=meta["cloud"], num_points=meta["num_points"])
 
 
-def load_model(ckpt_path: str | Path, map_location: str = "cpu") -> GripperCVAE:
-    """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians."""
+def load_model(ckpt_path: str | Path, map_location: str = "cpu", gripper: str | Path | None = None) -> GripperCVAE:
+    """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians.
+
+    Args:
+        ckpt_path: a checkpoint written by ``gripper-cvae fit``.
+        map_location: where its tensors go.
+        gripper: the gripper's name or folder. Default: the known gripper the checkpoint names
+            (:func:`~gripper_cvae.gripper.registry.checkpoint_gripper`); a folder path recorded in a
+            checkpoint is never loaded unless it is passed here.
+    """
     path = Path(ckpt_path)
-    read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file before Lightning reads it
+    ckpt = read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file before Lightning reads it
+    gripper = str(gripper) if gripper is not None else checkpoint_gripper(ckpt, path)
     try:
-        model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=True)
+        model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=True,
+                                                 gripper=gripper)
     except GripperError:
         raise
     except (RuntimeError, KeyError, TypeError, ValueError) as exc:

@@ -27,8 +27,10 @@ from ..data.sampling import seeded_generator
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
+from ..inference.fitting import SurfaceDistance
 from ..inference.predictor import Predictor
-from .hand import HAND_COLOUR, TRUTH_COLOUR, HandMeshes, SurfaceDistance, distance_colours
+from .hand import HAND_COLOUR, TRUTH_COLOUR, HandMeshes, distance_colours
+from .origin import same_origin_only
 
 ANSWERS = ("z = 0", "best of K, chosen without ground truth", "refined", "ground truth")
 """What the hand can show for a cloud (the last only with a joints file)."""
@@ -88,7 +90,8 @@ class Viewer:
         if clouds is not None and predictor is None:
             raise GripperError("showing clouds needs a model: pass --ckpt_path, or a gripper that ships one")
         self.gripper, self.predictor, self.clouds = gripper, predictor, clouds
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        with same_origin_only(host):  # a page of another origin may not read the scene or move the sliders
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.scene.set_up_direction("+z")
         self._quiet = False  # True while several sliders are set at once: one update at the end
         self._collision = SelfCollision(gripper)
@@ -254,7 +257,7 @@ class Viewer:
             self.hand.visible = bool(self.show_hand.value)
             lines = []
             if self.clouds is not None:
-                distance = self._distance(self._points, q)
+                distance = self._distance(self._points[None], torch.as_tensor(q, dtype=torch.float32)[None])[0]
                 self.server.scene.add_point_cloud("/cloud", self._points.numpy(), colors=distance_colours(distance),
                                                   point_size=0.002, point_shape="circle")
                 mm = distance * 1000

@@ -65,27 +65,6 @@ class HandMeshes:
             handle.visible = value
 
 
-class SurfaceDistance:
-    """Distance from cloud points to the gripper's surface at a configuration.
-
-    The surface is a sample of the link meshes (the predictor's own one, seed 1), moved by FK;
-    a point's distance is to its nearest sample, so it is accurate to about the sample spacing
-    (a few millimetres on the Allegro).
-    """
-
-    def __init__(self, gripper: Gripper, surface: SurfaceSamples | None = None):
-        self.gripper = gripper
-        surface = surface or SurfaceSamples(gripper, 1)
-        self.local = torch.from_numpy(surface.points)
-        self.link = torch.from_numpy(surface.link).long()
-
-    def __call__(self, points: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-        """``(N, 3)`` metres and ``(J,)`` radians -> ``(N,)`` metres."""
-        frames = self.gripper.cloud_frames(torch.as_tensor(q, dtype=torch.float32)[None])
-        surface = transform_points(frames, self.local, self.link)[0]
-        return torch.cdist(torch.as_tensor(points, dtype=torch.float32), surface).amin(dim=1)
-
-
 def distance_colours(distance: torch.Tensor, full_scale: float = 0.01) -> np.ndarray:
     """``(N,)`` metres -> ``(N, 3)`` uint8 RGB: green on the surface, through yellow, to red at
     ``full_scale`` and beyond (matplotlib's ``RdYlGn`` colour map, reversed)."""

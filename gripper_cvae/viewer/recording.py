@@ -10,24 +10,31 @@ replays it; :func:`read_recording` reads it back.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..data.cloud_files import Frame, resample
 from ..inference.predictor import Predictor
+from ..outputs import staged
 from .hand import HAND_COLOUR
 
 
-def write_recording(predictor: Predictor, clouds: Iterable[Frame], path: str | Path) -> int:
+def write_recording(predictor: Predictor, clouds: Iterable[Frame], path: str | Path,
+                    inputs: Sequence[str | Path] = ()) -> int:
     """Log every cloud (:class:`~gripper_cvae.data.cloud_files.Frame`: its points, any count, and its
     time) and the hand predicted for it (the cloud resampled to the model's point count) to
-    ``path``; returns how many clouds were logged."""
+    ``path``; returns how many clouds were logged. ``path`` is refused when it is one of
+    ``inputs``, and replaced only when every cloud was answered (:func:`~gripper_cvae.outputs.staged`)."""
+    with staged([path], inputs) as (partial,):
+        return _record(predictor, clouds, partial)
+
+
+def _record(predictor: Predictor, clouds: Iterable[Frame], path: Path) -> int:
     import rerun as rr
 
-    g, path = predictor.model.gripper, Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    g = predictor.model.gripper
     rec = rr.RecordingStream("gripper-cvae")
     rec.save(str(path))
     for ln in g.cloud_links:

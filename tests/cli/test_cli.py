@@ -101,9 +101,10 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     joints = np.load(tmp_path / "clouds.joints.npy")
     assert joints.shape == (10, 3)
     rows = list(csv.reader((tmp_path / "clouds.joints.csv").open()))
-    assert rows[0] == ["cloud", "time", "points", "nan_dropped", "left_base", "left_tip", "right_base"]
+    assert rows[0] == ["cloud", "time", "points", "nan_dropped", "fit_mm", "fit", "left_base", "left_tip",
+                       "right_base"]
     assert len(rows) == 11 and rows[3][:4] == ["clouds.npy[2]", "", "64", "0"]
-    assert np.allclose(np.array([r[4:] for r in rows[1:]], dtype=np.float32), joints)
+    assert np.allclose(np.array([r[6:] for r in rows[1:]], dtype=np.float32), joints)
     # self-selected best of 4 latent samples, then 2 refinement steps: the Python API's answer
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "clouds.npy",
                  "--predictor.select_of", "4", "--predictor.refine_steps", "2"]) == 0
@@ -233,7 +234,7 @@ def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp
 def test_ckpt_path_last_without_a_run_is_a_clear_error(pincer, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["fit", *tiny(pincer, *CSV), "--ckpt_path", "last"]) == 2
-    assert "--ckpt_path last: no last.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
+    assert "--ckpt_path last: no readable last*.ckpt of gripper 'pincer' with dense clouds under 'outputs'" in \
         capsys.readouterr().err
 
 

@@ -283,3 +283,35 @@ def test_view_serves_the_page_and_prints_its_address(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+@pytest.mark.parametrize("origin, host, accepted", [
+    ("http://evil.example", None, False),                # another site's page in the user's browser
+    ("http://evil.example:{port}", "evil.example:{port}", False),  # DNS rebinding: a name that resolves here
+    ("http://127.0.0.1:{port}", None, True),             # the viewer's own page
+    (None, None, True),                                  # a script, not a browser page
+])
+def test_the_scene_goes_only_to_the_viewers_own_page(pincer, origin, host, accepted):
+    import asyncio
+
+    import viser
+    import websockets
+
+    port = free_port()
+    viewer = Viewer(load_gripper(pincer, log=lambda *_: None), port=port)
+
+    async def first_message():
+        # the URI sets the Host header; the socket goes to 127.0.0.1 whatever the name
+        async with websockets.connect(f"ws://{(host or '127.0.0.1:{port}').format(port=port)}", host="127.0.0.1",
+                                      port=port, origin=origin and origin.format(port=port),
+                                      subprotocols=[f"viser-v{viser.__version__}"], open_timeout=10) as ws:
+            return await asyncio.wait_for(ws.recv(), 10)
+
+    try:
+        if accepted:
+            assert len(asyncio.run(first_message())) > 0  # the scene starts to arrive
+        else:
+            with pytest.raises(websockets.InvalidStatus, match="403"):
+                asyncio.run(first_message())
+    finally:
+        viewer.server.stop()
