@@ -16,6 +16,7 @@ from gripper_cvae.data.joint_sets import load_joint_set
 from gripper_cvae.evaluation.table import beta_over_training
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.model.pretrained import pretrained_checkpoint
+from tests.helpers import CSV, tiny
 
 
 class WritesAFile:
@@ -169,3 +170,24 @@ def test_a_checkpoint_for_inference_answers_as_the_full_one(pincer, tmp_path, mo
     assert slim.stat().st_size < 0.6 * full.stat().st_size
     points = pincer_clouds(pincer, 4)
     assert torch.equal(Predictor(load_model(slim)).predict(points), Predictor(load_model(full)).predict(points))
+
+
+def test_a_fit_stopped_by_its_session_limit_resumes_bit_for_bit(pincer, tmp_path, monkeypatch):
+    """The model zoo's mechanism (benchmarks/zoo.py): a run stopped mid-epoch by --session.steps and
+    resumed from its last.ckpt ends with the weights and optimiser state of an uninterrupted run."""
+    monkeypatch.chdir(tmp_path)
+    run = tiny(pincer, "--trainer.max_steps", "10", "--model.lr_schedule", "cosine", "--trainer.max_time", "null",
+               "--seed_everything", "3", "--trainer.enable_progress_bar", "false", *CSV)
+    assert main(["fit", *run, "--last.dirpath", "whole", "--checkpoint.dirpath", "whole"]) == 0
+    assert main(["fit", *run, "--last.dirpath", "parts", "--checkpoint.dirpath", "parts", "--session.steps", "5"]) == 0
+    assert torch.load("parts/last.ckpt", weights_only=True)["global_step"] == 5  # stopped mid-epoch (4 a epoch)
+    assert main(["fit", *run, "--last.dirpath", "parts", "--checkpoint.dirpath", "parts",
+                 "--ckpt_path", "parts/last.ckpt"]) == 0
+    whole, parts = (torch.load(f"{d}/last.ckpt", weights_only=True) for d in ("whole", "parts"))
+    assert whole["global_step"] == parts["global_step"] == 10
+    assert whole["state_dict"].keys() == parts["state_dict"].keys()
+    for key, value in whole["state_dict"].items():
+        assert torch.equal(value, parts["state_dict"][key]), key
+    moments = [(w["exp_avg"], p["exp_avg"]) for w, p in zip(whole["optimizer_states"][0]["state"].values(),
+                                                            parts["optimizer_states"][0]["state"].values())]
+    assert moments and all(torch.equal(w, p) for w, p in moments)

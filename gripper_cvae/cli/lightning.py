@@ -42,7 +42,7 @@ from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
 from ..allocator import keep_freed_memory
-from ..callbacks import BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, Throughput, ValidationPlots
+from ..callbacks import AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, SessionLimit, PredictionWriter, Throughput, ValidationPlots
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
@@ -58,6 +58,8 @@ TRAINER_DEFAULTS = {
     "default_root_dir": "outputs",
     # offline through WANDB_MODE (set below unless the user set it), so WANDB_MODE=disabled works
     "logger": lazy_instance(WandbLogger, project="gripper-cvae", save_dir="outputs"),
+    # every checkpoint whole or not at all: a run stopped mid-write keeps its previous last.ckpt
+    "plugins": lazy_instance(AtomicCheckpointIO),
 }
 
 
@@ -98,6 +100,7 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(PredictionWriter, "predictions")
         parser.add_lightning_class_args(ValidationPlots, "plots")
         parser.add_lightning_class_args(FitLimit, "fit_limit")
+        parser.add_lightning_class_args(SessionLimit, "session")  # --session.minutes: stop this session, not the run
         # after the monitored checkpoint, so that trainer.checkpoint_callback stays the monitored one
         parser.add_lightning_class_args(LastCheckpoint, "last")
         parser.link_arguments("save_every_n_steps", "last.every_n_train_steps")

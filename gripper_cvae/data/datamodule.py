@@ -41,7 +41,7 @@ from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
 from .sensor import Sensor
 
-TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE = range(6)  # random streams (seeded_generator keys)
+TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE, NOISE = range(7)  # random streams (seeded_generator keys)
 
 
 CHUNK_SAMPLES = 512

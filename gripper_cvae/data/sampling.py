@@ -23,10 +23,10 @@ def layout_seed(seed: int, k: int) -> int:
     return seed + 1000 * k
 
 
-def seeded_generator(*key: int) -> torch.Generator:
-    """A torch generator whose stream is a pure function of ``key`` (e.g. seed, stream, index)."""
+def seeded_generator(*key: int, device: torch.device | str = "cpu") -> torch.Generator:
+    """A torch generator (on ``device``) whose stream is a pure function of ``key`` (e.g. seed, stream, index)."""
     state = np.random.SeedSequence([int(k) for k in key]).generate_state(1, dtype=np.uint64)[0]
-    return torch.Generator().manual_seed(int(state) & ((1 << 63) - 1))
+    return torch.Generator(device=device).manual_seed(int(state) & ((1 << 63) - 1))
 
 
 class PairSampler(torch.nn.Module):

@@ -26,7 +26,9 @@ from torch import nn
 from torchmetrics import MetricCollection
 
 from ..checkpoints import read_checkpoint
+from ..data.datamodule import NOISE
 from ..data.input_checks import InputRange
+from ..data.sampling import seeded_generator
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
 from ..gripper.registry import checkpoint_gripper
@@ -277,12 +279,14 @@ class GripperCVAE(L.LightningModule):
         return Estimate(features, pose, hand)
 
     # ---- training ----------------------------------------------------------------------
-    def losses(self, batch: dict[str, torch.Tensor],
-               features: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+    def losses(self, batch: dict[str, torch.Tensor], features: tuple[torch.Tensor, torch.Tensor] | None = None,
+               generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
         """RMSE (normalised joints, the paper's Eq. 4), KL and their beta-weighted sum, plus the
         ``prior_weight`` and ``wta_samples`` terms when set.
 
-        ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already.
+        ``features``: :meth:`features` of ``batch["points"]`` when the caller has them already;
+        ``generator``: the random stream of the latent noise and the pose perturbation (training:
+        :meth:`step_generator`; ``None``: torch's global one).
         """
         hp = self.hparams
         points, out, hand = batch["points"], {}, None
@@ -298,14 +302,15 @@ class GripperCVAE(L.LightningModule):
                 raise GripperError("an any-frame model (pose=True) trains on batches with the root frame's pose: "
                                    "set --data.sensor.camera true (configs/any-frame.yaml)")
             out["pose_coarse"] = pose_loss(self.pose_net(points, hand), truth, self._scale)
-            start = perturb(truth, hp.perturb_degrees, hp.perturb_m)
+            start = perturb(truth, hp.perturb_degrees, hp.perturb_m, generator)
             points, features = canonical(points, start).to(points.dtype), None
         enc, dec = self.features(points, hand) if features is None else features
         if hp.pose:
             out["pose_residual"] = pose_loss(self.residual_pose(dec), compose(invert(start), truth), self._scale)
         target = self.kinematics.normalise(batch["joints"])
         mu, logvar = self.encode(enc, target)
-        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
+        noise = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
+        z = mu + noise * torch.exp(0.5 * logvar)
         rmse = _rmse(self.decode(dec, z), target).mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
         out.update(rmse=rmse, kl=kl)
@@ -318,13 +323,23 @@ class GripperCVAE(L.LightningModule):
             out["rmse_prior"] = _rmse(self.decode(dec, torch.zeros_like(mu)), target).mean()
             loss = loss + hp.prior_weight * out["rmse_prior"]
         if hp.wta_samples:
-            zk = torch.randn(mu.shape[0], hp.wta_samples, mu.shape[1], device=mu.device, dtype=mu.dtype)
+            zk = torch.randn(mu.shape[0], hp.wta_samples, mu.shape[1], generator=generator, device=mu.device,
+                             dtype=mu.dtype)
             out["rmse_wta"] = _rmse(self.decode(dec, zk), target[:, None]).amin(1).mean()
             loss = loss + out["rmse_wta"]
         return {"loss": loss, **out}
 
+    def step_generator(self) -> torch.Generator:
+        """The random stream of this training step: a pure function of the run's seed
+        (``torch.initial_seed()``, which ``seed_everything`` sets), the step and the DDP rank, so a
+        resumed fit draws what an uninterrupted one would, whatever ran in between (validation's
+        samples, a restart)."""
+        trainer = self.trainer
+        index = trainer.global_step * trainer.world_size + trainer.global_rank
+        return seeded_generator(torch.initial_seed(), NOISE, index, device=self.device)
+
     def training_step(self, batch, batch_idx):
-        out = self.losses(batch)
+        out = self.losses(batch, generator=self.step_generator())
         if writes_step_logs(self.trainer, before_step=True):
             bs = len(batch["joints"])
             self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)

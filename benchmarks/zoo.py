@@ -1,0 +1,274 @@
+"""The model zoo, trained across sessions: each shipped model's recipe, its progress, its training.
+
+Usage:
+    python benchmarks/zoo.py                  # each recipe: steps done / budget, best validation, shipped figure
+    python benchmarks/zoo.py --minutes 140    # train the unfinished recipes in turn for 140 minutes, detached
+    python benchmarks/zoo.py --minutes 140 --foreground   # the same in this process (its log on stdout)
+    python benchmarks/zoo.py --judge shadow-dense         # judge a finished recipe; ship it if it is better
+
+A recipe is ``configs/zoo/<gripper>-<kind>.yaml`` (:func:`load_recipe`): the configs it trains
+with, gripper, cloud kind, seed, step budget and further fit options. While it is unfinished, its
+full resumable state (weights, optimiser, loop and data-stream position: Lightning's
+``last.ckpt``) lives in ``training/<recipe>/``, committed between sessions, with the best
+weights so far (``best-*.ckpt``) and ``sessions.json``, one entry per session (commit, steps,
+minutes, CPU, precision). Each session resumes it with ``fit --ckpt_path``; the session stops by
+``--session.minutes`` (:class:`~gripper_cvae.callbacks.SessionLimit`), which leaves the budget and
+the cosine schedule alone, and a resumed run draws what an uninterrupted one would (tested).
+Training runs on one thread (``OMP_NUM_THREADS=1``) at the precision this CPU is fastest at:
+bf16 autocast with AVX512-BF16 or AMX, else float32.
+
+When a recipe reaches its budget, :func:`judge` scores its best weights and the shipped model
+on held-out clouds of the training sampler and of area-uniform points
+(:func:`gripper_cvae.evaluation.table.clouds_of`, as ``benchmarks/cloud_spread.py`` does); if
+both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
+with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPES = ROOT / "configs" / "zoo"
+TRAINING = ROOT / "training"
+LOG = ROOT / "outputs" / "zoo.log"
+
+
+@dataclass
+class Recipe:
+    """One shipped model's training: ``configs/zoo/<name>.yaml``."""
+
+    name: str
+    configs: list[str]
+    gripper: str
+    cloud: str
+    seed: int
+    max_steps: int
+    options: dict[str, object] = field(default_factory=dict)
+    """Further ``fit`` options, ``{"model.lr": 0.001}`` -> ``--model.lr 0.001``."""
+
+    @property
+    def folder(self) -> Path:
+        return TRAINING / self.name
+
+    @property
+    def last(self) -> Path:
+        return self.folder / "last.ckpt"
+
+    @property
+    def shipped(self) -> Path:
+        from gripper_cvae.gripper.registry import find
+
+        return find(self.gripper) / "pretrained" / f"{self.cloud}.ckpt"
+
+
+def load_recipe(path: Path) -> Recipe:
+    """Read and check a recipe; a ``SystemExit`` naming the file and field for a bad one."""
+    data = yaml.safe_load(path.read_text())
+    expected = {"configs": list, "gripper": str, "cloud": str, "seed": int, "max_steps": int, "options": dict}
+    if not isinstance(data, dict) or set(data) - set(expected) or set(expected) - {"options"} - set(data):
+        sys.exit(f"{path}: a recipe has the fields {sorted(expected)} (options optional), got "
+                 f"{sorted(data) if isinstance(data, dict) else data!r}")
+    for key, kind in expected.items():
+        if key in data and not isinstance(data[key], kind):
+            sys.exit(f"{path}, field '{key}': expected {kind.__name__}, got {data[key]!r}")
+    for config in data["configs"]:
+        if not (ROOT / config).is_file():
+            sys.exit(f"{path}, field 'configs': no file {config} in the repository")
+    if not path.stem.startswith(f"{data['gripper']}-{data['cloud']}"):
+        sys.exit(f"{path}: a recipe is named <gripper>-<kind>[-...].yaml after its gripper and cloud kind")
+    return Recipe(name=path.stem, **data)
+
+
+def recipes() -> list[Recipe]:
+    """Every recipe, in name order (the order ``--minutes`` trains them in)."""
+    return [load_recipe(p) for p in sorted(RECIPES.glob("*.yaml"))]
+
+
+def precision() -> str:
+    """The precision this CPU trains fastest at (docs/training.md): bf16 autocast with bf16 units, else fp32."""
+    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").is_file() else ""
+    return "bf16-mixed" if ("avx512_bf16" in flags or "amx_bf16" in flags) else "32-true"
+
+
+def progress(recipe: Recipe) -> tuple[int, float | None]:
+    """Steps done and the best validation ``val/joint_rad`` so far (``None`` before one)."""
+    from gripper_cvae.checkpoints import read_checkpoint
+
+    if not recipe.last.is_file():
+        return 0, None
+    ckpt = read_checkpoint(recipe.last)
+    return int(ckpt["global_step"]), best_score(ckpt)
+
+
+def best_score(ckpt: dict) -> float | None:
+    """The monitored checkpoint's best ``val/joint_rad`` recorded in a checkpoint's callback states."""
+    for key, state in ckpt.get("callbacks", {}).items():
+        if key.startswith("ModelCheckpoint") and state.get("best_model_score") is not None:
+            return float(state["best_model_score"])
+    return None
+
+
+def best_path(recipe: Recipe) -> Path:
+    """The recipe's best weights: the monitored checkpoint its ``last.ckpt`` names, if it is there."""
+    from gripper_cvae.checkpoints import read_checkpoint
+
+    for key, state in read_checkpoint(recipe.last).get("callbacks", {}).items():
+        recorded = state.get("best_model_path") if key.startswith("ModelCheckpoint") else None
+        if recorded and (recipe.folder / Path(recorded).name).is_file():  # by name: the checkout may have moved
+            return recipe.folder / Path(recorded).name
+    sys.exit(f"zoo: {recipe.name}: its last.ckpt names no best checkpoint in {recipe.folder}")
+
+
+def fit_command(recipe: Recipe, minutes: float) -> list[str]:
+    """``gripper-cvae fit`` of ``recipe`` for at most ``minutes`` (resuming its ``last.ckpt``)."""
+    args = [sys.executable, "-m", "gripper_cvae.cli.main", "fit"]
+    for config in recipe.configs:
+        args += ["--config", str(ROOT / config)]
+    args += ["--gripper", recipe.gripper, "--data.cloud", recipe.cloud, "--seed_everything", str(recipe.seed),
+             "--trainer.max_steps", str(recipe.max_steps), "--trainer.max_time", "null",
+             "--trainer.precision", precision(), "--trainer.enable_progress_bar", "false",
+             "--session.minutes", f"{minutes:.2f}", "--save_every_minutes", "3",
+             # relative, as every session has written them (Lightning compares the recorded folder as text)
+             "--last.dirpath", str(recipe.folder.relative_to(ROOT)),
+             "--checkpoint.dirpath", str(recipe.folder.relative_to(ROOT)),
+             "--checkpoint.save_weights_only", "true"]
+    for key, value in recipe.options.items():
+        args += [f"--{key}", json.dumps(value) if not isinstance(value, str) else value]
+    if recipe.last.is_file():
+        args += ["--ckpt_path", str(recipe.last.relative_to(ROOT))]
+    return args
+
+
+def train(recipe: Recipe, minutes: float) -> None:
+    """One session of ``recipe``: at most ``minutes``, on one thread; its entry in ``sessions.json``."""
+    from gripper_cvae.outputs import staged
+    from gripper_cvae.provenance import code_version
+
+    before, _ = progress(recipe)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "WANDB_MODE": "offline"}
+    command = fit_command(recipe, minutes)
+    print(f"zoo: {recipe.name}: from step {before} of {recipe.max_steps}, {minutes:.0f} minutes: "
+          f"{' '.join(command[2:])}", flush=True)
+    start = time.monotonic()
+    subprocess.run(command, env=env, cwd=ROOT, check=False)
+    after, best = progress(recipe)
+    sessions = recipe.folder / "sessions.json"
+    history = json.loads(sessions.read_text()) if sessions.is_file() else []
+    code = code_version()
+    history.append({"date": time.strftime("%Y-%m-%d %H:%M"), "commit": code["commit"], "modified": code["modified"],
+                    "steps": [before, after], "minutes": round((time.monotonic() - start) / 60, 1),
+                    "cpu": _cpu(), "precision": precision(), "threads": 1})
+    with staged([sessions], log=lambda *_: None) as (partial,):
+        partial.write_text(json.dumps(history, indent=1))
+    print(f"zoo: {recipe.name}: step {after} of {recipe.max_steps}, best val/joint_rad {best}", flush=True)
+
+
+def _cpu() -> str:
+    for line in Path("/proc/cpuinfo").read_text().splitlines() if Path("/proc/cpuinfo").is_file() else []:
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def judge(recipe: Recipe, held_out: int = 2000) -> bool:
+    """Score a finished recipe's best weights beside the shipped model; ship them if both errors
+    are lower (module docstring). Returns whether it shipped."""
+    import torch
+
+    from gripper_cvae.checkpoints import for_inference, read_checkpoint
+    from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
+    from gripper_cvae.inference.predictor import Predictor
+    from gripper_cvae.model.cvae import load_model
+    from gripper_cvae.outputs import staged
+
+    best = best_path(recipe)
+    rows = {}
+    for name, path in (("trained", best), ("shipped", recipe.shipped)):
+        if not path.is_file():
+            rows[name] = (float("inf"), float("inf"))
+            continue
+        model = load_model(path)
+        joints = held_out_joints(model.gripper, held_out)
+        rows[name] = tuple(score(Predictor(model), clouds_of(model, joints, uniform_share=u), joints,
+                                 best_of=1)[""]["joint/rad"] for u in (0.0, 1.0))
+        print(f"zoo: {recipe.name} {name} ({path}): evenly spread {rows[name][0]:.4f} rad, "
+              f"area-uniform {rows[name][1]:.4f} rad")
+    better = all(t < s for t, s in zip(rows["trained"], rows["shipped"]))
+    if not better:
+        print(f"zoo: {recipe.name}: not better than the shipped model; its state stays in {recipe.folder}")
+        return False
+    sessions = json.loads((recipe.folder / "sessions.json").read_text())
+    with staged([recipe.shipped]) as (partial,):
+        for_inference(best, partial)
+        ckpt = read_checkpoint(partial)
+        ckpt["gripper_cvae"]["zoo"] = {"recipe": recipe.name, "steps": recipe.max_steps, "sessions": sessions,
+                                       "cpu_hours": round(sum(s["minutes"] for s in sessions) / 60, 2),
+                                       "held_out_rad": {"evenly_spread": rows["trained"][0],
+                                                        "area_uniform": rows["trained"][1]}}
+        torch.save(ckpt, partial)
+    if recipe.folder.resolve().parent != TRAINING.resolve():
+        sys.exit(f"zoo: refusing to delete {recipe.folder}: not a folder of {TRAINING}")
+    shutil.rmtree(recipe.folder)
+    print(f"zoo: shipped {recipe.shipped}; deleted {recipe.folder}")
+    return True
+
+
+def report() -> None:
+    print("| recipe | steps | best val/joint_rad | shipped val/joint_rad | state |")
+    print("| --- | --- | --- | --- | --- |")
+    from gripper_cvae.checkpoints import read_checkpoint
+
+    for recipe in recipes():
+        steps, best = progress(recipe)
+        shipped = best_score(read_checkpoint(recipe.shipped)) if recipe.shipped.is_file() else None
+        state = recipe.last.relative_to(ROOT) if recipe.last.is_file() else "not started"
+        print(f"| {recipe.name} | {steps} / {recipe.max_steps} | {_fmt(best)} | {_fmt(shipped)} | {state} |")
+
+
+def _fmt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.4f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--minutes", type=float, help="train the unfinished recipes in turn for this long")
+    parser.add_argument("--foreground", action="store_true", help="with --minutes: train in this process")
+    parser.add_argument("--judge", metavar="RECIPE", help="judge a finished recipe and ship it if it is better")
+    args = parser.parse_args()
+    if args.judge:
+        judge(next((r for r in recipes() if r.name == args.judge), None) or sys.exit(f"no recipe {args.judge}"))
+        return
+    if args.minutes is None:
+        report()
+        return
+    if not args.foreground:  # detached: it outlives this shell; its log in outputs/zoo.log
+        LOG.parent.mkdir(parents=True, exist_ok=True)
+        with LOG.open("a") as log:
+            child = subprocess.Popen([sys.executable, __file__, "--minutes", str(args.minutes), "--foreground"],
+                                     stdout=log, stderr=subprocess.STDOUT, start_new_session=True, cwd=ROOT)
+        print(f"zoo: training in the background (pid {child.pid}, {args.minutes:g} minutes); log: {LOG}")
+        return
+    deadline = time.monotonic() + 60 * args.minutes
+    for recipe in recipes():
+        steps, _ = progress(recipe)
+        left = (deadline - time.monotonic()) / 60
+        if steps >= recipe.max_steps or left < 2:
+            continue
+        train(recipe, left - 1)  # a minute for the final save and the validation at the stop
+        if progress(recipe)[0] >= recipe.max_steps:
+            judge(recipe)
+
+
+if __name__ == "__main__":
+    main()
