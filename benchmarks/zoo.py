@@ -56,6 +56,10 @@ class Recipe:
     max_steps: int
     options: dict[str, object] = field(default_factory=dict)
     """Further ``fit`` options, ``{"model.lr": 0.001}`` -> ``--model.lr 0.001``."""
+    frame: str = "root"
+    """``any`` for an any-frame model (shipped as ``<kind>-any-frame.ckpt``)."""
+    priority: int = 100
+    """Recipes train in this order (then by name): the hands grasp datasets use most first."""
 
     @property
     def folder(self) -> Path:
@@ -69,16 +73,21 @@ class Recipe:
     def shipped(self) -> Path:
         from gripper_cvae.gripper.registry import find
 
-        return find(self.gripper) / "pretrained" / f"{self.cloud}.ckpt"
+        suffix = "-any-frame" if self.frame == "any" else ""
+        return find(self.gripper) / "pretrained" / f"{self.cloud}{suffix}.ckpt"
 
 
 def load_recipe(path: Path) -> Recipe:
     """Read and check a recipe; a ``SystemExit`` naming the file and field for a bad one."""
     data = yaml.safe_load(path.read_text())
-    expected = {"configs": list, "gripper": str, "cloud": str, "seed": int, "max_steps": int, "options": dict}
-    if not isinstance(data, dict) or set(data) - set(expected) or set(expected) - {"options"} - set(data):
-        sys.exit(f"{path}: a recipe has the fields {sorted(expected)} (options optional), got "
+    expected = {"configs": list, "gripper": str, "cloud": str, "seed": int, "max_steps": int, "options": dict,
+                 "frame": str, "priority": int}
+    optional = {"options", "frame", "priority"}
+    if not isinstance(data, dict) or set(data) - set(expected) or set(expected) - optional - set(data):
+        sys.exit(f"{path}: a recipe has the fields {sorted(expected)} ({', '.join(sorted(optional))} optional), got "
                  f"{sorted(data) if isinstance(data, dict) else data!r}")
+    if data.get("frame", "root") not in ("root", "any"):
+        sys.exit(f"{path}, field 'frame': expected root or any, got {data['frame']!r}")
     for key, kind in expected.items():
         if key in data and not isinstance(data[key], kind):
             sys.exit(f"{path}, field '{key}': expected {kind.__name__}, got {data[key]!r}")
@@ -91,8 +100,8 @@ def load_recipe(path: Path) -> Recipe:
 
 
 def recipes() -> list[Recipe]:
-    """Every recipe, in name order (the order ``--minutes`` trains them in)."""
-    return [load_recipe(p) for p in sorted(RECIPES.glob("*.yaml"))]
+    """Every recipe, in the order ``--minutes`` trains them in: by priority, then name."""
+    return sorted((load_recipe(p) for p in RECIPES.glob("*.yaml")), key=lambda r: (r.priority, r.name))
 
 
 def precision() -> str:
@@ -184,15 +193,16 @@ def _cpu() -> str:
 def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     """Score a finished recipe's best weights beside the shipped model; ship them if both errors
     are lower (module docstring). Returns whether it shipped."""
-    import torch
-
-    from gripper_cvae.checkpoints import for_inference, read_checkpoint
+    from gripper_cvae.checkpoints import read_checkpoint
     from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
-    from gripper_cvae.outputs import staged
 
     best = best_path(recipe)
+    if recipe.frame == "any":  # its figures are the pose's: the validation of its own data decides
+        trained = best_score(read_checkpoint(recipe.last))
+        shipped = best_score(read_checkpoint(recipe.shipped)) if recipe.shipped.is_file() else float("inf")
+        return _ship(recipe, best, trained < shipped, {"val_joint_rad": trained})
     rows = {}
     for name, path in (("trained", best), ("shipped", recipe.shipped)):
         if not path.is_file():
@@ -205,6 +215,17 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         print(f"zoo: {recipe.name} {name} ({path}): evenly spread {rows[name][0]:.4f} rad, "
               f"area-uniform {rows[name][1]:.4f} rad")
     better = all(t < s for t, s in zip(rows["trained"], rows["shipped"]))
+    figures = {"evenly_spread_rad": rows["trained"][0], "area_uniform_rad": rows["trained"][1]}
+    return _ship(recipe, best, better, figures)
+
+
+def _ship(recipe: Recipe, best: Path, better: bool, figures: dict) -> bool:
+    """Replace the shipped model by ``best`` (weights only, its sessions recorded) if ``better``."""
+    import torch
+
+    from gripper_cvae.checkpoints import for_inference, read_checkpoint
+    from gripper_cvae.outputs import staged
+
     if not better:
         print(f"zoo: {recipe.name}: not better than the shipped model; its state stays in {recipe.folder}")
         return False
@@ -214,8 +235,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         ckpt = read_checkpoint(partial)
         ckpt["gripper_cvae"]["zoo"] = {"recipe": recipe.name, "steps": recipe.max_steps, "sessions": sessions,
                                        "cpu_hours": round(sum(s["minutes"] for s in sessions) / 60, 2),
-                                       "held_out_rad": {"evenly_spread": rows["trained"][0],
-                                                        "area_uniform": rows["trained"][1]}}
+                                       "figures": figures}
         torch.save(ckpt, partial)
     if recipe.folder.resolve().parent != TRAINING.resolve():
         sys.exit(f"zoo: refusing to delete {recipe.folder}: not a folder of {TRAINING}")

@@ -5,3 +5,4 @@ gripper: shadow
 cloud: dense
 seed: 0
 max_steps: 120000
+priority: 1

@@ -55,8 +55,8 @@ def run(args) -> int:
     keep_freed_memory()
     checkpoints = args.ckpt or list(pretrained_checkpoints(args.gripper or "allegro").values())
     if not checkpoints:
-        raise GripperError(f"gripper '{args.gripper or 'allegro'}' ships no pretrained models; pass --ckpt PATH (one per cloud "
-                           f"kind)")
+        raise GripperError(f"gripper '{args.gripper or 'allegro'}' ships no pretrained models; pass --ckpt PATH "
+                           f"(one per cloud kind)")
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
                      baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps,
                      refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,

@@ -36,7 +36,8 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
     check = gsub.add_parser("check", help="load a gripper and report its facts and problems", parents=[common])
     check.add_argument("gripper", help="built-in name or folder path")
     check.add_argument("--num-points", type=positive, default=512, help="points per cloud (default 512)")
-    check.add_argument("--configs", type=positive, default=10_000, help="uniform configurations for the acceptance rate")
+    check.add_argument("--configs", type=positive, default=10_000,
+                       help="uniform configurations for the acceptance rate")
     check.set_defaults(fn=_check)
     show = gsub.add_parser("show", help="write a PNG of the hand and its three cloud kinds", parents=[common])
     show.add_argument("gripper", help="built-in name or folder path")

@@ -42,7 +42,8 @@ from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
 from ..allocator import keep_freed_memory
-from ..callbacks import AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, SessionLimit, PredictionWriter, Throughput, ValidationPlots
+from ..callbacks import (AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, SessionLimit,
+                         Throughput, ValidationPlots)
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
@@ -315,7 +316,8 @@ def _keyword_checkpoint(word: str, root: Path, gripper: str, cloud: str) -> Path
     newest = max(found, key=lambda p: p.stat().st_mtime)
     for reason in broken:
         print(f"gripper-cvae: warning: skipped {reason}")
-    print(f"gripper-cvae: resuming from {newest}" if word == "last" else f"gripper-cvae: --ckpt_path {word} is {newest}")
+    print(f"gripper-cvae: resuming from {newest}" if word == "last"
+          else f"gripper-cvae: --ckpt_path {word} is {newest}")
     return newest
 
 
