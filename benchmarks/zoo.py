@@ -5,9 +5,11 @@ Usage:
     python benchmarks/zoo.py --minutes 140    # train the unfinished recipes in turn for 140 minutes, detached
     python benchmarks/zoo.py --minutes 140 --foreground   # the same in this process (its log on stdout)
     python benchmarks/zoo.py --judge shadow-dense         # judge a finished recipe; ship it if it is better
+    (--steps S: at most S steps a recipe this session; --root DIR: recipes and states under DIR)
 
-A recipe is ``configs/zoo/<gripper>-<kind>.yaml`` (:func:`load_recipe`): the configs it trains
-with, gripper, cloud kind, seed, step budget and further fit options. While it is unfinished, its
+A recipe is ``configs/zoo/<gripper>-<kind>[-any-frame].yaml`` (:func:`load_recipe`): the configs
+it trains with, gripper, cloud kind, seed, step budget, further fit options, ``frame: any`` for an
+any-frame model and a ``priority`` (recipes train in its order). While it is unfinished, its
 full resumable state (weights, optimiser, loop and data-stream position: Lightning's
 ``last.ckpt``) lives in ``training/<recipe>/``, committed between sessions, with the best
 weights so far (``best-*.ckpt``) and ``sessions.json``, one entry per session (commit, steps,
@@ -21,7 +23,8 @@ When a recipe reaches its budget, :func:`judge` scores its best weights and the 
 on held-out clouds of the training sampler and of area-uniform points
 (:func:`gripper_cvae.evaluation.table.clouds_of`, as ``benchmarks/cloud_spread.py`` does); if
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
-with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder.
+with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder. An any-frame
+recipe is judged by its best validation against the shipped model's (or ships where none is).
 """
 
 from __future__ import annotations
@@ -42,6 +45,13 @@ ROOT = Path(__file__).resolve().parents[1]
 RECIPES = ROOT / "configs" / "zoo"
 TRAINING = ROOT / "training"
 LOG = ROOT / "outputs" / "zoo.log"
+
+
+def use_root(root: Path) -> None:
+    """Read recipes from ``root/configs/zoo`` and keep states in ``root/training`` (``--root``)."""
+    global ROOT, RECIPES, TRAINING, LOG
+    ROOT = root.resolve()
+    RECIPES, TRAINING, LOG = ROOT / "configs" / "zoo", ROOT / "training", ROOT / "outputs" / "zoo.log"
 
 
 @dataclass
@@ -139,15 +149,16 @@ def best_path(recipe: Recipe) -> Path:
     sys.exit(f"zoo: {recipe.name}: its last.ckpt names no best checkpoint in {recipe.folder}")
 
 
-def fit_command(recipe: Recipe, minutes: float) -> list[str]:
-    """``gripper-cvae fit`` of ``recipe`` for at most ``minutes`` (resuming its ``last.ckpt``)."""
+def fit_command(recipe: Recipe, minutes: float, steps: int = 0) -> list[str]:
+    """``gripper-cvae fit`` of ``recipe`` for at most ``minutes`` (and ``steps``, 0: any), resuming its
+    ``last.ckpt``."""
     args = [sys.executable, "-m", "gripper_cvae.cli.main", "fit"]
     for config in recipe.configs:
         args += ["--config", str(ROOT / config)]
     args += ["--gripper", recipe.gripper, "--data.cloud", recipe.cloud, "--seed_everything", str(recipe.seed),
              "--trainer.max_steps", str(recipe.max_steps), "--trainer.max_time", "null",
              "--trainer.precision", precision(), "--trainer.enable_progress_bar", "false",
-             "--session.minutes", f"{minutes:.2f}", "--save_every_minutes", "3",
+             "--session.minutes", f"{minutes:.2f}", "--session.steps", str(steps), "--save_every_minutes", "3",
              # relative, as every session has written them (Lightning compares the recorded folder as text)
              "--last.dirpath", str(recipe.folder.relative_to(ROOT)),
              "--checkpoint.dirpath", str(recipe.folder.relative_to(ROOT)),
@@ -159,14 +170,14 @@ def fit_command(recipe: Recipe, minutes: float) -> list[str]:
     return args
 
 
-def train(recipe: Recipe, minutes: float) -> None:
-    """One session of ``recipe``: at most ``minutes``, on one thread; its entry in ``sessions.json``."""
+def train(recipe: Recipe, minutes: float, steps: int = 0) -> None:
+    """One session of ``recipe``: at most ``minutes`` (and ``steps``), on one thread; its entry in ``sessions.json``."""
     from gripper_cvae.outputs import staged
     from gripper_cvae.provenance import code_version
 
     before, _ = progress(recipe)
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "WANDB_MODE": "offline"}
-    command = fit_command(recipe, minutes)
+    command = fit_command(recipe, minutes, steps)
     print(f"zoo: {recipe.name}: from step {before} of {recipe.max_steps}, {minutes:.0f} minutes: "
           f"{' '.join(command[2:])}", flush=True)
     start = time.monotonic()
@@ -265,9 +276,15 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, help="train the unfinished recipes in turn for this long")
     parser.add_argument("--foreground", action="store_true", help="with --minutes: train in this process")
     parser.add_argument("--judge", metavar="RECIPE", help="judge a finished recipe and ship it if it is better")
+    parser.add_argument("--steps", type=int, default=0, help="with --minutes: at most this many steps a recipe")
+    parser.add_argument("--held-out", type=int, default=2000, help="clouds a finished recipe is judged on")
+    parser.add_argument("--root", type=Path, default=ROOT,
+                        help="the folder holding configs/zoo/ and training/ (default: this repository)")
     args = parser.parse_args()
+    use_root(args.root)
     if args.judge:
-        judge(next((r for r in recipes() if r.name == args.judge), None) or sys.exit(f"no recipe {args.judge}"))
+        judge(next((r for r in recipes() if r.name == args.judge), None) or sys.exit(f"no recipe {args.judge}"),
+              args.held_out)
         return
     if args.minutes is None:
         report()
@@ -275,7 +292,9 @@ def main() -> None:
     if not args.foreground:  # detached: it outlives this shell; its log in outputs/zoo.log
         LOG.parent.mkdir(parents=True, exist_ok=True)
         with LOG.open("a") as log:
-            child = subprocess.Popen([sys.executable, __file__, "--minutes", str(args.minutes), "--foreground"],
+            child = subprocess.Popen([sys.executable, __file__, "--minutes", str(args.minutes), "--foreground",
+                                      "--steps", str(args.steps), "--root", str(ROOT), "--held-out",
+                                      str(args.held_out)],
                                      stdout=log, stderr=subprocess.STDOUT, start_new_session=True, cwd=ROOT)
         print(f"zoo: training in the background (pid {child.pid}, {args.minutes:g} minutes); log: {LOG}")
         return
@@ -283,11 +302,11 @@ def main() -> None:
     for recipe in recipes():
         steps, _ = progress(recipe)
         left = (deadline - time.monotonic()) / 60
-        if steps >= recipe.max_steps or left < 2:
+        if steps >= recipe.max_steps or left <= 0:
             continue
-        train(recipe, left - 1)  # a minute for the final save and the validation at the stop
+        train(recipe, left, args.steps)  # then the stop's validation and save: seconds
         if progress(recipe)[0] >= recipe.max_steps:
-            judge(recipe)
+            judge(recipe, args.held_out)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,50 @@
+"""The model zoo's script (benchmarks/zoo.py) end to end on the test gripper: a recipe trained in two
+sessions to its budget, judged against the shipped model and shipped with its sessions."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+
+ZOO = Path(__file__).resolve().parents[1] / "benchmarks" / "zoo.py"
+
+TINY = """model: {point_widths: [16, 32], joint_widths: [32], decoder_widths: [64], latent_dim: 4, best_of: 4,
+        lr_schedule: cosine}
+data: {num_points: 64, batch_size: 32, batches_per_epoch: 4, val_size: 64, test_size: 64}
+trainer:
+  enable_model_summary: false
+  logger: {class_path: lightning.pytorch.loggers.CSVLogger, init_args: {save_dir: outputs}}
+"""
+
+
+def zoo(root: Path, *args: str) -> str:
+    done = subprocess.run([sys.executable, str(ZOO), "--root", str(root), *args], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
+def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp_path):
+    (tmp_path / "configs/zoo").mkdir(parents=True)
+    (tmp_path / "configs/tiny.yaml").write_text(TINY)
+    (tmp_path / "configs/zoo/pincer-dense.yaml").write_text(
+        "configs: [configs/tiny.yaml]\ngripper: pincer\ncloud: dense\nseed: 0\nmax_steps: 12\n")
+    assert "| pincer-dense | 0 / 12 | - | - | not started |" in zoo(tmp_path)
+    # two sessions of a few steps each, as machines come and go: the state stays in training/
+    first = zoo(tmp_path, "--minutes", "5", "--steps", "5", "--foreground")
+    assert "zoo: pincer-dense: from step 0 of 12" in first and "step 5 of 12" in first
+    steps = torch.load(tmp_path / "training/pincer-dense/last.ckpt", weights_only=True)["global_step"]
+    assert steps == 5 and "| pincer-dense | 5 / 12 |" in zoo(tmp_path)
+    second = zoo(tmp_path, "--minutes", "5", "--foreground", "--held-out", "200")
+    assert f"from step {steps} of 12" in second and "zoo: shipped" in second
+    shipped = torch.load(pincer / "pretrained/dense.ckpt", weights_only=True)
+    record = shipped["gripper_cvae"]["zoo"]
+    assert record["recipe"] == "pincer-dense" and record["steps"] == 12
+    assert [s["steps"] for s in record["sessions"]] == [[0, steps], [steps, 12]]
+    assert "optimizer_states" not in shipped  # weights only
+    assert not (tmp_path / "training/pincer-dense").exists()
+    assert json.loads(json.dumps(record["figures"]))["evenly_spread_rad"] > 0
