@@ -4,7 +4,7 @@ Usage: python benchmarks/fit_check.py [CKPT ...] [--clouds 500] [--seed 0]
 
 For each checkpoint (default: every built-in gripper's shipped dense model and the Allegro's
 handprint and cluster ones) it prints the model's fit limit (``Predictor.fit_limit``: 3x the
-99th percentile of ``fit_mm`` over 256 of the predictor's own clouds) and, for ``--clouds``
+99th percentile of ``fit_mm`` over 128 of the predictor's own clouds) and, for ``--clouds``
 held-out clouds drawn as ``gripper-cvae evaluate`` draws them, the median ``fit_mm`` (mean
 distance of a cloud's points from its answered hand's surface) and the share flagged as
 poorly fitted, for the clouds as they are, turned half a turn about z around their centre,

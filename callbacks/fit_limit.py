@@ -1,7 +1,7 @@
 """``FitLimit``: how far a model's answers may lie from clouds like its training ones, in its checkpoints.
 
 After every validation (before the checkpoints of that validation are written: Lightning runs
-checkpoint callbacks last), the current weights answer the first ``clouds`` validation clouds,
+checkpoint callbacks last), the current weights answer the first ``clouds`` (128) validation clouds,
 which are drawn like the training ones (sensor included), and
 :meth:`~gripper_cvae.inference.Predictor.fit_limit` of those answers is stored on the model
 (:attr:`~gripper_cvae.model.GripperCVAE.fit_limit_mm`), which every checkpoint records. ``predict``
@@ -20,7 +20,7 @@ from gripper_cvae.inference.predictor import Predictor
 class FitLimit(L.Callback):
     """Args: clouds: validation clouds the limit is measured on (0: off)."""
 
-    def __init__(self, clouds: int = 256):
+    def __init__(self, clouds: int = 128):
         self.clouds = clouds
 
     def on_validation_epoch_end(self, trainer, pl_module) -> None:

@@ -252,12 +252,12 @@ def test_grippers_new_refuses_a_file_and_writes_a_readable_manifest(tmp_path, mo
 # ---- 7: confident answers to clouds that are not the hand --------------------------------------
 def test_clouds_far_from_their_answered_hand_are_flagged_or_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    clouds = allegro_clouds(4)
+    clouds = allegro_clouds(8)
     centre = clouds.mean(1, keepdims=True)
     turned = (clouds - centre) * np.array([-1.0, -1.0, 1.0], np.float32) + centre  # half a turn about z
     lo, hi = clouds.min((0, 1)), clouds.max((0, 1))
     box = (lo + (hi - lo) * np.random.default_rng(0).random((2, 512, 3))).astype(np.float32)
-    np.save("c.npy", np.concatenate([clouds, turned[:2], box]))
+    np.save("c.npy", np.concatenate([clouds[:4], turned[1:3], box]))
     assert main(["predict", *QUIET, "--gripper", "allegro", "--data.path", "c.npy"]) == 0
     out = capsys.readouterr().out
     rows = list(csv.reader(open("c.joints.csv")))

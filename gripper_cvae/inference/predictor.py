@@ -55,9 +55,12 @@ class PoseAnswer(NamedTuple):
 
 FIT_MARGIN = 3.0
 FIT_QUANTILE = 0.99
+FIT_POINTS = 64
 """A cloud is flagged as poorly fitted when the distance between it and its answered hand
 (:meth:`Predictor.fit_mm`) exceeds ``FIT_MARGIN`` x the ``FIT_QUANTILE`` quantile of that
-distance over clouds like the training ones (:meth:`Predictor.fit_limit`)."""
+distance over clouds like the training ones (:meth:`Predictor.fit_limit`); ``FIT_POINTS`` of a
+cloud's points (an even stride) are measured: the mean over 64 points costs an eighth of 512's and
+tells the same clouds apart (benchmarks/fit_check.py)."""
 
 POSE_RIGID_STEPS = 3
 """An any-frame model's refinement: its first steps move the pose alone."""
@@ -227,19 +230,21 @@ class Predictor:
 
     def fit_mm(self, points: torch.Tensor, joints: torch.Tensor, pose: torch.Tensor | None = None) -> torch.Tensor:
         """How far each cloud lies from the hand answered for it: ``(B,)`` millimetres, the mean
-        distance of the ``(B, N, 3)`` cloud's points (moved into the answered root frame when
-        ``pose`` ``(B, 4, 4)`` is given) from the hand's surface at ``joints`` ``(B, J)`` radians
+        distance of the ``(B, N, 3)`` cloud's points (at most :data:`FIT_POINTS` of them, an even
+        stride; moved into the answered root frame when ``pose`` ``(B, 4, 4)`` is given) from the
+        hand's surface at ``joints`` ``(B, J)`` radians
         (:class:`~gripper_cvae.inference.fitting.SurfaceDistance`). One way, from the cloud: a
         view that sees one side of the hand fits as well as a complete cloud."""
         if self._fit_surface is None:
             self._fit_surface = SurfaceDistance(self.model.gripper, self.surface()).to(self.model.device)
+        points = points[:, ::max(1, -(-points.shape[1] // FIT_POINTS))]
         root = points if pose is None else canonical(points, pose).to(points.dtype)
         return torch.cat([self._fit_surface(root[i:i + 64], joints[i:i + 64]).mean(-1)
                           for i in range(0, len(root), 64)]) * 1e3  # in 64s: (64, N, S) distances at most
 
     def fit_limit(self, points: torch.Tensor | None = None) -> float:
         """The largest :meth:`fit_mm` of a cloud like the training ones: ``FIT_MARGIN`` x the
-        ``FIT_QUANTILE`` quantile over ``points`` (``(B, N, 3)``; default 256 of :meth:`own_clouds`).
+        ``FIT_QUANTILE`` quantile over ``points`` (``(B, N, 3)``; default 128 of :meth:`own_clouds`).
 
         Fit records it from validation clouds (drawn like the training ones) in every checkpoint
         (:attr:`GripperCVAE.fit_limit_mm`); without ``points`` a recorded value is returned, else it
@@ -248,7 +253,7 @@ class Predictor:
         if points is None and model.fit_limit_mm is not None:
             return model.fit_limit_mm
         own = points is None
-        points = self.own_clouds(256) if own else points
+        points = self.own_clouds(128) if own else points
         with torch.no_grad():
             answer = self.predict(points)
         joints, pose = (answer.joints, answer.pose) if isinstance(answer, PoseAnswer) else (answer, None)
