@@ -176,6 +176,7 @@ def train(recipe: Recipe, minutes: float, steps: int = 0) -> None:
     from gripper_cvae.provenance import code_version
 
     before, _ = progress(recipe)
+    code, started = code_version(), time.strftime("%Y-%m-%d %H:%M")  # the code that trains, not the code at the end
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "WANDB_MODE": "offline"}
     command = fit_command(recipe, minutes, steps)
     print(f"zoo: {recipe.name}: from step {before} of {recipe.max_steps}, {minutes:.0f} minutes: "
@@ -185,8 +186,7 @@ def train(recipe: Recipe, minutes: float, steps: int = 0) -> None:
     after, best = progress(recipe)
     sessions = recipe.folder / "sessions.json"
     history = json.loads(sessions.read_text()) if sessions.is_file() else []
-    code = code_version()
-    history.append({"date": time.strftime("%Y-%m-%d %H:%M"), "commit": code["commit"], "modified": code["modified"],
+    history.append({"date": started, "commit": code["commit"], "modified": code["modified"],
                     "steps": [before, after], "minutes": round((time.monotonic() - start) / 60, 1),
                     "cpu": _cpu(), "precision": precision(), "threads": 1})
     with staged([sessions], log=lambda *_: None) as (partial,):

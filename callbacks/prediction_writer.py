@@ -24,7 +24,7 @@ class PredictionWriter(BasePredictionWriter):
             (``cloud``: ``file``, ``file[i]`` or ``bag:topic[i]``), its ``time`` (a message's
             stamp or a file's modification time, seconds since the epoch; empty for the clouds
             of one array), the finite ``points`` it had, the ``nan_dropped`` ones, ``fit_mm``
-            (the mean distance of its points from the answered hand's surface) and ``fit``
+            (the mean distance of 64 of its points from the answered hand's surface) and ``fit``
             (``poor`` beyond the model's limit, else ``ok``: :meth:`~gripper_cvae.inference.Predictor.fit_limit`),
             then the joints under their URDF names. For an any-frame model also ``clouds.poses.npy``
             (``(N, 4, 4)``: the root frame's pose in each cloud's frame, metres) and the CSV
