@@ -138,7 +138,7 @@ def test_ckpt_path_hpc_is_checked_before_lightning_reads_it(tmp_path, monkeypatc
     torch.save({"state_dict": {}, "hyper_parameters": {}, "x": _RunsCode(marker)}, tmp_path / "runs/hpc_ckpt_1.ckpt")
     assert main(["validate", "--trainer.default_root_dir", "runs", "--ckpt_path", "hpc"]) == 2
     err = capsys.readouterr().err
-    assert "hpc_ckpt_1.ckpt" in err and "refused" in err and "weights_only=False" not in err
+    assert "hpc_ckpt_1.ckpt" in err and "refused" in err and "weights_only" not in err  # never a hint at the unrestricted loader
     assert main(["validate", "--trainer.default_root_dir", "runs", "--ckpt_path", "hpc",
                  "--weights_only", "false"]) == 2
     assert "--weights_only false is refused" in capsys.readouterr().err
