@@ -30,7 +30,8 @@ from gripper_cvae.cli.lightning import run_lightning_cli
 from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from gripper_cvae.data.sampling import PairSampler
 from gripper_cvae.errors import GripperError
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints, inference_ms, score
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+from gripper_cvae.evaluation.table import inference_ms, score
 from gripper_cvae.gripper.gripper import load_gripper
 from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
@@ -85,14 +86,14 @@ def main() -> None:
             except GripperError:
                 pass
         joints = held_out_joints(g, args.held_out)
-        points = clouds_of(model, joints)
+        points = held_out_clouds(model.gripper, joints, *model.cloud_spec)
         predictor = Predictor(model)
         numbers = score(predictor, points, joints, best_of=1)[""]
         k = g.kinematics
         mid = ((k.lower + k.upper) / 2 - joints).abs().mean().item()
         if args.per_joint:
             with torch.inference_mode():
-                pred = torch.cat([predictor.predict(p) for p in points.split(500)])
+                pred = torch.cat([predictor.predict(p, fit=False).joints for p in points.split(500)])
             err, guess = (pred - joints).abs().mean(0), ((k.lower + k.upper) / 2 - joints).abs().mean(0)
             print(f"{name} per joint, error / mid-range guess (rad): "
                   + ", ".join(f"{n} {e:.3f}/{m:.3f}" for n, e, m in zip(k.joint_names, err, guess)), flush=True)

@@ -29,7 +29,7 @@ import argparse
 
 import torch
 
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.model.metrics import MOVING, keypoint_reach
@@ -50,10 +50,10 @@ def main() -> None:
         model = load_model(pretrained_checkpoint("allegro", kind)).eval()
         g, k = model.gripper, model.gripper.kinematics
         q = held_out_joints(g, args.held_out)
-        points = clouds_of(model, q)
+        points = held_out_clouds(model.gripper, q, *model.cloud_spec)
         predictor = Predictor(model)
         with torch.inference_mode():
-            pred = torch.cat([predictor.predict(p) for p in points.split(500)])
+            pred = torch.cat([predictor.predict(p, fit=False).joints for p in points.split(500)])
         err = (g.keypoints_of(pred) - g.keypoints_of(q)).norm(dim=-1)  # (M, P) metres
         reach = keypoint_reach(g)
         moving = reach >= MOVING

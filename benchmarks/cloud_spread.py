@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import argparse
 
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+from gripper_cvae.evaluation.table import score
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.model.pretrained import pretrained_checkpoint
@@ -39,7 +40,7 @@ def main() -> None:
         predictor = Predictor(model)
         joints = held_out_joints(model.gripper, args.held_out)
         draws = [(0.0, 0), (1.0, 0), *((0.0, s) for s in args.layout_seeds)]
-        even, *rest = (score(predictor, clouds_of(model, joints, uniform_share=u, seed=s), joints,
+        even, *rest = (score(predictor, held_out_clouds(model.gripper, joints, *model.cloud_spec, s, u), joints,
                              best_of=1)[""]["joint/rad"] for u, s in draws)
         cells = " | ".join(f"{e:.4f} | {100 * (e / even - 1):+.1f}%" for e in rest)
         print(f"| {path} | {even:.4f} | {cells} |")

@@ -12,7 +12,7 @@ import contextlib
 import torch
 
 from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
 from gripper_cvae.model.cvae import GripperCVAE, load_model
 from gripper_cvae.model.pretrained import pretrained_checkpoint
 
@@ -30,7 +30,7 @@ def model_and_clouds(args: argparse.Namespace) -> tuple[GripperCVAE, torch.Tenso
     keep_freed_memory()
     model = load_model(args.ckpt or pretrained_checkpoint("allegro", "dense"))
     joints = held_out_joints(model.gripper, args.clouds, args.seed)
-    return model, joints, clouds_of(model, joints, args.seed)
+    return model, joints, held_out_clouds(model.gripper, joints, *model.cloud_spec, args.seed)
 
 
 def optimiser_of(model: GripperCVAE) -> torch.optim.Optimizer:

@@ -36,7 +36,8 @@ def main() -> None:
     model, _, points = model_and_clouds(args)
     with tempfile.TemporaryDirectory() as folder:
         session = onnx_session(export(model, Path(folder) / "model.onnx"), threads=1)
-    diff = np.abs(session.run(None, {"points": points.numpy()})[0] - Predictor(model).predict(points).numpy()).max()
+    expected = Predictor(model).predict(points).joints.numpy()
+    diff = np.abs(session.run(None, {"points": points.numpy()})[0] - expected).max()
     print(f"{model.gripper.name} {model.hparams.cloud}: largest |onnxruntime - PyTorch| = {diff:.2e} rad")
     results = {(b, name): [] for b in (1, 100) for name in ("torch", "onnx")}
     for _ in range(args.rounds):

@@ -17,7 +17,7 @@ import argparse
 
 import torch
 
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
 from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
@@ -48,11 +48,12 @@ def main() -> None:
     for path in checkpoints:
         predictor = Predictor(load_model(path))
         model = predictor.model
-        points = clouds_of(model, held_out_joints(model.gripper, args.clouds, args.seed), args.seed)
+        joints = held_out_joints(model.gripper, args.clouds, args.seed)
+        points = held_out_clouds(model.gripper, joints, *model.cloud_spec, args.seed)
         limit = predictor.fit_limit()
         cells = []
         for name, clouds in cases(points, args.seed).items():
-            fit = predictor.fit_mm(clouds, predictor.predict(clouds))
+            fit = predictor.predict(clouds).score
             cells.append(f"{float(fit.median()):.1f}, {float((fit > limit).float().mean()):.1%}")
         print(f"| {model.gripper.name} {model.hparams.cloud} | {limit:.1f} | " + " | ".join(cells) + " |")
 

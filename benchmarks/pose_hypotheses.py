@@ -47,10 +47,12 @@ def main() -> None:
     for joints in ("own", joint_model.hparams.cloud):
         for k in args.k:
             predictor = Predictor(any_frame, joint_model=None if joints == "own" else joint_model, pose_hypotheses=k)
-            alone = score_poses(predictor.predict, predictor, clouds)
-            refined = score_poses(lambda x, p=predictor: p.predict(x, refine=args.refine_steps), predictor, clouds)
+            def run(x, p=predictor, steps=0):
+                return p.predict(x, refine=steps, fit=False)
+            alone = score_poses(run, predictor, clouds)
+            refined = score_poses(lambda x: run(x, steps=args.refine_steps), predictor, clouds)
             with torch.inference_mode():
-                ms = median_ms(lambda p=predictor: p.predict(clouds["points"][:1], refine=args.refine_steps), 10)
+                ms = median_ms(lambda: run(clouds["points"][:1], steps=args.refine_steps), 10)
             print(f"| {joints} | {k} | {alone['pose/rotation_deg']:.2f} | {alone['pose/converged_pct']:.1f}% "
                   f"| {alone['joint/rad']:.3f} | {refined['pose/rotation_deg']:.3f} "
                   f"| {refined['pose/converged_pct']:.1f}% | {refined['joint/rad']:.4f} "

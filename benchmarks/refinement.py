@@ -23,7 +23,8 @@ import argparse
 import torch
 from common import add_model_arguments, model_and_clouds
 
-from gripper_cvae.evaluation.table import cloud_sampler, inference_ms
+from gripper_cvae.data.held_out import held_out_sampler
+from gripper_cvae.evaluation.table import inference_ms
 from gripper_cvae.inference.fitting import ChamferFit, HandCloud
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.inference.refinement import Refiner
@@ -38,14 +39,15 @@ def main() -> None:
     mid = (k.lower + k.upper)[None].expand(args.clouds, -1) / 2
     predictor = Predictor(model)
     refiner = predictor.refiner()
-    chamfer = HandCloud(g, cloud_sampler(model, args.seed))
+    chamfer = HandCloud(g, held_out_sampler(model.gripper, *model.cloud_spec, args.seed))
 
     def sixteen(x):
-        return predictor.predict(x, 16, torch.Generator().manual_seed(0), select=True)
+        return predictor.predict(x, 16, torch.Generator().manual_seed(0), select=True, fit=False).joints
 
     methods = {"CVAE (z = 0)": predictor.predict, "CVAE, self-selected best of 16": sixteen}
     for steps in (2, 4, 8, 16):
-        methods[f"CVAE + {steps} Gauss-Newton steps"] = lambda x, s=steps: predictor.predict(x, refine=s)
+        methods[f"CVAE + {steps} Gauss-Newton steps"] = \
+            lambda x, s=steps: predictor.predict(x, refine=s, fit=False).joints
     # the floor of the cost: where the steps go when they start at the answer
     methods["16 Gauss-Newton steps from the true joints"] = lambda x: refiner(x, joints[:len(x)], iterations=16)
     dense_refiner = Refiner(g, observed_points=512)

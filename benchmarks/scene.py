@@ -17,14 +17,15 @@ import time
 import torch
 
 from gripper_cvae import load_gripper
-from gripper_cvae.cli.evaluate import _sensor
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("sensors", nargs="*", type=_sensor,
-                        default=[_sensor("view=true,object=any"), _sensor("view=true,object=any,table=true")])
+    parser.add_argument("sensors", nargs="*", type=Sensor.from_text,
+                        default=[Sensor.from_text(t) for t in ("view=true,object=any",
+                                                               "view=true,object=any,table=true")])
     parser.add_argument("--gripper", default="allegro")
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--batches", type=int, default=8)

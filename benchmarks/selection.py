@@ -16,9 +16,9 @@ import argparse
 import torch
 from common import add_model_arguments, model_and_clouds
 
-from gripper_cvae.data.point_clouds import CloudSampler
+from gripper_cvae.data.point_clouds import OWN_SEED, CloudSampler
 from gripper_cvae.inference.fitting import HandCloud, select_by_chamfer
-from gripper_cvae.inference.predictor import OWN_SEED, Predictor
+from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.timing import median_ms
 
 
@@ -31,12 +31,13 @@ def main() -> None:
     torch.set_num_threads(1)
     g = model.gripper
     predictor = Predictor(model)
-    candidates = predictor.predict(points, args.k, torch.Generator().manual_seed(0))
+    candidates = predictor.predict(points, args.k, torch.Generator().manual_seed(0)).joints
     oracle = (candidates - joints[:, None]).abs().mean(-1).min(1).values.mean().item()
     print(f"{g.name} {model.hparams.cloud}, {args.clouds} clouds, K = {args.k}: z = 0 "
-          f"{(predictor.predict(points) - joints).abs().mean().item():.4f} rad, oracle best of K {oracle:.4f} rad")
+          f"{(predictor.predict(points, fit=False).joints - joints).abs().mean().item():.4f} rad, "
+          f"oracle best of K {oracle:.4f} rad")
     # the sampler Predictor.predict(select=True) uses: a surface sample independent of the clouds'
-    sampler = CloudSampler(g, predictor.surface(), model.hparams.cloud, model.hparams.num_points, seed=OWN_SEED)
+    sampler = CloudSampler(g, predictor.surface(), *model.cloud_spec, seed=OWN_SEED)
     for hand_points, observed in ((256, 512), (128, 256), (128, 128), (64, 128)):
         hand = HandCloud(g, sampler, points=hand_points)
 

@@ -21,7 +21,7 @@ bf16 autocast with AVX512-BF16 or AMX, else float32.
 
 When a recipe reaches its budget, :func:`judge` scores its best weights and the shipped model
 on held-out clouds of the training sampler and of area-uniform points
-(:func:`gripper_cvae.evaluation.table.clouds_of`, as ``benchmarks/cloud_spread.py`` does); if
+(:func:`gripper_cvae.data.held_out.held_out_clouds`, as ``benchmarks/cloud_spread.py`` does); if
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
 with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder. An any-frame
 recipe is judged by its best validation against the shipped model's (or ships where none is).
@@ -205,7 +205,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     """Score a finished recipe's best weights beside the shipped model; ship them if both errors
     are lower (module docstring). Returns whether it shipped."""
     from gripper_cvae.checkpoints import read_checkpoint
-    from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
+    from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+    from gripper_cvae.evaluation.table import score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
 
@@ -221,8 +222,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
             continue
         model = load_model(path)
         joints = held_out_joints(model.gripper, held_out)
-        rows[name] = tuple(score(Predictor(model), clouds_of(model, joints, uniform_share=u), joints,
-                                 best_of=1)[""]["joint/rad"] for u in (0.0, 1.0))
+        rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0, u),
+                                 joints, best_of=1)[""]["joint/rad"] for u in (0.0, 1.0))
         print(f"zoo: {recipe.name} {name} ({path}): evenly spread {rows[name][0]:.4f} rad, "
               f"area-uniform {rows[name][1]:.4f} rad")
     better = all(t < s for t, s in zip(rows["trained"], rows["shipped"]))

@@ -11,11 +11,12 @@ from lightning.pytorch.callbacks import BasePredictionWriter
 from pytorch_kinematics.transforms import matrix_to_quaternion
 
 from gripper_cvae.data.cloud_files import files_in
+from gripper_cvae.inference.answer import Answer
 from gripper_cvae.outputs import check_outputs, staged
 
 
 class PredictionWriter(BasePredictionWriter):
-    """Writes the predicted joints (radians) of all clouds of a ``predict`` run.
+    """Writes the :class:`~gripper_cvae.inference.answer.Answer` s of all clouds of a ``predict`` run.
 
     Args:
         output: file stem; default: the input's path (a file, a folder or a bag) with
@@ -26,9 +27,10 @@ class PredictionWriter(BasePredictionWriter):
             of one array), the finite ``points`` it had, the ``nan_dropped`` ones, ``fit_mm``
             (the mean distance of 64 of its points from the answered hand's surface) and ``fit``
             (``poor`` beyond the model's limit, else ``ok``: :meth:`~gripper_cvae.inference.Predictor.fit_limit`),
-            then the joints under their URDF names. For an any-frame model also ``clouds.poses.npy``
-            (``(N, 4, 4)``: the root frame's pose in each cloud's frame, metres) and the CSV
-            columns ``x y z`` (metres) and ``qw qx qy qz`` (its rotation as a unit quaternion).
+            then the joints under their URDF names. Where the answers estimate the pose (a model that
+            reads any frame) also ``clouds.poses.npy`` (``(N, 4, 4)``: the root frame's pose in each
+            cloud's frame, metres) and the CSV columns ``x y z`` (metres) and ``qw qx qy qz`` (its
+            rotation as a unit quaternion).
     """
 
     COLUMNS = ["cloud", "time", "points", "nan_dropped", "fit_mm", "fit"]
@@ -43,7 +45,8 @@ class PredictionWriter(BasePredictionWriter):
         self.written: list[Path] = []
 
     def files(self, trainer, pose: bool) -> list[Path]:
-        """The ``.npy`` and ``.csv`` (and ``.poses.npy``) this run writes."""
+        """``pose``: the answers estimate the pose (:attr:`Answer.estimated_pose`)."""
+        # the .npy and .csv (and .poses.npy) this run writes
         stem = Path(self.output) if self.output else _default_stem(Path(trainer.datamodule.path))
         files = [stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")]
         if pose:
@@ -57,16 +60,15 @@ class PredictionWriter(BasePredictionWriter):
 
     def on_predict_start(self, trainer, pl_module) -> None:
         """Refuse an output that is an input before any cloud is answered."""
-        check_outputs(self.files(trainer, bool(pl_module.hparams.pose)), self.read(trainer))
+        check_outputs(self.files(trainer, pose=True), self.read(trainer))  # every file it may write
 
     def write_on_epoch_end(self, trainer, pl_module, predictions, batch_indices) -> None:
-        joints = torch.cat([p["joints"].cpu() for p in predictions]).numpy()
-        clamped = sum(p["clamped"].cpu() for p in predictions)
-        fit = torch.cat([p["fit_mm"].cpu() for p in predictions]).tolist()
-        poor = torch.cat([p["poor_fit"].cpu() for p in predictions]).tolist()
-        poses = torch.cat([p["pose"].cpu() for p in predictions]) if "pose" in predictions[0] else None
+        answer = Answer.cat([p.cpu() for p in predictions])
+        joints, clamped = answer.joints.numpy(), answer.clamped
+        fit, poor = answer.score.tolist(), answer.poor_fit.tolist()
+        poses = answer.pose if answer.estimated_pose else None
         frames = trainer.datamodule.frames
-        files = self.files(trainer, poses is not None)
+        files = self.files(trainer, answer.estimated_pose)
         pose_columns, pose_rows = [], [[] for _ in joints]
         if poses is not None:
             quaternion = matrix_to_quaternion(poses[:, :3, :3].double())
@@ -95,7 +97,7 @@ class PredictionWriter(BasePredictionWriter):
         if any(poor):
             labels = [f.label for f, bad in zip(frames, poor) if bad]
             print(f"gripper-cvae: warning: {len(labels)} cloud(s) lie farther from their answered hand than clouds "
-                  f"like the model's training ones ({pl_module.fit_limit_mm:.1f} mm; column fit = poor), e.g. "
+                  f"like the model's training ones ({answer.fit_limit:.1f} mm; column fit = poor), e.g. "
                   f"{', '.join(labels[:3])}: they are probably not this hand, or not in the frame the model reads; "
                   f"--predictor.strict true refuses them")
 

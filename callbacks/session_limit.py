@@ -1,7 +1,7 @@
 """``SessionLimit``: stop this session's training after some minutes, leaving the budget alone.
 
 Lightning's ``max_time`` is part of a run's budget: its ``Timer`` is restored on resume and the
-cosine schedule reads it (:func:`~gripper_cvae.model.cvae.budget_fraction`), so a run that should
+cosine schedule reads it (:func:`~gripper_cvae.model.schedules.budget_fraction`), so a run that should
 last many sessions cannot use it to stop one. This callback counts only this process's training
 time (or steps), is not checkpointed, and stops the fit at the next step after ``minutes``
 have passed (or ``steps`` were taken);

@@ -6,12 +6,12 @@ import time
 
 import lightning as L
 
-from gripper_cvae.model.cvae import writes_step_logs
+from gripper_cvae.model.schedules import writes_step_logs
 
 
 class Throughput(L.Callback):
     """Logs ``train/samples_per_s`` over the training steps since its last value, on the steps the
-    loggers write (:func:`~gripper_cvae.model.cvae.writes_step_logs`)."""
+    loggers write (:func:`~gripper_cvae.model.schedules.writes_step_logs`)."""
 
     def __init__(self):
         self._since: float | None = None

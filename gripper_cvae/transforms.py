@@ -60,3 +60,17 @@ def transform_normals(frames: torch.Tensor, normals: torch.Tensor, link: torch.T
         pose = pose.unsqueeze(-3)
     out = pose[..., 0] * normals[..., 0:1]
     return out.addcmul(pose[..., 1], normals[..., 1:2]).addcmul_(pose[..., 2], normals[..., 2:3])
+
+
+def frames_in(pose: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
+    """Root-frame link frames ``(B, C, 3, 4)`` -> the frame ``pose`` ``(B, 4, 4)`` (the root frame's pose
+    in it, e.g. a cloud's) maps them into: ``[R R_l | R t_l + t]``.
+
+    >>> pose = torch.eye(4)[None].clone()
+    >>> pose[0, :3, 3] = torch.tensor([0.0, 0.0, 0.5])
+    >>> frames_in(pose, torch.eye(3, 4)[None, None])[0, 0, :, 3]
+    tensor([0.0000, 0.0000, 0.5000])
+    """
+    rotation = pose[:, None, :3, :3].to(frames)
+    moved = rotation @ frames
+    return torch.cat([moved[..., :3], moved[..., 3:] + pose[:, None, :3, 3:].to(frames)], -1)

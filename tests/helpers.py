@@ -76,6 +76,9 @@ def pincer_clouds(pincer, n: int, seed: int = 1) -> torch.Tensor:
     return sampler.sample(n, seeded_generator(seed))["points"]
 
 
+TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
+"""A model small enough for unit tests (``GripperCVAE(gripper, **TINY)``): what it learns is not the point."""
+
 CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.logger.save_dir", "outputs"]
 
 

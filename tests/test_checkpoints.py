@@ -56,8 +56,8 @@ def test_every_cli_verb_refuses_a_pickle_that_runs_code(verb, hostile, tmp_path,
     monkeypatch.chdir(tmp_path)
     np.save(tmp_path / "clouds.npy", np.zeros((1, 512, 3), dtype=np.float32))
     args = {"export": ["export", "--ckpt_path", str(ckpt)],
-            "evaluate": ["evaluate", "--ckpt", str(ckpt)],
-            "evaluate-joints": ["evaluate", "--ckpt", str(pretrained_checkpoint("allegro", "dense")), "--joints",
+            "evaluate": ["evaluate", "--ckpt_path", str(ckpt)],
+            "evaluate-joints": ["evaluate", "--ckpt_path", str(pretrained_checkpoint("allegro", "dense")), "--joints",
                                 str(pt), "--num-samples", "10"],
             }.get(verb, [verb, "--ckpt_path", str(ckpt), "--data.path", "clouds.npy"])
     assert main(args) == 2
@@ -169,7 +169,7 @@ def test_a_checkpoint_for_inference_answers_as_the_full_one(pincer, tmp_path, mo
     assert not {"optimizer_states", "lr_schedulers"} & set(kept) and kept["gripper_cvae"]["provenance"]
     assert slim.stat().st_size < 0.6 * full.stat().st_size
     points = pincer_clouds(pincer, 4)
-    assert torch.equal(Predictor(load_model(slim)).predict(points), Predictor(load_model(full)).predict(points))
+    assert torch.equal(Predictor(load_model(slim)).predict(points).joints, Predictor(load_model(full)).predict(points).joints)
 
 
 def test_a_fit_stopped_by_its_session_limit_resumes_bit_for_bit(pincer, tmp_path, monkeypatch):

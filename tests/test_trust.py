@@ -209,10 +209,10 @@ def test_evaluate_checks_every_input_before_it_writes(tmp_path, monkeypatch, cap
     out = tmp_path / "ev"
     out.mkdir()
     (out / "table.md").write_text("an earlier table")
-    assert main(["evaluate", "--ckpt", str(ALLEGRO), "--joints", "missing.pt", "-o", str(out)]) == 2
+    assert main(["evaluate", "--ckpt_path", str(ALLEGRO), "--joints", "missing.pt", "-o", str(out)]) == 2
     assert "missing.pt: joint file not found" in capsys.readouterr().err
     assert (out / "table.md").read_text() == "an earlier table"
-    assert main(["evaluate", "--ckpt", str(ALLEGRO), "-o", str(out / "table.md")]) == 2
+    assert main(["evaluate", "--ckpt_path", str(ALLEGRO), "-o", str(out / "table.md")]) == 2
     assert "is a file; expected a folder" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_:
         main(["evaluate", "--num-samples", "0"])

@@ -1,27 +1,26 @@
-"""``gripper-cvae evaluate [--ckpt PATH ...]``: the paper's Table I (Markdown, CSV, JSON, figures, W&B).
+"""``gripper-cvae evaluate [--ckpt_path PATH ...]``: the paper's Table I (Markdown, CSV, JSON, figures, W&B).
 
-The table is :func:`~gripper_cvae.evaluation.evaluate`'s; this module is its command line.
+The table is :func:`~gripper_cvae.evaluation.evaluate`'s; this module is its command line. The
+options it shares with ``predict`` are spelt as ``predict`` spells them (``--ckpt_path``,
+``--frame``, ``--joints_ckpt_path``, ``--predictor.refine_steps``, ``--predictor.pose_hypotheses``);
+the old spellings (``--ckpt``, ``--refine-steps``, ``--pose-hypotheses``) still work, with a warning.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from ..allocator import keep_freed_memory
 from ..data.sensor import Sensor
 from ..errors import GripperError
-from .options import count, positive
+from .options import add_model_options, count, positive, renamed
 
 
 def add_parser(sub, common: argparse.ArgumentParser) -> None:
     """Add the ``evaluate`` verb to the top-level ``sub`` parsers."""
     ev = sub.add_parser("evaluate", help="the paper's Table I for trained checkpoints, beside a fitting baseline",
                         parents=[common])
-    ev.add_argument("--ckpt", action="append", metavar="PATH",
-                    help="a checkpoint (repeat, one per cloud kind); default: the gripper's pretrained models")
-    ev.add_argument("--gripper", help="whose pretrained models to use without --ckpt (default allegro); with "
-                                      "--ckpt, the gripper folder of checkpoints trained on one")
+    add_model_options(ev, several=True, cloud=False)
     ev.add_argument("--joints", metavar="FILE",
                     help="evaluate on these configurations (MultiDex .pt, .csv, .npy) instead of held-out ones")
     ev.add_argument("--robot-name", help="MultiDex files with several robots: the records to keep")
@@ -31,10 +30,10 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
     ev.add_argument("--num-samples", type=positive, default=5000, help="held-out configurations (default 5000)")
     ev.add_argument("--best-of", type=positive, default=16,
                     help="K latent samples for the best-of-K rows, with and without ground truth (default 16)")
-    ev.add_argument("--refine-steps", type=count, default=8,
+    ev.add_argument("--predictor.refine_steps", dest="refine_steps", type=count, default=8,
                     help="Gauss-Newton steps of the refinement column (0 skips it; default 8)")
     ev.add_argument("--refine-clouds", type=count, default=500, help="clouds refined (default 500)")
-    ev.add_argument("--pose-hypotheses", type=positive, default=16,
+    ev.add_argument("--predictor.pose_hypotheses", dest="pose_hypotheses", type=positive, default=16,
                     help="any-frame models: poses estimated per cloud, from it and K - 1 turns of it; the one "
                          "that matches best is kept (default 16; 1: the cloud as it comes)")
     ev.add_argument("--sensor", action="append", default=[], metavar="FIELD=VALUE[,...]", type=_sensor,
@@ -45,23 +44,40 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
     ev.add_argument("--baseline-steps", type=count, default=100, help="Adam steps of the baseline (default 100)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("-o", "--output", default="outputs/evaluate", help="folder for the table, figures and W&B run")
+    for old, new in (("--ckpt", "--ckpt_path"), ("--refine-steps", "--predictor.refine_steps"),
+                     ("--pose-hypotheses", "--predictor.pose_hypotheses")):
+        renamed(ev, old, new)
     ev.set_defaults(fn=run)
 
 
 def run(args) -> int:
     from ..evaluation.table import evaluate  # torch and Lightning load only when the verb runs
-    from ..model.pretrained import pretrained_checkpoints
+    from ..gripper.registry import DEFAULT_GRIPPER
+    from ..model.pretrained import ANY_FRAME, pretrained_checkpoints, resolve_checkpoint, shipped_joint_model
 
     keep_freed_memory()
-    checkpoints = args.ckpt or list(pretrained_checkpoints(args.gripper or "allegro").values())
-    if not checkpoints:
-        raise GripperError(f"gripper '{args.gripper or 'allegro'}' ships no pretrained models; pass --ckpt PATH "
-                           f"(one per cloud kind)")
+    checkpoints, joints_checkpoint, gripper = args.ckpt_path, args.joints_ckpt_path, args.gripper
+    if checkpoints:  # each read and checked, its gripper by the rule every verb follows
+        resolved = [resolve_checkpoint(path, args.gripper) for path in checkpoints]
+        checkpoints, gripper = [path for path, _ in resolved], resolved[0][1]
+    else:  # the gripper's shipped models of --frame (default: every one)
+        gripper = args.gripper or DEFAULT_GRIPPER
+        shipped = pretrained_checkpoints(gripper)
+        checkpoints = [path for name, path in shipped.items()
+                       if args.frame is None or name.endswith(ANY_FRAME) == (args.frame == "any")]
+        if not checkpoints:
+            which = "" if args.frame is None else f" for --frame {args.frame}"
+            raise GripperError(f"gripper '{gripper}' ships no pretrained models{which} (found {sorted(shipped)}); "
+                               f"pass --ckpt_path PATH (one per cloud kind)")
+        if args.frame == "any" and joints_checkpoint is None:  # joints from the shipped model of the cloud kind
+            kinds = {name.removesuffix(ANY_FRAME) for name in shipped if name.endswith(ANY_FRAME)}
+            joints_checkpoint = next((shipped_joint_model(gripper, k) for k in sorted(kinds)
+                                      if shipped_joint_model(gripper, k)), None)
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,
                      baseline_clouds=args.baseline_clouds, baseline_steps=args.baseline_steps,
                      refine_steps=args.refine_steps, refine_clouds=args.refine_clouds, sensors=args.sensor,
                      seed=args.seed, output=args.output, robot_name=args.robot_name, joint_names=args.joint_names,
-                     pose_hypotheses=args.pose_hypotheses, gripper=args.gripper if args.ckpt else None)
+                     pose_hypotheses=args.pose_hypotheses, gripper=gripper, joints_checkpoint=joints_checkpoint)
     print(table.markdown())
     return 0
 
@@ -75,32 +91,8 @@ def _names(text: str) -> list[str]:
 
 
 def _sensor(text: str):
-    """``--sensor 'noise_mm=1,view=true'`` -> a :class:`~gripper_cvae.data.sensor.Sensor`."""
-    fields = {f.name: f.type for f in dataclasses.fields(Sensor)}
-    values = {}
-    for item in filter(None, text.split(",")):
-        name, _, value = item.partition("=")
-        name = name.strip()
-        if name not in fields:
-            raise argparse.ArgumentTypeError(f"unknown sensor field {name!r} in {text!r}; fields: {', '.join(fields)}")
-        if fields[name] == "bool":
-            if value.strip().lower() not in ("true", "false", "1", "0", ""):
-                raise argparse.ArgumentTypeError(f"sensor field {name} takes true or false, got {value!r}")
-            values[name] = value.strip().lower() in ("true", "1", "")
-        elif fields[name] == "str":
-            values[name] = value.strip()
-        elif fields[name].startswith("tuple"):  # e.g. distance_m=0.3:0.7, toward=1:0:0
-            try:
-                values[name] = tuple(float(v) for v in value.split(":"))
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"sensor field {name} takes numbers joined by ':', got {value!r}") \
-                    from None
-        else:
-            try:
-                values[name] = float(value)
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"sensor field {name} takes a number, got {value!r}") from None
+    """``--sensor 'noise_mm=1,view=true'`` -> a :class:`~gripper_cvae.data.sensor.Sensor` (:meth:`Sensor.from_text`)."""
     try:
-        return Sensor(**values)
+        return Sensor.from_text(text)
     except GripperError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None

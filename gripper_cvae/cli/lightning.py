@@ -47,13 +47,11 @@ from ..callbacks import (AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpo
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
-from ..gripper.registry import checkpoint_gripper, find, gripper_name
+from ..gripper.registry import DEFAULT_GRIPPER, find, gripper_name
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
-from ..model.pretrained import pretrained_checkpoint, pretrained_checkpoints
+from ..model.pretrained import resolve_checkpoint, shipped_joint_model
 from ..provenance import fit_entry
-
-DEFAULT_GRIPPER = "allegro"
 
 TRAINER_DEFAULTS = {
     "default_root_dir": "outputs",
@@ -126,22 +124,20 @@ class GripperCLI(LightningCLI):
             config.ckpt_path = str(_keyword_checkpoint(config.ckpt_path,
                                                        Path(config.trainer.default_root_dir or "outputs"),
                                                        config.gripper or DEFAULT_GRIPPER, config.data.cloud))
-        # predict without --ckpt_path: the gripper's shipped model of the chosen cloud kind, set
-        # before Lightning reads the checkpoint's hyperparameters to build the model
-        if sub == "predict" and not config.get("ckpt_path"):
-            gripper, frame = config.gripper or DEFAULT_GRIPPER, config.get("frame", "root")
-            config.ckpt_path = str(pretrained_checkpoint(gripper, config.data.cloud, frame))
-            if frame == "any" and config.get("joints_ckpt_path") is None:
-                config.joints_ckpt_path = _shipped_joint_model(gripper, config.data.cloud)
+        # the checkpoint and gripper by the rule every verb follows (resolve_checkpoint): the path given
+        # (refused if missing, corrupt or code-carrying, before Lightning opens it) and its known gripper,
+        # or for predict without one the gripper's shipped model of the cloud kind and frame
+        ckpt = config.get("ckpt_path") or None
+        if ckpt or sub == "predict":
+            frame = config.get("frame", "root")
+            path, config.gripper = resolve_checkpoint(ckpt, config.gripper, config.data.cloud, frame)
+            config.ckpt_path = str(path)
+            _refuse_retired(read_checkpoint(path)["hyper_parameters"], config.ckpt_path)
+            if ckpt is None and frame == "any" and config.get("joints_ckpt_path") is None:
+                joints = shipped_joint_model(config.gripper, config.data.cloud)
+                config.joints_ckpt_path = None if joints is None else str(joints)
         if config.get("joints_ckpt_path") == "none":
             config.joints_ckpt_path = None
-        ckpt = config.get("ckpt_path")
-        if ckpt:
-            # refuses a missing, corrupt or code-carrying file with its name, before Lightning opens it
-            checkpoint = read_checkpoint(ckpt)
-            _refuse_retired(checkpoint["hyper_parameters"], ckpt)
-            if config.gripper is None:  # a known gripper the checkpoint names; never a folder path inside it
-                config.gripper = checkpoint_gripper(checkpoint, ckpt)
         if "weights_only" in config and config.weights_only is None:
             config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
         config.gripper = config.gripper or DEFAULT_GRIPPER
@@ -227,12 +223,6 @@ def _refuse_lambda_callbacks(callbacks) -> None:
             raise GripperError(f"trainer.callbacks[{i}] is a LambdaCallback, which calls the Python functions its "
                                f"fields name; gripper-cvae runs no function named in a config: write a Callback "
                                f"class in a module of your own and give its class_path")
-
-
-def _shipped_joint_model(gripper: str, cloud: str) -> str | None:
-    """The shipped root-frame model that answers the shipped any-frame model's joints, if there is one."""
-    shipped = pretrained_checkpoints(gripper)
-    return str(shipped[cloud]) if cloud in shipped else None
 
 
 def _minutes(minutes: float) -> timedelta | None:

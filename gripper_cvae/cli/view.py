@@ -1,18 +1,23 @@
 """``gripper-cvae view [CLOUDS] [--ckpt_path P | --gripper G]``: the 3D viewer in the browser.
 
 * ``view CLOUDS``: each cloud with the predicted hand (the checkpoint's, else the gripper's
-  shipped model of ``--cloud``), joint sliders and answer widgets; ``--joints FILE`` adds the
-  ground truth. ``CLOUDS`` is a ``.npy``/``.npz``/``.ply``/``.pcd`` file, a ROS bag (``--topic``
+  shipped model of ``--data.cloud``; ``--frame any``: its model for clouds in any frame, the hand
+  drawn at the answered pose), joint sliders and answer widgets; ``--joints FILE`` adds the
+  ground truth. ``CLOUDS`` is a ``.npy``/``.npz``/``.ply``/``.pcd`` file, a ROS bag (``--data.topic``
   picks its PointCloud2 topic) or a folder of them (:mod:`gripper_cvae.data.cloud_files`).
 * ``view --gripper NAME|PATH``: the gripper explorer (hand, sliders, cloud kinds, keypoints,
   collision spheres and state), the page to open while making a gripper folder.
 * ``view CLOUDS --rerun out.rrd``: no page; every cloud and its predicted hand go into a
   Rerun recording, in order and with its time (``rerun out.rrd`` replays it).
+
+The model options are ``predict``'s (:func:`~gripper_cvae.cli.options.add_model_options`).
 """
 
 from __future__ import annotations
 
 import argparse
+
+from .options import add_model_options, chosen_model, renamed
 
 
 def add_parser(sub, common: argparse.ArgumentParser) -> None:
@@ -21,15 +26,17 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
                           parents=[common])
     view.add_argument("clouds", nargs="?", help="a cloud file (.npy, .npz, .ply, .pcd), a ROS bag, or a folder of "
                                                 "them; none: the gripper explorer")
-    view.add_argument("--topic", help="the bag's sensor_msgs/PointCloud2 topic (needed when it has several)")
-    view.add_argument("--ckpt_path", help="the model; default: the gripper's shipped model of --cloud")
-    view.add_argument("--gripper", help="built-in name or folder (default: the checkpoint's, else allegro)")
-    view.add_argument("--cloud", default="dense", help="which shipped model without --ckpt_path (default dense)")
+    add_model_options(view)
+    view.add_argument("--data.topic", dest="topic", help="the bag's sensor_msgs/PointCloud2 topic (needed when it "
+                                                         "has several)")
+    view.add_argument("--data.units", dest="units", choices=["m", "mm"], default="m",
+                      help="unit of the clouds (default m)")
     view.add_argument("--joints", metavar="FILE", help="true joints, one row per cloud (.npy, .csv, MultiDex .pt)")
-    view.add_argument("--units", choices=["m", "mm"], default="m", help="unit of the clouds (default m)")
     view.add_argument("--host", default="127.0.0.1", help="interface to serve on (default localhost only)")
     view.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     view.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording of the clouds instead of serving")
+    for old, new in (("--cloud", "--data.cloud"), ("--topic", "--data.topic"), ("--units", "--data.units")):
+        renamed(view, old, new)
     view.set_defaults(fn=run)
 
 
@@ -37,23 +44,23 @@ def run(args) -> int:
     from ..data import cloud_files
     from ..errors import GripperError
     from ..gripper.gripper import load_gripper
+    from ..gripper.registry import DEFAULT_GRIPPER
     from ..inference.predictor import Predictor
-    from ..model.cvae import load_model
-    from ..model.pretrained import pretrained_checkpoint
     from ..viewer import Viewer, read_clouds, write_recording
 
-    predictor = None
+    predictor, inputs = None, []
     if args.ckpt_path or args.clouds:
-        ckpt = args.ckpt_path or pretrained_checkpoint(args.gripper or "allegro", args.cloud)
-        predictor = Predictor(load_model(ckpt, gripper=args.gripper))  # another gripper's checkpoint is refused
-        gripper = predictor.model.gripper
+        model, ckpt, joint_model = chosen_model(args)
+        predictor = Predictor(model, joint_model=joint_model)
+        gripper, inputs = model.gripper, [ckpt, *([args.joints_ckpt_path] if joint_model is not None and
+                                                  args.joints_ckpt_path else [])]
     else:
-        gripper = load_gripper(args.gripper or "allegro")
+        gripper = load_gripper(args.gripper or DEFAULT_GRIPPER)
     if args.rerun:
         if not args.clouds:
             raise GripperError("--rerun records clouds: give a cloud file, a bag or a folder")
         count = write_recording(predictor, cloud_files.read_clouds(args.clouds, args.units, args.topic), args.rerun,
-                                inputs=[args.clouds, *cloud_files.files_in(args.clouds), ckpt])
+                                inputs=[args.clouds, *cloud_files.files_in(args.clouds), *inputs])
         print(f"gripper-cvae: wrote {args.rerun} ({count} clouds with their predicted hands; replay: rerun "
               f"{args.rerun})")
         return 0
@@ -62,4 +69,3 @@ def run(args) -> int:
     print(f"gripper-cvae: viewer at {viewer.url} (Ctrl+C stops it)", flush=True)
     viewer.serve_forever()
     return 0
-

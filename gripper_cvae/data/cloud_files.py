@@ -31,10 +31,7 @@ from ..errors import GripperError
 from .input_checks import UNITS
 from .point_clouds import farthest_points
 
-ARRAY_SUFFIXES = (".npy", ".npz")
-SINGLE_SUFFIXES = (".ply", ".pcd")
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
-SUFFIXES = ARRAY_SUFFIXES + SINGLE_SUFFIXES + BAG_SUFFIXES
 
 
 @dataclass
@@ -170,20 +167,15 @@ def _finite(points: np.ndarray, label: str, time: float | None, file: Path) -> F
 
 
 def _file_frames(path: Path) -> Iterator[Frame]:
-    suffix = path.suffix.lower()
-    if suffix in ARRAY_SUFFIXES:
-        arr = _read_array(path)
-        if arr.ndim == 2:
-            yield _finite(arr, label(path.name), path.stat().st_mtime, path)
-            return
-        for i, cloud in enumerate(arr):
-            yield _finite(cloud, f"{label(path.name)}[{i}]", None, path)
-    elif suffix == ".ply":
-        yield _finite(_read_ply(path), label(path.name), path.stat().st_mtime, path)
-    elif suffix == ".pcd":
-        yield _finite(_read_pcd(path), label(path.name), path.stat().st_mtime, path)
-    else:
+    reader = READERS.get(path.suffix.lower())
+    if reader is None:
         raise GripperError(f"is not a cloud file this tool reads; expected one of {', '.join(SUFFIXES)}", file=path)
+    clouds = reader(path)
+    if clouds.ndim == 2:  # one cloud: stamped with the file's modification time
+        yield _finite(clouds, label(path.name), path.stat().st_mtime, path)
+        return
+    for i, cloud in enumerate(clouds):
+        yield _finite(cloud, f"{label(path.name)}[{i}]", None, path)
 
 
 def real_numbers(array: np.ndarray, file: Path, what: str = "values") -> np.ndarray:
@@ -247,6 +239,14 @@ def _read_pcd(path: Path) -> np.ndarray:
     if not {"x", "y", "z"} <= set(cloud.fields):
         raise GripperError(f"has fields {list(cloud.fields)}; expected x, y and z", file=path)
     return cloud.numpy(("x", "y", "z"))
+
+
+READERS = {".npy": _read_array, ".npz": _read_array, ".ply": _read_ply, ".pcd": _read_pcd}
+"""Suffix -> reader of a cloud file: ``path -> (P, 3)`` (one cloud) or ``(N, P, 3)`` numbers. A new
+format is one function here; every command that reads clouds takes it (ROS bags are read apart:
+a bag may be a folder)."""
+
+SUFFIXES = (*READERS, *BAG_SUFFIXES)
 
 
 # ---- ROS bags ---------------------------------------------------------------------------

@@ -35,6 +35,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
+from ..gripper.registry import DEFAULT_GRIPPER
 from .cloud_files import Frame, model_clouds, read_clouds
 from .input_checks import UNITS
 from .point_clouds import CloudKind
@@ -181,7 +182,7 @@ class GripperDataModule(L.LightningDataModule):
             sampler's cells; validation and test keep the seed's own layout.
     """
 
-    def __init__(self, gripper: str | Path = "allegro", cloud: str = "dense", num_points: int = 512,
+    def __init__(self, gripper: str | Path = DEFAULT_GRIPPER, cloud: str = "dense", num_points: int = 512,
                  batch_size: int = 500, eval_batch_size: int = 500, num_samples: int | None = None,
                  holdout_fraction: float = 0.2, batches_per_epoch: int = 100, val_size: int = 2000,
                  test_size: int = 2000,

@@ -53,6 +53,11 @@ class CloudKind(str, Enum):
     CLUSTER = "cluster"
 
 
+OWN_SEED = 1
+"""Seed of the surface sample and clouds a trained model's inference draws for itself (selection,
+refinement, the fit check, the viewer): not the training data's (0), as with a real sensor's points."""
+
+
 class SurfaceSamples:
     """Per-gripper surface samples in link frames.
 

@@ -30,7 +30,7 @@ torch.Size([2, 64, 3])
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import torch
 
@@ -145,6 +145,38 @@ class Sensor:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_text(cls, text: str) -> Sensor:
+        """``'noise_mm=1,view=true'`` -> a sensor: comma-separated ``field=value`` (booleans ``true``/``false``,
+        tuples as numbers joined by ``:``, e.g. ``distance_m=0.3:0.7``); a bad field or value is a
+        :class:`~gripper_cvae.errors.GripperError` naming it.
+
+        >>> Sensor.from_text("noise_mm=1,view=true").label
+        'view, noise 1 mm'
+        """
+        kinds = {f.name: f.type for f in fields(cls)}
+        values = {}
+        for item in filter(None, text.split(",")):
+            name, _, value = item.partition("=")
+            name, value = name.strip(), value.strip()
+            if name not in kinds:
+                raise GripperError(f"unknown sensor field {name!r} in {text!r}; fields: {', '.join(kinds)}")
+            kind = kinds[name]
+            if kind == "bool":
+                if value.lower() not in ("true", "false", "1", "0", ""):
+                    raise GripperError(f"sensor field {name} takes true or false, got {value!r}")
+                values[name] = value.lower() in ("true", "1", "")
+            elif kind == "str":
+                values[name] = value
+            else:
+                try:
+                    values[name] = tuple(float(v) for v in value.split(":")) if kind.startswith("tuple") \
+                        else float(value)
+                except ValueError:
+                    what = "numbers joined by ':'" if kind.startswith("tuple") else "a number"
+                    raise GripperError(f"sensor field {name} takes {what}, got {value!r}") from None
+        return cls(**values)
 
     def __call__(self, points: torch.Tensor, generator: torch.Generator | None = None,
                  grasp: tuple[torch.Tensor, torch.Tensor] | None = None,

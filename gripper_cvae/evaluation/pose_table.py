@@ -27,8 +27,10 @@ from ..data.datamodule import EVALUATE
 from ..data.sampling import PairSampler, seeded_generator
 from ..data.sensor import Sensor
 from ..errors import GripperError
-from ..inference.predictor import PoseAnswer, Predictor
-from ..model.metrics import CONVERGED_DEG, JointError, PoseError, hand_metrics
+from ..inference.answer import Answer
+from ..inference.predictor import Predictor
+from ..model.hand_mask import hand_metrics
+from ..model.metrics import CONVERGED_DEG, JointError, PoseError
 from ..timing import median_ms, threads
 
 CASES = {
@@ -56,7 +58,7 @@ def posed_clouds(predictor: Predictor, sensor: Sensor, n: int, seed: int = 0) ->
     camera's frame, ``joints`` ``(n, J)``, ``pose`` ``(n, 4, 4)`` and ``hand`` ``(n, N)`` (which points
     are the hand's), from the evaluation stream."""
     model = predictor.model
-    sampler = PairSampler(model.gripper, model.hparams.cloud, model.hparams.num_points, surface_seed=seed,
+    sampler = PairSampler(model.gripper, *model.cloud_spec, surface_seed=seed,
                           sensor=sensor)
     chunks = [sampler.sample(min(4096, n - start), seeded_generator(seed, EVALUATE, 4, i))
               for i, start in enumerate(range(0, n, 4096))]
@@ -66,7 +68,7 @@ def posed_clouds(predictor: Predictor, sensor: Sensor, n: int, seed: int = 0) ->
     return clouds
 
 
-def score_poses(run: Callable[[torch.Tensor], PoseAnswer], predictor: Predictor, clouds: dict[str, torch.Tensor],
+def score_poses(run: Callable[[torch.Tensor], Answer], predictor: Predictor, clouds: dict[str, torch.Tensor],
                 batch_size: int = 500) -> dict[str, float]:
     """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``, and
     ``hand/accuracy_pct`` and ``hand/foreign_rejected_pct`` when the answers carry a hand mask."""
@@ -97,10 +99,10 @@ def pose_columns(name: str, predictor: Predictor, n: int, refine_steps: int, ref
     columns = {}
     for case, sensor in CASES.items():
         clouds = posed_clouds(predictor, sensor, n, seed)
-        methods = {f"{name}, {case}": predictor.predict}
+        methods = {f"{name}, {case}": lambda x: predictor.predict(x, fit=False)}
         if refine_steps and refine_clouds:
             methods[f"{name}, {case} + refinement ({refine_steps} steps)"] = \
-                lambda x: predictor.predict(x, refine=refine_steps)
+                lambda x: predictor.predict(x, refine=refine_steps, fit=False)
         for column, run in methods.items():
             subset = clouds if "refinement" not in column else {k: v[:refine_clouds] for k, v in clouds.items()}
             try:

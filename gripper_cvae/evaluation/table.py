@@ -31,9 +31,9 @@ import torch
 from .. import plotting
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import EVALUATE
+from ..data.held_out import held_out_clouds, held_out_joints, held_out_sampler
 from ..data.joint_sets import load_joint_set
-from ..data.point_clouds import CloudSampler, SurfaceSamples
-from ..data.sampling import PairSampler, seeded_generator
+from ..data.sampling import seeded_generator
 from ..data.sensor import Sensor
 from ..errors import GripperError
 from ..gripper.gripper import Gripper
@@ -119,27 +119,6 @@ class Table:
         return files
 
 
-def held_out_joints(gripper: Gripper, n: int, seed: int = 0, delta: float | None = None) -> torch.Tensor:
-    """``(n, J)`` collision-free uniform configurations (radians) from the evaluation stream."""
-    return PairSampler(gripper, delta=delta, surface_seed=seed).sample(n, seeded_generator(seed, EVALUATE))["joints"]
-
-
-def cloud_sampler(model: GripperCVAE, seed: int = 0, uniform_share: float = 0.0) -> CloudSampler:
-    """The sampler of the model's cloud kind and point count, as training (data seed ``seed``) built it
-    (``uniform_share``: :class:`~gripper_cvae.data.point_clouds.CloudSampler`'s area-uniform draws)."""
-    g = model.gripper
-    return CloudSampler(g, SurfaceSamples(g, seed), model.hparams.cloud, model.hparams.num_points, seed,
-                        uniform_share)
-
-
-def clouds_of(model: GripperCVAE, joints: torch.Tensor, seed: int = 0, uniform_share: float = 0.0) -> torch.Tensor:
-    """The model's kind of cloud for ``(M, J)`` radians -> ``(M, N, 3)`` metres, from the training sampler
-    (evenly spread; ``uniform_share=1``: area-uniform random points)."""
-    sampler, g = cloud_sampler(model, seed, uniform_share), model.gripper
-    return torch.cat([sampler(g.cloud_frames(q), seeded_generator(seed, EVALUATE, 1, i))
-                      for i, q in enumerate(joints.split(4096))])
-
-
 def score(predictor: Predictor, points: torch.Tensor, joints: torch.Tensor, best_of: int,
           predictions: torch.Tensor | None = None, batch_size: int = 500, seed: int = 0) -> dict[str, dict[str, float]]:
     """Metrics of ``predictions`` ``(M, J)`` radians (default: the model's answers at z = 0) and,
@@ -150,10 +129,12 @@ def score(predictor: Predictor, points: torch.Tensor, joints: torch.Tensor, best
     metrics = predictor.model.metrics(answers=("mean", "best", "select") if sampled else ("mean",))
     with torch.inference_mode():
         for i, (p, q) in enumerate(zip(points.split(batch_size), joints.split(batch_size))):
-            pred = predictor.predict(p) if predictions is None else predictions[i * batch_size:i * batch_size + len(q)]
+            pred = predictor.predict(p, fit=False).joints if predictions is None \
+                else predictions[i * batch_size:i * batch_size + len(q)]
             metrics["mean"].update(pred, q)
             if sampled:
-                samples = predictor.predict(p, best_of, generator=seeded_generator(seed, EVALUATE, 2, i))
+                generator = seeded_generator(seed, EVALUATE, 2, i)
+                samples = predictor.predict(p, best_of, generator=generator, fit=False).joints
                 metrics["best"].update(samples, q)
                 metrics["select"].update(select_by_chamfer(predictor.hand_cloud(), p, samples), q)
     groups: dict[str, dict[str, float]] = {"": {}, **{g: {} for g in predictor.model.gripper.finger_groups}}
@@ -180,7 +161,7 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
              refine_clouds: int = 500, sensors: Sequence[Sensor] = (), seed: int = 0,
              output: str | Path = "outputs/evaluate", robot_name: str | None = None,
              joint_names: list[str] | None = None, pose_hypotheses: int = 16, gripper: str | Path | None = None,
-             log=print) -> Table:
+             joints_checkpoint: str | Path | None = None, log=print) -> Table:
     """Write Table I for ``checkpoints`` (see the module docstring) under ``output``; returns it.
 
     ``refine_steps`` > 0 adds a column for the dense model's (else the first model's) answers
@@ -192,7 +173,9 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     (:mod:`gripper_cvae.evaluation.pose_table`, ``any_frame.md``/``.csv``/``.json``, ``num_samples``
     clouds per case; ``pose_hypotheses`` poses per cloud, the best-matching kept: :class:`Predictor`);
     with no root-frame model among the checkpoints that table is returned. ``gripper``: the
-    gripper's name or folder (default: the known gripper the checkpoints name).
+    gripper's name or folder (default: the known gripper the checkpoints name). ``joints_checkpoint``: the
+    root-frame model that answers the any-frame models' joints (``"none"``: their own decoders;
+    default: a root-frame model of their cloud kind among ``checkpoints``, if any).
 
     Every input is read and every option checked before the first file is written, so that a
     mistake costs nothing that was there before; each file is written whole or not at all.
@@ -203,14 +186,16 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
                                ("pose_hypotheses", pose_hypotheses, 1)):
         if value < least:
             raise GripperError(f"{name} must be at least {least}, got {value}")
-    folder = output_folder(output, inputs=[*checkpoints, *([joints_file] if joints_file else [])])
-    models = _load_models(checkpoints, pose_hypotheses, gripper)
+    reads = [*checkpoints, *([joints_file] if joints_file else []),
+             *([joints_checkpoint] if joints_checkpoint not in (None, "none") else [])]
+    folder = output_folder(output, inputs=reads)
+    models = _load_models(checkpoints, pose_hypotheses, gripper, joints_checkpoint)
     external = None
     if joints_file is not None:  # read now: a missing or bad file is named before anything is computed
         external = _external_joints(joints_file, next(iter(models.values())).model.gripper, joint_names,
                                     robot_name, log)
     paths = {name: str(path) for name, path in zip(models, checkpoints)}  # before any-frame models leave ``models``
-    posed = {name: p for name, p in models.items() if p.model.hparams.pose}
+    posed = {name: p for name, p in models.items() if p.reads_any_frame}
     if posed:
         pose_table = Table(best_of=1, time_batch=1, layout=list(POSE_ROWS))
         for name, predictor in posed.items():
@@ -253,27 +238,28 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     return table
 
 
-def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16,
-                 gripper: str | Path | None = None) -> dict[str, Predictor]:
+def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16, gripper: str | Path | None = None,
+                 joints_checkpoint: str | Path | None = None) -> dict[str, Predictor]:
     """Column name (the cloud kind, else the file's stem) -> the model's predictor; all of one gripper.
 
-    An any-frame model evaluated beside a root-frame model of its cloud kind answers its joints
-    through that model, as ``predict --frame any`` does (column ``<stem> (joints: <kind>)``)."""
+    An any-frame model answers its joints through ``joints_checkpoint`` or, without one, a root-frame
+    model of its cloud kind evaluated beside it, as ``predict --frame any`` does (column
+    ``<stem> (joints: <kind>)``)."""
     if not checkpoints:
-        raise GripperError("evaluate needs at least one checkpoint (--ckpt PATH, one per cloud kind)")
+        raise GripperError("evaluate needs at least one checkpoint (--ckpt_path PATH, one per cloud kind)")
     loaded = [(Path(path), load_model(path, gripper=gripper)) for path in checkpoints]
-    gripper = loaded[0][1].gripper
-    for path, model in loaded:
-        if model.gripper.joint_names != gripper.joint_names:
+    joint_model = load_model(joints_checkpoint, gripper=gripper) if joints_checkpoint not in (None, "none") else None
+    first = loaded[0][1].gripper
+    for path, model in [*loaded, *([(Path(joints_checkpoint), joint_model)] if joint_model is not None else [])]:
+        if model.gripper.joint_names != first.joint_names:
             raise GripperError(f"checkpoints are for different grippers: '{model.gripper.name}' and "
-                               f"'{gripper.name}'; evaluate one gripper at a time", file=path)
-    root = {}
-    for _, model in loaded:
-        if not model.hparams.pose:
-            root.setdefault(model.hparams.cloud, model)
+                               f"'{first.name}'; evaluate one gripper at a time", file=path)
+    root = {} if joints_checkpoint == "none" else \
+        {joint_model.hparams.cloud: joint_model} if joint_model is not None else \
+        {m.hparams.cloud: m for _, m in reversed(loaded) if not m.reads_any_frame}  # the first of each kind
     models: dict[str, Predictor] = {}
     for path, model in loaded:
-        if not model.hparams.pose:
+        if not model.reads_any_frame:
             name = model.hparams.cloud if model.hparams.cloud not in models else path.stem
             models[name] = Predictor(model)
             continue
@@ -303,7 +289,7 @@ def _model_columns(table: Table, name: str, predictor: Predictor, joints: torch.
     """Add the model's columns (all fingers, each finger group, each sensor); returns its clouds."""
     start = time.perf_counter()
     model = predictor.model
-    points = clouds_of(model, joints, seed)
+    points = held_out_clouds(model.gripper, joints, *model.cloud_spec, seed)
     times = {"time/batch": inference_ms(model, points, table.time_batch, 50),
              "time/batch1": inference_ms(model, points, 1, 200)}
     for group, numbers in score(predictor, points, joints, table.best_of, seed=seed).items():
@@ -323,11 +309,11 @@ def _refinement_column(table: Table, name: str, predictor: Predictor, subset: to
                        steps: int, log) -> dict:
     """Add the column of the model's answers on ``subset`` refined by ``steps`` Gauss-Newton steps."""
     start = time.perf_counter()
-    refined = torch.cat([predictor.predict(p, refine=steps) for p in subset.split(500)])
+    refined = torch.cat([predictor.predict(p, refine=steps, fit=False).joints for p in subset.split(500)])
     log(f"gripper-cvae: refined {len(subset)} {name} answers in {time.perf_counter() - start:.1f} s")
 
     def run(x: torch.Tensor) -> torch.Tensor:
-        return predictor.predict(x, refine=steps)
+        return predictor.predict(x, refine=steps, fit=False).joints
     table.columns[f"{name} + refinement ({steps} steps, {len(subset)} clouds)"] = {
         **score(predictor, subset, joints[:len(subset)], 1, predictions=refined)[""],
         "time/batch": inference_ms(run, subset, table.time_batch, 3), "time/batch1": inference_ms(run, subset, 1, 20)}
@@ -338,7 +324,8 @@ def _baseline_column(table: Table, predictor: Predictor, subset: torch.Tensor, j
                      seed: int) -> dict:
     """Add the column of :class:`ChamferFit` from mid-range on ``subset`` (timed on all cores)."""
     model = predictor.model
-    fit = ChamferFit(HandCloud(model.gripper, cloud_sampler(model, seed)), steps=steps)
+    sampler = held_out_sampler(model.gripper, *model.cloud_spec, seed)
+    fit = ChamferFit(HandCloud(model.gripper, sampler), steps=steps)
     start = time.perf_counter()
     fitted = fit(subset)
     batch_ms = 1e3 * (time.perf_counter() - start) * table.time_batch / len(subset)  # per `time_batch` clouds
@@ -361,7 +348,7 @@ def _figures(predictor: Predictor, points: torch.Tensor, paths: dict[str, str], 
         sets["evaluated set"] = external
     joints = external if external is not None else training
     with torch.inference_mode():
-        pred = predictor.predict(points[:3])
+        pred = predictor.predict(points[:3], fit=False).joints
     figures = {"joint_distribution": plotting.joint_distribution_figure(gripper, sets),
                "workspace": plotting.workspace_figure(gripper, sets),
                "keypoints": plotting.keypoint_figure(gripper, points[:3], joints[:3], pred, clouds=3)}

@@ -18,6 +18,9 @@ from .manifest import MANIFEST_NAME
 
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # gripper_cvae/
 
+DEFAULT_GRIPPER = "allegro"
+"""The gripper every command, the model and the data module use when none is named: the paper's."""
+
 
 def builtin_dir() -> Path:
     """The built-in gripper folders: inside the installed wheel, or ``grippers/`` in a checkout."""

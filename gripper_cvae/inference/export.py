@@ -2,9 +2,11 @@
 
 The exported graph is the model's decoder at inference: a cloud ``(B, N, 3)`` in metres in
 the gripper's root frame (any frame for an any-frame model), and optionally a latent ``z``
-``(B, Z)`` (zeros: the prior mean), to joints ``(B, J)`` in radians, clamped onto the URDF
-limits, and for an any-frame model the pose ``(B, 4, 4)``; the batch size is dynamic, the
-point count is the model's.
+``(B, Z)`` (zeros: the prior mean), to the two fields of an
+:class:`~gripper_cvae.inference.answer.Answer` a controller needs, for every model: joints
+``(B, J)`` in radians, clamped onto the URDF limits, and the root frame's pose in the cloud's
+frame ``(B, 4, 4)`` (the identity for a model that reads the root frame); the batch size is
+dynamic, the point count is the model's.
 It is :meth:`GripperCVAE.forward <gripper_cvae.model.GripperCVAE.forward>`, with BatchNorm folded into
 the per-point layers as at eval; the input checks of :class:`~gripper_cvae.inference.Predictor`
 are the caller's.
@@ -26,6 +28,7 @@ from torch import nn
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
 from ..outputs import staged
+from .answer import identity_poses
 
 FORMATS = {"onnx": ".onnx", "torch-export": ".pt2"}
 """Export format -> file suffix."""
@@ -43,13 +46,12 @@ class InferenceGraph(nn.Module):
         super().__init__()
         self.model, self.latent = model.eval(), latent
 
-    def forward(self, points: torch.Tensor, z: torch.Tensor | None = None
-                ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
-        """``(B, N, 3)`` metres [and ``(B, Z)``] -> ``(B, J)`` radians within the URDF limits, and for
-        an any-frame model the root frame's pose in the cloud's frame ``(B, 4, 4)`` as well."""
-        if not self.model.hparams.pose:
-            return self.model(points, z)
+    def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(B, N, 3)`` metres [and ``(B, Z)``] -> ``(B, J)`` radians within the URDF limits and the
+        root frame's pose in the cloud's frame ``(B, 4, 4)``."""
         features, pose, _ = self.model.estimate(points)
+        if pose is None:  # read in the root frame: the Answer's identity
+            pose = identity_poses(points.shape[0], points.device).to(points.dtype)
         return self.model.decode_joints(features, z=z), pose
 
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:
@@ -64,9 +66,9 @@ def export(model: GripperCVAE, path: str | Path, format: str = "onnx", latent: b
            inputs: Sequence[str | Path] = ()) -> Path:
     """Write the inference graph of ``model`` to ``path`` (``.onnx`` or ``.pt2``); returns the path.
 
-    Inputs are named ``points`` (and ``z``), the outputs ``joints`` (and ``pose`` for an any-frame
-    model); the batch size is dynamic. ``path`` is written whole or not at all, and refused when it
-    is one of ``inputs`` (the checkpoint it came from): :func:`~gripper_cvae.outputs.staged`.
+    Inputs are named ``points`` (and ``z``), the outputs ``joints`` and ``pose``; the batch size is dynamic.
+    ``path`` is written whole or not at all, and refused when it is one of ``inputs`` (the checkpoint it
+    came from): :func:`~gripper_cvae.outputs.staged`.
     """
     if format not in FORMATS:
         raise GripperError(f"export format must be one of {sorted(FORMATS)}, got {format!r}")
@@ -94,7 +96,7 @@ def _write(model: GripperCVAE, path: Path, format: str, latent: bool) -> None:
                 torch.export.save(program, path)
             else:
                 torch.onnx.export(program, inputs, input_names=["points", *(["z"] if latent else [])],
-                                  output_names=["joints", *(["pose"] if model.hparams.pose else [])], dynamo=True,
+                                  output_names=["joints", "pose"], dynamo=True,
                                   verbose=False).save(str(path))
     finally:
         registry.setLevel(level)

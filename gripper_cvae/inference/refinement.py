@@ -12,7 +12,7 @@ on the keypoints (an articulated ICP: point-to-plane lets a point slide along th
 so a step is not held back by matches that are a few millimetres off). ``w_i`` drops matches farther than ``max_distance`` (outliers, points of
 other objects). Matches are found coarse to fine: the nearest of ``model_points`` evenly
 spread surface points, then the nearest of that point's ``neighbours`` on a fine surface
-sample. The model's surface is its own sample (seed 1), independent of the clouds' (seed 0),
+sample. The model's surface is its own sample (seed ``OWN_SEED``), independent of the clouds' (seed 0),
 as a real sensor's points are.
 
 **The pose too** (:meth:`Refiner.refine_pose`): for a cloud in another frame (a camera's), the
@@ -38,7 +38,7 @@ import numpy as np
 import torch
 from pytorch_kinematics.transforms import so3_exp_map
 
-from ..data.point_clouds import SurfaceSamples
+from ..data.point_clouds import OWN_SEED, SurfaceSamples
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
 from ..model.pose import invert, pose_matrix
@@ -60,7 +60,7 @@ class Refiner:
         limit_weight: weight of the joint-limit penalty (per squared radian).
         collision_weight: weight of the self-collision penalty (per squared metre).
         damping: Levenberg-Marquardt damping, relative to the diagonal of ``J^T J``.
-        surface: the model's own surface sample (default: ``SurfaceSamples(gripper, 1)``, not
+        surface: the model's own surface sample (default: ``SurfaceSamples(gripper, OWN_SEED)``, not
             the training clouds' seed 0).
         robust_scale: Geman-McClure scale ``s`` (metres) of the last step; ``None``: the plain
             least squares within ``max_distance`` (the joint-only default).
@@ -80,7 +80,7 @@ class Refiner:
         self.observed_points, self.max_distance = int(observed_points), float(max_distance)
         self.limit_weight, self.collision_weight, self.damping = limit_weight, collision_weight, damping
         self.collision = SelfCollision(gripper)
-        surface = SurfaceSamples(gripper, 1) if surface is None else surface
+        surface = SurfaceSamples(gripper, OWN_SEED) if surface is None else surface
         points = torch.from_numpy(surface.points)
         normals = torch.from_numpy(surface.normals)
         link = torch.from_numpy(surface.link).long()

@@ -8,22 +8,26 @@
   set by :class:`~gripper_cvae.callbacks.BetaSchedule` (constant without it).
 
 The joint count, limits and keypoints come from the gripper, so one class serves every
-gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame; with ``pose=True``
-(an any-frame model) in any frame, the model estimating the root frame's pose in it too
-(:mod:`gripper_cvae.model.pose`).
+gripper. Point clouds are ``(B, N, 3)`` metres in the gripper's root frame. Two components
+compose what only some models do, each with its own losses and metrics:
+
+* :attr:`GripperCVAE.pose_head`: :class:`~gripper_cvae.model.pose.RootFrame`, or with
+  ``pose=True`` (an any-frame model) :class:`~gripper_cvae.model.pose.PoseHead`, which reads
+  clouds in any frame and estimates the root frame's pose in it;
+* :attr:`GripperCVAE.hand_mask`: :class:`~gripper_cvae.model.hand_mask.AllHand`, or with
+  ``segment=True`` :class:`~gripper_cvae.model.hand_mask.HandMask`, which tells the hand's
+  points from an object's and a table's.
 """
 
 from __future__ import annotations
 
-import math
+import inspect
 from pathlib import Path
 from typing import Callable, Literal, NamedTuple
 
 import lightning as L
 import torch
-from lightning.pytorch.callbacks import Timer
 from torch import nn
-from torchmetrics import MetricCollection
 
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import NOISE
@@ -31,11 +35,12 @@ from ..data.input_checks import InputRange
 from ..data.sampling import seeded_generator
 from ..errors import GripperError
 from ..gripper.gripper import Gripper, load_gripper
-from ..gripper.registry import checkpoint_gripper
-from .hand_mask import HandMask
-from .metrics import PoseError, configuration_errors, hand_metrics, keypoint_reach
+from ..gripper.registry import DEFAULT_GRIPPER, checkpoint_gripper
+from .hand_mask import AllHand, HandMask
+from .metrics import configuration_errors, keypoint_reach
 from .networks import PointNet, mlp
-from .pose import PoseNet, ResidualPose, canonical, compose, invert, perturb, pose_loss
+from .pose import PoseHead, RootFrame, upgrade_state_dict
+from .schedules import budget_fraction, cosine_lr, writes_step_logs
 
 
 class Estimate(NamedTuple):
@@ -63,36 +68,6 @@ def _rmse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return (((pred - target) ** 2).mean(-1) + RMSE_EPS).sqrt()
 
 
-def writes_step_logs(trainer: L.Trainer, before_step: bool) -> bool:
-    """Whether the loggers write this training step's values: Lightning writes step values every
-    ``log_every_n_steps`` steps (and when training stops), so ``log`` calls on the other steps, about half a
-    millisecond each, are thrown away (docs/training.md, the profile). ``before_step``: asked in
-    ``training_step``, before the optimizer step has counted this step in ``global_step``."""
-    n = trainer.log_every_n_steps
-    step = trainer.global_step + (1 if before_step else 0)
-    return bool(n) and (step % n == 0 or trainer.should_stop)  # Lightning's rule (should_update_logs)
-
-
-def budget_fraction(trainer: L.Trainer) -> float:
-    """How much of the training budget is spent, in [0, 1]: the largest of
-    ``global_step / max_steps``, epochs over ``max_epochs`` and elapsed over ``max_time``.
-
-    Every part is restored on resume (the step counter and Lightning's ``Timer`` state), so
-    a schedule built on it continues where it stopped.
-    """
-    fractions = []
-    if math.isfinite(trainer.estimated_stepping_batches):
-        fractions.append(trainer.global_step / max(trainer.estimated_stepping_batches, 1))
-    timer = next((c for c in trainer.callbacks if isinstance(c, Timer)), None)
-    if timer is not None and timer.time_remaining("train") is not None:
-        elapsed, left = timer.time_elapsed("train"), timer.time_remaining("train")
-        fractions.append(elapsed / max(elapsed + left, 1e-9))
-    if not fractions:
-        raise GripperError("lr_schedule cosine needs a training budget: set trainer.max_steps, "
-                           "trainer.max_epochs or trainer.max_time")
-    return min(max(fractions), 1.0)
-
-
 class GripperCVAE(L.LightningModule):
     """CVAE from point clouds to joint configurations.
 
@@ -107,8 +82,8 @@ class GripperCVAE(L.LightningModule):
         lr: Adam learning rate.
         lr_schedule: ``constant``; ``plateau``: halve the learning rate when ``val/joint_rad`` has
             not improved for ``lr_patience`` validations (ReduceLROnPlateau); ``cosine``: a cosine
-            from ``lr`` to 0 over the training budget (:func:`budget_fraction`: ``max_steps``,
-            ``max_epochs`` or ``max_time``, whichever ends training first).
+            from ``lr`` to 0 over the training budget (:func:`~gripper_cvae.model.schedules.budget_fraction`:
+            ``max_steps``, ``max_epochs`` or ``max_time``, whichever ends training first).
         lr_patience: validations without improvement before ``plateau`` halves the learning rate.
         beta: KL weight when no BetaSchedule callback drives it.
         best_of: K latent samples for the best-of-K validation metrics (0 disables them).
@@ -122,15 +97,15 @@ class GripperCVAE(L.LightningModule):
         wta_samples: K prior samples per cloud whose lowest RMSE is added to the loss
             (winner-takes-all: the samples learn to cover the answers the cloud allows; 0: none).
         pose: an any-frame model: clouds in any frame (a camera's), the root frame's pose
-            estimated with the joints (:mod:`gripper_cvae.model.pose`); training batches must
-            hold ``pose`` (``--data.sensor.camera true``).
+            estimated with the joints (:class:`~gripper_cvae.model.pose.PoseHead`); training
+            batches must hold ``pose`` (``--data.sensor.camera true``).
         pose_weight: weight of the pose terms in the loss.
         pose_passes: corrections of the coarse pose by the second pass at inference (the joints
             are read from the cloud moved by the last estimate but one).
         perturb_degrees, perturb_m: training: the second pass reads clouds moved by the true pose
             perturbed by up to this rotation (degrees) and translation (metres).
         segment: a per-point head telling the hand's points from foreign ones (an object, a
-            table; :mod:`gripper_cvae.model.hand_mask`), trained from ``batch["hand"]``; its
+            table; :class:`~gripper_cvae.model.hand_mask.HandMask`), trained from ``batch["hand"]``; its
             probabilities weight the pooling, the coarse pose and the refinement.
         segment_weight: weight of its binary cross-entropy in the loss.
         init_from: a gripper-cvae checkpoint whose weights start this fit (fine-tuning; a
@@ -142,7 +117,7 @@ class GripperCVAE(L.LightningModule):
     :attr:`predictor`, which the CLI sets (``--predictor.select_of``, ``--predictor.refine_steps``).
     """
 
-    def __init__(self, gripper: str = "allegro", cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
+    def __init__(self, gripper: str = DEFAULT_GRIPPER, cloud: str = "dense", num_points: int = 512, latent_dim: int = 32,
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
                  lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
@@ -171,29 +146,24 @@ class GripperCVAE(L.LightningModule):
         kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0]
         self.register_buffer("_centre", kp.mean(0))
         self.register_buffer("_scale", 1.0 / (kp - kp.mean(0)).norm(dim=-1).max().clamp_min(1e-3))
-        if pose:
-            if pose_passes < 1:
-                raise GripperError(f"pose_passes must be >= 1, got {pose_passes}")
-            scale = float(self._scale)
-            self.pose_net = PoseNet(list(point_widths), list(decoder_widths), scale)
-            self.residual_pose = ResidualPose(point_widths[-1], [decoder_widths[0]], scale)
-        if segment:
-            self.hand_mask = HandMask(list(point_widths), [point_widths[-1]], float(self._scale))
+        scale = float(self._scale)
+        # the frame and mask components (parameters registered after the CVAE's, as checkpoints order them)
+        self.pose_head = PoseHead(list(point_widths), list(decoder_widths), scale, pose_passes, pose_weight,
+                                  perturb_degrees, perturb_m) if pose else RootFrame()
+        self.hand_mask = HandMask(list(point_widths), [point_widths[-1]], scale, weight=segment_weight) \
+            if segment else AllHand()
         self.beta = float(beta)
         self._reach = keypoint_reach(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.metrics("val/")
         self.test_metrics = self.metrics("test/")
-        if pose:
-            self.val_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="val/")
-            self.test_metrics["pose"] = MetricCollection({"pose": PoseError(self.gripper, self._reach)}, prefix="test/")
-        if segment:
-            for metrics, prefix in ((self.val_metrics, "val/"), (self.test_metrics, "test/")):
-                metrics["hand"] = hand_metrics(prefix)
+        for metrics, prefix in ((self.val_metrics, "val/"), (self.test_metrics, "test/")):
+            metrics.update({**self.pose_head.metrics(self.gripper, self._reach, prefix),
+                            **self.hand_mask.metrics(prefix)})
         self.input_range: InputRange | None = None  # what the training clouds looked like (checkpointed)
         # how far this model's answers may lie from clouds like its training ones, in mm (checkpointed;
         # set by the CLI's FitLimit callback at every validation, else by the Predictor once)
         self.fit_limit_mm: float | None = None
-        self.predictor: Callable[[dict, int], dict] | None = None  # what predict_step answers with
+        self.predictor: Callable[[dict, int], object] | None = None  # what predict_step answers with
         # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
         self.provenance: list[dict] = []
 
@@ -225,12 +195,25 @@ class GripperCVAE(L.LightningModule):
         dec = self.decoder_points(p, hand)
         return (dec if self.hparams.shared_pointnet else self.encoder_points(p, hand)), dec
 
+    @property
+    def reads_any_frame(self) -> bool:
+        """Whether the model reads clouds in any frame and estimates the root frame's pose (its
+        :attr:`pose_head` is a :class:`~gripper_cvae.model.pose.PoseHead`)."""
+        return self.pose_head.reads_any_frame
+
+    @property
+    def cloud_spec(self) -> tuple[str, int]:
+        """The cloud kind and point count the model reads: ``held_out_clouds(g, q, *model.cloud_spec)``."""
+        return self.hparams.cloud, self.hparams.num_points
+
     def hand(self, points: torch.Tensor) -> torch.Tensor | None:
         """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point of ``(B, N, 3)``
         clouds is the hand's, detached (``None`` without the head)."""
-        if not self.hparams.segment:
-            return None
-        return torch.sigmoid(self.hand_mask(points)).detach()
+        return self.hand_mask.probabilities(points)
+
+    def read(self, points: torch.Tensor, hand: torch.Tensor | None = None) -> torch.Tensor:
+        """The decoder's features of root-frame clouds: ``(B, N, 3)`` metres -> ``(B, F)``."""
+        return self.decoder_points(self.normalise_points(points), hand)
 
     def encode(self, features: torch.Tensor, joints_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Encoder features ``(B, F)`` and joints ``(B, J)`` in [0, 1] -> mean and log-variance ``(B, Z)``."""
@@ -264,18 +247,10 @@ class GripperCVAE(L.LightningModule):
 
     def estimate(self, points: torch.Tensor) -> Estimate:
         """What the model reads from ``(B, N, 3)`` clouds: the decoder's features, for an
-        any-frame model the root frame's pose, for a ``segment`` model the hand's points.
-
-        An any-frame model reads the cloud moved into its coarse pose, corrects the pose
-        ``pose_passes`` times from that reading, and returns the features of the last reading.
-        """
+        any-frame model the root frame's pose (:meth:`PoseHead.read <gripper_cvae.model.pose.PoseHead.read>`),
+        for a ``segment`` model the hand's points."""
         hand = self.hand(points)
-        if not self.hparams.pose:
-            return Estimate(self.decoder_points(self.normalise_points(points), hand), None, hand)
-        pose = self.pose_net(points, hand)
-        for _ in range(self.hparams.pose_passes):
-            features = self.decoder_points(self.normalise_points(canonical(points, pose).to(points.dtype)), hand)
-            pose = compose(pose, self.residual_pose(features))
+        features, pose = self.pose_head.read(points, hand, self.read)
         return Estimate(features, pose, hand)
 
     # ---- training ----------------------------------------------------------------------
@@ -289,24 +264,14 @@ class GripperCVAE(L.LightningModule):
         :meth:`step_generator`; ``None``: torch's global one).
         """
         hp = self.hparams
-        points, out, hand = batch["points"], {}, None
-        if hp.segment:  # the mask learns from the labels; the rest reads its answer, detached
-            logits = self.hand_mask(points)
-            labels = batch.get("hand")
-            labels = torch.ones_like(logits) if labels is None else labels.to(logits.dtype)
-            out["segment"] = nn.functional.binary_cross_entropy_with_logits(logits, labels)
-            hand = torch.sigmoid(logits).detach()
-        if hp.pose:  # the coarse pose on the cloud as it is; the rest on the cloud moved by a perturbed truth
-            truth = batch.get("pose")
-            if truth is None:
-                raise GripperError("an any-frame model (pose=True) trains on batches with the root frame's pose: "
-                                   "set --data.sensor.camera true (configs/any-frame.yaml)")
-            out["pose_coarse"] = pose_loss(self.pose_net(points, hand), truth, self._scale)
-            start = perturb(truth, hp.perturb_degrees, hp.perturb_m, generator)
-            points, features = canonical(points, start).to(points.dtype), None
+        out: dict[str, torch.Tensor] = {}
+        # the mask learns from the labels (the rest reads it detached); the frame may move the cloud
+        hand = self.hand_mask.training_hand(batch["points"], batch, out)
+        points, start = self.pose_head.training_view(batch["points"], batch, hand, generator, out)
+        if start is not None:  # the decoder reads a moved cloud: the caller's features are of another one
+            features = None
         enc, dec = self.features(points, hand) if features is None else features
-        if hp.pose:
-            out["pose_residual"] = pose_loss(self.residual_pose(dec), compose(invert(start), truth), self._scale)
+        self.pose_head.residual_loss(dec, start, batch, out)
         target = self.kinematics.normalise(batch["joints"])
         mu, logvar = self.encode(enc, target)
         noise = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
@@ -315,10 +280,10 @@ class GripperCVAE(L.LightningModule):
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(-1)).mean()
         out.update(rmse=rmse, kl=kl)
         loss = rmse + self.beta * (kl.clamp_min(hp.free_nats) if hp.free_nats else kl)
-        if hp.pose:
-            loss = loss + hp.pose_weight * (out["pose_coarse"] + out["pose_residual"])
-        if "segment" in out:
-            loss = loss + hp.segment_weight * out["segment"]
+        for component in (self.pose_head, self.hand_mask):
+            term = component.weighted_loss(out)
+            if term is not None:
+                loss = loss + term
         if hp.prior_weight:
             out["rmse_prior"] = _rmse(self.decode(dec, torch.zeros_like(mu)), target).mean()
             loss = loss + hp.prior_weight * out["rmse_prior"]
@@ -349,24 +314,15 @@ class GripperCVAE(L.LightningModule):
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
         bs = len(batch["joints"])
-        if self.hparams.pose:  # the losses read the perturbed truth; the metrics, the model's own answer
-            out = self.losses(batch)
-            estimate = self.estimate(batch["points"])
-            features, pose, hand = (None, estimate.features), estimate.pose, estimate.hand
-        else:
-            hand = self.hand(batch["points"])
-            features = self.features(batch["points"], hand)
-            out = self.losses(batch, features)
+        out = self.losses(batch)  # an any-frame model's read the perturbed truth; the metrics, the model's own answer
         self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
-        pred = self.decode_joints(features[1])
-        if "pose" in metrics:
-            metrics["pose"].update(pred, pose, batch["joints"], batch["pose"])
-        if "hand" in metrics:
-            labels = batch.get("hand")
-            metrics["hand"].update(hand, torch.ones_like(hand, dtype=torch.long) if labels is None else labels.long())
+        estimate = self.estimate(batch["points"])
+        pred = self.decode_joints(estimate.features)
+        self.pose_head.update(metrics, pred, estimate.pose, batch)
+        self.hand_mask.update(metrics, estimate.hand, batch)
         metrics["mean"].update(pred, batch["joints"])
         if "best" in metrics:
-            metrics["best"].update(self.decode_joints(features[1], self.hparams.best_of), batch["joints"])
+            metrics["best"].update(self.decode_joints(estimate.features, self.hparams.best_of), batch["joints"])
         return pred
 
     def _log_metrics(self, metrics: nn.ModuleDict):
@@ -387,11 +343,11 @@ class GripperCVAE(L.LightningModule):
         self._log_metrics(self.test_metrics)
 
     def predict_step(self, batch, batch_idx):
-        """``{"joints": (B, J) radians, "clamped": (J,) counts}`` from :attr:`predictor`."""
+        """The :class:`~gripper_cvae.inference.answer.Answer` of :attr:`predictor` to the batch."""
         if self.predictor is None:
-            raise GripperError("GripperCVAE answers predict through a Predictor: set model.predictor = "
-                               "Predictor(model) (from gripper_cvae.inference) before trainer.predict; "
-                               "`gripper-cvae predict` does")
+            raise GripperError("GripperCVAE answers trainer.predict through a Predictor: set model.predictor = "
+                               "Predictor(model) (from gripper_cvae.inference) first, as `gripper-cvae predict` does; "
+                               "for answers in Python call Predictor(model).predict(points)")
         return self.predictor(batch, batch_idx)
 
     def on_fit_start(self) -> None:
@@ -409,7 +365,7 @@ class GripperCVAE(L.LightningModule):
 
     def on_train_batch_start(self, batch, batch_idx) -> None:
         if self.hparams.lr_schedule == "cosine":
-            lr = self.hparams.lr * 0.5 * (1 + math.cos(math.pi * budget_fraction(self.trainer)))
+            lr = cosine_lr(self.hparams.lr, budget_fraction(self.trainer))
             for group in self.trainer.optimizers[0].param_groups:
                 group["lr"] = lr
 
@@ -432,7 +388,8 @@ class GripperCVAE(L.LightningModule):
         if meta and meta.get("joint_names") != self.gripper.joint_names:
             raise GripperError(f"init_from: the checkpoint is for gripper '{meta.get('gripper')}', this model "
                                f"for '{self.gripper.name}'", file=path)
-        theirs = {k: v for k, v in ckpt["state_dict"].items() if not k.startswith(METRIC_STATE)}
+        theirs = {k: v for k, v in upgrade_state_dict(dict(ckpt["state_dict"])).items()
+                  if not k.startswith(METRIC_STATE)}
         own = {k: v for k, v in self.state_dict().items() if not k.startswith(METRIC_STATE)}
         wrong = [f"{k} {tuple(v.shape)} (this model: {tuple(own[k].shape)})" for k, v in theirs.items()
                  if k in own and v.shape != own[k].shape]
@@ -458,6 +415,7 @@ class GripperCVAE(L.LightningModule):
         # metrics hold nothing to restore; older checkpoints carry their scale buffers under old names
         for key in [k for k in checkpoint.get("state_dict", {}) if k.startswith(METRIC_STATE)]:
             del checkpoint["state_dict"][key]
+        upgrade_state_dict(checkpoint.get("state_dict", {}))
         meta = checkpoint.get("gripper_cvae", {})
         if meta and meta["joint_names"] != self.gripper.joint_names:
             raise GripperError(
@@ -476,7 +434,12 @@ class GripperCVAE(L.LightningModule):
 
 
 def load_model(ckpt_path: str | Path, map_location: str = "cpu", gripper: str | Path | None = None) -> GripperCVAE:
-    """Load a trained model for inference: ``load_model(p).predict(points)`` -> ``(B, J)`` radians.
+    """Load a trained model for inference: ``Predictor(load_model(p)).predict(points)``.
+
+    The file is read once, with ``torch.load(weights_only=True)``
+    (:func:`~gripper_cvae.checkpoints.read_checkpoint`), and the model built from that dict as
+    Lightning's ``load_from_checkpoint`` builds it: its hyperparameters (those ``__init__`` takes),
+    :meth:`GripperCVAE.on_load_checkpoint`, then the weights.
 
     Args:
         ckpt_path: a checkpoint written by ``gripper-cvae fit``.
@@ -486,14 +449,17 @@ def load_model(ckpt_path: str | Path, map_location: str = "cpu", gripper: str | 
             checkpoint is never loaded unless it is passed here.
     """
     path = Path(ckpt_path)
-    ckpt = read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file before Lightning reads it
+    ckpt = read_checkpoint(path)  # refuses a missing, corrupt or code-carrying file
     gripper = str(gripper) if gripper is not None else checkpoint_gripper(ckpt, path)
+    accepted = inspect.signature(GripperCVAE.__init__).parameters
+    hparams = {k: v for k, v in dict(ckpt["hyper_parameters"]).items() if k in accepted}
     try:
-        model = GripperCVAE.load_from_checkpoint(str(path), map_location=map_location, weights_only=True,
-                                                 gripper=gripper)
+        model = GripperCVAE(**{**hparams, "gripper": gripper})
+        model.on_load_checkpoint(ckpt)
+        model.load_state_dict(ckpt["state_dict"])
     except GripperError:
         raise
     except (RuntimeError, KeyError, TypeError, ValueError) as exc:
         raise GripperError(f"does not hold a model its own hyperparameters describe ({type(exc).__name__}: "
                            f"{str(exc).splitlines()[0][:300]})", file=path) from None
-    return model.eval()
+    return model.to(map_location).eval()

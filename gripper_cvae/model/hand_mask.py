@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torchmetrics import MetricCollection
+from torchmetrics.classification import BinaryAccuracy, BinaryRecall, BinarySpecificity
 
 from .networks import PointBatchNorm, PointNet, max_over_points, mlp
 
@@ -36,17 +38,43 @@ LOCAL_FEATURES = 4
 """Numbers :func:`local_shape` gives each point."""
 
 
-class HandMask(nn.Module):
-    """Per-point logits of being the hand's: ``(B, N, 3)`` metres in any frame -> ``(B, N)``.
+class AllHand(nn.Module):
+    """The mask component of a model without a hand mask: every point is the hand's. :class:`HandMask`'s
+    interface, empty."""
+
+    def probabilities(self, points: torch.Tensor) -> torch.Tensor | None:
+        """No weights: every point counts fully."""
+        return None
+
+    def training_hand(self, points: torch.Tensor, batch: dict, losses: dict) -> torch.Tensor | None:
+        return None
+
+    def weighted_loss(self, losses: dict) -> torch.Tensor | None:
+        return None
+
+    def metrics(self, prefix: str) -> dict[str, MetricCollection]:
+        return {}
+
+    def update(self, metrics: nn.ModuleDict, hand: torch.Tensor | None, batch: dict) -> None:
+        """Nothing to score."""
+
+
+class HandMask(AllHand):
+    """Per-point logits of being the hand's: ``(B, N, 3)`` metres in any frame -> ``(B, N)``, as the mask
+    component of ``GripperCVAE(segment=True)``: its loss is the binary cross-entropy against
+    ``batch["hand"]`` (``segment``, weighted by ``weight``), its metrics :func:`hand_metrics`.
 
     Args:
         point_widths: its PointNet's per-point widths.
         widths: hidden widths of the per-point MLP on each point's features and the pooled ones.
         scale: ``1 / hand size`` (per metre): clouds are centred on their centroid and scaled by it.
+        weight: weight of its loss.
     """
 
-    def __init__(self, point_widths: list[int], widths: list[int], scale: float, neighbours: int = NEIGHBOURS):
+    def __init__(self, point_widths: list[int], widths: list[int], scale: float, neighbours: int = NEIGHBOURS,
+                 weight: float = 1.0):
         super().__init__()
+        self.weight = float(weight)
         # the inputs standardised first: the shape invariants are a few hundredths where the
         # coordinates are units, and a first layer's mixture would drown them
         self.inputs = PointBatchNorm(3 + LOCAL_FEATURES, affine=False)
@@ -60,6 +88,36 @@ class HandMask(nn.Module):
         h = self.points.per_point(self.inputs(inputs))  # (B, N, F)
         pooled = max_over_points(h, keepdim=True).expand_as(h)
         return self.head(torch.cat([h, pooled], -1)).squeeze(-1).float()
+
+    def probabilities(self, points: torch.Tensor) -> torch.Tensor:
+        """``(B, N)`` in [0, 1], detached: what the rest of the model reads (the mask learns from labels alone)."""
+        return torch.sigmoid(self(points)).detach()
+
+    def training_hand(self, points, batch, losses):
+        """The probabilities the rest reads, and the mask's own loss (``segment``) into ``losses``."""
+        logits = self(points)
+        labels = batch.get("hand")
+        labels = torch.ones_like(logits) if labels is None else labels.to(logits.dtype)
+        losses["segment"] = nn.functional.binary_cross_entropy_with_logits(logits, labels)
+        return torch.sigmoid(logits).detach()
+
+    def weighted_loss(self, losses):
+        return self.weight * losses["segment"]
+
+    def metrics(self, prefix):
+        return {"hand": hand_metrics(prefix)}
+
+    def update(self, metrics, hand, batch):
+        labels = batch.get("hand")
+        metrics["hand"].update(hand, torch.ones_like(hand, dtype=torch.long) if labels is None else labels.long())
+
+
+def hand_metrics(prefix: str) -> MetricCollection:
+    """How well a ``segment`` model tells the hand's points (label 1) from foreign ones:
+    ``hand_accuracy`` (all points), ``hand_kept`` (share of the hand's points judged the hand's)
+    and ``foreign_rejected`` (share of the foreign points judged foreign), at probability 0.5."""
+    return MetricCollection({"hand_accuracy": BinaryAccuracy(), "hand_kept": BinaryRecall(),
+                             "foreign_rejected": BinarySpecificity()}, prefix=prefix)
 
 
 def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Tensor:

@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import torch
 from torchmetrics import Metric, MetricCollection
-from torchmetrics.classification import BinaryAccuracy, BinaryRecall, BinarySpecificity
 
 from .pose import apply, rotation_error_deg, translation_error_mm
 
@@ -328,11 +327,3 @@ def keypoint_reach(gripper, samples: int = 1024, seed: int = 0) -> torch.Tensor:
     q = k.denormalise(torch.cat([uniform, corners, torch.zeros(1, k.num_joints), torch.ones(1, k.num_joints)]))
     kp = gripper.keypoints_of(q)  # (S, P, 3)
     return torch.stack([torch.pdist(kp[:, p]).max() for p in range(kp.shape[1])])
-
-
-def hand_metrics(prefix: str) -> MetricCollection:
-    """How well a ``segment`` model tells the hand's points (label 1) from foreign ones:
-    ``hand_accuracy`` (all points), ``hand_kept`` (share of the hand's points judged the hand's)
-    and ``foreign_rejected`` (share of the foreign points judged foreign), at probability 0.5."""
-    return MetricCollection({"hand_accuracy": BinaryAccuracy(), "hand_kept": BinaryRecall(),
-                             "foreign_rejected": BinarySpecificity()}, prefix=prefix)

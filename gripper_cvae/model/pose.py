@@ -1,8 +1,9 @@
 """The root frame's pose in a cloud's frame: the math, and the network that estimates it.
 
 A pose is ``(B, 4, 4)``: the gripper's root frame in the cloud's frame, so a root-frame point
-``x`` lies at ``R x + t`` in the cloud (:func:`apply`). An any-frame model
-(``GripperCVAE(pose=True)``) answers in two passes:
+``x`` lies at ``R x + t`` in the cloud (:func:`apply`). A model's frame component is
+:class:`RootFrame` (clouds in the root frame: nothing to estimate) or :class:`PoseHead`, which
+``GripperCVAE(pose=True)`` composes, with its own losses and metric; it answers in two passes:
 
 1. :class:`PoseNet` reads the cloud as it comes, centred on its own centroid (so that where
    the camera is does not matter), and regresses the rotation in the continuous 6D
@@ -27,13 +28,19 @@ True
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import torch
 from pytorch_kinematics.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix, so3_exp_map
 from torch import nn
+from torchmetrics import MetricCollection
 
+from ..errors import GripperError
 from .hand_mask import weighted_centroid
 from .networks import PointNet, mlp
+
+ReadFeatures = Callable[[torch.Tensor, "torch.Tensor | None"], torch.Tensor]
+"""The decoder's reading of root-frame clouds: ``(B, N, 3)`` metres and hand weights -> ``(B, F)``."""
 
 
 def pose_matrix(rotation: torch.Tensor, translation: torch.Tensor) -> torch.Tensor:
@@ -159,3 +166,107 @@ class ResidualPose(nn.Module):
 
 _IDENTITY_6D = torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
 """The first two rows of the identity: the 6D outputs are offsets from it, so zeros mean no rotation."""
+
+
+class RootFrame(nn.Module):
+    """The frame component of a model that reads clouds in the gripper's root frame: the cloud is read
+    as it comes, and no pose is estimated, learned or scored. :class:`PoseHead`'s interface, empty."""
+
+    reads_any_frame = False
+
+    def read(self, points: torch.Tensor, hand: torch.Tensor | None, features: ReadFeatures
+             ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """``(B, N, 3)`` clouds -> the decoder's features ``(B, F)`` and no pose."""
+        return features(points, hand), None
+
+    def training_view(self, points: torch.Tensor, batch: dict, hand: torch.Tensor | None,
+                      generator: torch.Generator | None, losses: dict) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The cloud the decoder learns from (as it comes) and the pose it was moved by (none)."""
+        return points, None
+
+    def residual_loss(self, features: torch.Tensor, start: torch.Tensor | None, batch: dict, losses: dict) -> None:
+        """Nothing to learn."""
+
+    def weighted_loss(self, losses: dict) -> torch.Tensor | None:
+        return None
+
+    def metrics(self, gripper, reach, prefix: str) -> dict[str, MetricCollection]:
+        return {}
+
+    def update(self, metrics: nn.ModuleDict, joints: torch.Tensor, pose: torch.Tensor | None, batch: dict) -> None:
+        """Nothing to score."""
+
+
+class PoseHead(RootFrame):
+    """The frame component of an any-frame model: the root frame's pose in the cloud's frame, in two passes.
+
+    :class:`PoseNet` reads the cloud as it comes (the coarse pose); the decoder's PointNet then reads
+    the cloud moved into that estimate (:func:`canonical`), and :class:`ResidualPose` on those features
+    corrects the pose, ``passes`` times. Its losses: :func:`pose_loss` of the coarse pose on the cloud as
+    it comes (``pose_coarse``) and of the residual on the cloud moved by the true pose perturbed by up to
+    ``perturb_degrees`` / ``perturb_m`` (``pose_residual``), weighted by ``weight``; its metric:
+    :class:`~gripper_cvae.model.metrics.PoseError` (``val/rotation_deg``, ...).
+
+    Args:
+        point_widths, widths: the PointNet's per-point widths and the MLP widths after pooling.
+        scale: ``1 / hand size`` (per metre).
+        passes: corrections by the second pass at inference (>= 1).
+        weight: weight of the pose terms in the loss.
+        perturb_degrees, perturb_m: training's perturbation of the true pose for the second pass.
+    """
+
+    reads_any_frame = True
+
+    def __init__(self, point_widths: list[int], widths: list[int], scale: float, passes: int = 2,
+                 weight: float = 1.0, perturb_degrees: float = 20.0, perturb_m: float = 0.02):
+        super().__init__()
+        if passes < 1:
+            raise GripperError(f"pose_passes must be >= 1, got {passes}")
+        self.coarse = PoseNet(point_widths, widths, scale)
+        self.residual = ResidualPose(point_widths[-1], widths[:1], scale)
+        self.scale, self.passes, self.weight = float(scale), int(passes), float(weight)
+        self.perturb_degrees, self.perturb_m = float(perturb_degrees), float(perturb_m)
+
+    def read(self, points, hand, features):
+        """``(B, N, 3)`` clouds in any frame -> the features of the last reading ``(B, F)`` (of the cloud
+        moved by the estimate before the last correction) and the pose ``(B, 4, 4)``."""
+        pose = self.coarse(points, hand)
+        for _ in range(self.passes):
+            read = features(canonical(points, pose).to(points.dtype), hand)
+            pose = compose(pose, self.residual(read))
+        return read, pose
+
+    def training_view(self, points, batch, hand, generator, losses):
+        truth = batch.get("pose")
+        if truth is None:
+            raise GripperError("an any-frame model (pose=True) trains on batches with the root frame's pose: "
+                               "set --data.sensor.camera true (configs/any-frame.yaml)")
+        losses["pose_coarse"] = pose_loss(self.coarse(points, hand), truth, self.scale)
+        start = perturb(truth, self.perturb_degrees, self.perturb_m, generator)
+        return canonical(points, start).to(points.dtype), start
+
+    def residual_loss(self, features, start, batch, losses):
+        losses["pose_residual"] = pose_loss(self.residual(features), compose(invert(start), batch["pose"]), self.scale)
+
+    def weighted_loss(self, losses):
+        return self.weight * (losses["pose_coarse"] + losses["pose_residual"])
+
+    def metrics(self, gripper, reach, prefix):
+        from .metrics import PoseError  # the metric module reads this one's pose math
+
+        return {"pose": MetricCollection({"pose": PoseError(gripper, reach)}, prefix=prefix)}
+
+    def update(self, metrics, joints, pose, batch):
+        metrics["pose"].update(joints, pose, batch["joints"], batch["pose"])
+
+
+LEGACY_KEYS = {"pose_net.": "pose_head.coarse.", "residual_pose.": "pose_head.residual."}
+"""State-dict prefixes of checkpoints written before the pose head was one module -> today's."""
+
+
+def upgrade_state_dict(state: dict) -> dict:
+    """``state`` with :data:`LEGACY_KEYS` renamed (in place, and returned): older checkpoints load."""
+    for key in [k for k in state if k.startswith(tuple(LEGACY_KEYS))]:
+        old = next(p for p in LEGACY_KEYS if key.startswith(p))
+        state[LEGACY_KEYS[old] + key[len(old):]] = state.pop(key)
+    return state

@@ -5,15 +5,21 @@ ships dense, handprint and cluster; docs/pretrained.md is their model card), and
 models named ``<cloud kind>-any-frame.ckpt``. ``gripper-cvae predict --gripper allegro`` uses
 the dense one when no ``--ckpt_path`` is given (``--frame any``: the any-frame one), and
 ``gripper-cvae evaluate --gripper allegro`` evaluates all of them.
+
+:func:`resolve_checkpoint` is the one rule every command (``predict``, ``view``, ``export``,
+``evaluate``) follows to find its model: the path given, else the gripper's shipped model of the
+cloud kind and frame; and the gripper: the one given, else the known gripper the checkpoint names,
+else :data:`~gripper_cvae.gripper.registry.DEFAULT_GRIPPER`.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ..checkpoints import read_checkpoint
 from ..data.point_clouds import CloudKind
 from ..errors import GripperError
-from ..gripper.registry import find
+from ..gripper.registry import DEFAULT_GRIPPER, checkpoint_gripper, find
 
 FOLDER = "pretrained"
 ANY_FRAME = "-any-frame"
@@ -43,3 +49,30 @@ def pretrained_checkpoint(gripper: str | Path, cloud: str = "dense", frame: str 
                            f"{folder}); train one with `gripper-cvae {how} --gripper {gripper}` and pass "
                            f"--ckpt_path")
     return shipped[name]
+
+
+def resolve_checkpoint(ckpt_path: str | Path | None, gripper: str | Path | None = None, cloud: str = "dense",
+                       frame: str = "root") -> tuple[Path, str]:
+    """The checkpoint a command reads and the gripper it is for.
+
+    Args:
+        ckpt_path: a checkpoint file; ``None``: the gripper's shipped model of ``cloud`` and ``frame``
+            (:func:`pretrained_checkpoint`).
+        gripper: a name or folder; ``None``: the known gripper the checkpoint names
+            (:func:`~gripper_cvae.gripper.registry.checkpoint_gripper`: a folder path recorded in a
+            checkpoint is never loaded on its own), or :data:`DEFAULT_GRIPPER` for a shipped model.
+
+    Returns:
+        the checkpoint's path, read and checked (``torch.load(weights_only=True)``), and the gripper.
+    """
+    if ckpt_path is None:
+        gripper = str(gripper) if gripper is not None else DEFAULT_GRIPPER
+        return pretrained_checkpoint(gripper, cloud, frame), gripper
+    path = Path(ckpt_path)
+    checkpoint = read_checkpoint(path)  # a missing, corrupt or code-carrying file is refused with its name
+    return path, str(gripper) if gripper is not None else checkpoint_gripper(checkpoint, path)
+
+
+def shipped_joint_model(gripper: str | Path, cloud: str) -> Path | None:
+    """The shipped root-frame model that answers a shipped any-frame model's joints, if the gripper has one."""
+    return pretrained_checkpoints(gripper).get(cloud)

@@ -1,6 +1,8 @@
 """``Viewer``: a viser page (a 3D viewer in the browser) for clouds, predicted hands and grippers.
 
-With clouds and a model it shows each cloud, the predicted hand posed by the project's FK,
+With clouds and a model it shows each cloud in its own frame, the predicted hand posed by the
+project's FK at the answered joints and root-frame pose (the identity for a model that reads
+clouds in the root frame),
 every point coloured by its distance to the predicted surface, a slider per joint starting at
 the prediction, the answer to show (z = 0, the best of K samples chosen without ground
 truth, refined, the ground truth when given), the K samples' keypoints and the ground-truth
@@ -22,13 +24,15 @@ import numpy as np
 import torch
 
 from ..data.cloud_files import Frame, resample
-from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
+from ..data.point_clouds import OWN_SEED, CloudKind, CloudSampler, SurfaceSamples
 from ..data.sampling import seeded_generator
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
 from ..inference.fitting import SurfaceDistance
+from ..inference.answer import Answer
 from ..inference.predictor import Predictor
+from ..model.pose import apply, canonical
 from .hand import HAND_COLOUR, TRUTH_COLOUR, HandMeshes, distance_colours
 from .origin import same_origin_only
 
@@ -95,9 +99,11 @@ class Viewer:
         self.server.scene.set_up_direction("+z")
         self._quiet = False  # True while several sliders are set at once: one update at the end
         self._collision = SelfCollision(gripper)
-        self._surface = predictor.surface() if predictor is not None else SurfaceSamples(gripper, 1)
+        self._surface = predictor.surface() if predictor is not None else SurfaceSamples(gripper, OWN_SEED)
         self._distance = SurfaceDistance(gripper, self._surface)
         self._samples: torch.Tensor | None = None  # (K, J) latent samples of the current cloud
+        self.pose = torch.eye(4)  # (4, 4): the root frame in the shown cloud's frame (the answer's)
+        self.last_answer: Answer | None = None  # the answer the hand was last set to
         self.hand = HandMeshes(self.server.scene, gripper, "/hand", HAND_COLOUR)
         self._build_joint_sliders()
         if clouds is not None:
@@ -160,8 +166,8 @@ class Viewer:
         self._samplers: dict[CloudKind, CloudSampler | None] = {}
 
     def _aim_camera(self, client) -> None:
-        """Look at the hand from the front and above, at a distance that fits it."""
-        kp = self.gripper.keypoints_of(self.gripper.q_zero[None])[0].numpy()
+        """Look at the hand (where the answer put it) from the front and above, at a distance that fits it."""
+        kp = self._in_view(self.gripper.keypoints_of(self.gripper.q_zero[None])[0]).numpy()
         centre, size = kp.mean(0), float(np.linalg.norm(kp.max(0) - kp.min(0)))
         client.camera.up_direction = (0.0, 0.0, 1.0)
         client.camera.position = tuple(centre + size * np.array([0.55, -0.55, 0.4]))
@@ -203,16 +209,17 @@ class Viewer:
             return
         p, choice = self._model_points[None], self.answer.value
         k, steps = int(self.num_samples.value), int(self.refine_steps.value)
-        if choice == "ground truth":
-            q = self._truth()
-        elif choice == "best of K, chosen without ground truth":
-            q = self.predictor.predict(p, k, seeded_generator(0, int(self.index.value)), select=True)[0]
+        if choice == "best of K, chosen without ground truth":
+            answer = self.predictor.predict(p, k, seeded_generator(OWN_SEED, int(self.index.value)), select=True)
         elif choice == "refined":
-            q = self.predictor.predict(p, refine=steps)[0]
-        else:
-            q = self.predictor.predict(p)[0]
+            answer = self.predictor.predict(p, refine=steps)
+        else:  # the ground truth has joints only: it is drawn at the model's pose
+            answer = self.predictor.predict(p)
+        self.last_answer = answer
+        self.pose = answer.pose[0].cpu()
         self._draw_samples()
-        self.set_joints(q)
+        self._draw_truth()
+        self.set_joints(self._truth() if choice == "ground truth" else answer.joints[0])
 
     def _truth(self) -> torch.Tensor | None:
         if self.clouds.joints is None or self.file.value != self.clouds.labels[0]:
@@ -233,8 +240,9 @@ class Viewer:
                                               visible=False)
             return
         k = int(self.num_samples.value)
-        q = self.predictor.predict(self._model_points[None], k, seeded_generator(0, int(self.index.value)))[0]
-        kp = self.gripper.keypoints_of(q).reshape(-1, 3).numpy()  # (K C, 3)
+        generator = seeded_generator(OWN_SEED, int(self.index.value))
+        q = self.predictor.predict(self._model_points[None], k, generator).joints[0]
+        kp = self._in_view(self.gripper.keypoints_of(q).reshape(-1, 3)).numpy()  # (K C, 3)
         hue = np.repeat(np.linspace(0, 1, k, endpoint=False), len(self.gripper.cloud_links))
         from matplotlib import colormaps
 
@@ -245,7 +253,7 @@ class Viewer:
         truth = self._truth() if self.clouds is not None else None
         self.truth.visible = bool(self.show_truth.value) and truth is not None
         if truth is not None:
-            self.truth.pose(truth)
+            self.truth.pose(truth, self.pose)
 
     def update(self) -> None:
         """Redraw what depends on the sliders: the hand, the point colours, the explorer's layers."""
@@ -253,11 +261,12 @@ class Viewer:
             return
         q = self.joints()
         with self.server.atomic():
-            self.hand.pose(q)
+            self.hand.pose(q, self.pose)
             self.hand.visible = bool(self.show_hand.value)
             lines = []
             if self.clouds is not None:
-                distance = self._distance(self._points[None], torch.as_tensor(q, dtype=torch.float32)[None])[0]
+                root = canonical(self._points[None], self.pose[None]).to(torch.float32)  # the answered root frame
+                distance = self._distance(root, torch.as_tensor(q, dtype=torch.float32)[None])[0]
                 self.server.scene.add_point_cloud("/cloud", self._points.numpy(), colors=distance_colours(distance),
                                                   point_size=0.002, point_shape="circle")
                 mm = distance * 1000
@@ -284,7 +293,7 @@ class Viewer:
                     self._samplers[kind] = None
             sampler = self._samplers[kind]
             if sampler is not None:
-                points = sampler(frames, seeded_generator(0))[0].numpy()
+                points = self._in_view(sampler(frames, seeded_generator(OWN_SEED))[0]).numpy()
                 self.server.scene.add_point_cloud(f"/kinds/{kind.value}", points, colors=KIND_COLOURS[kind],
                                                   point_size=0.003, point_shape="circle")
 
@@ -293,6 +302,7 @@ class Viewer:
         the self-collision state as text."""
         kp = self.gripper.keypoints_of(q[None])
         distances = self._collision.distances(kp)[0]
+        kp = self._in_view(kp[0])[None]
         colliding = (distances < self._collision.delta).nonzero().flatten().tolist()
         hit = {int(i) for p in colliding for i in self._collision.pairs[p].tolist()}
         colours = np.array([(230, 40, 40) if i in hit else (30, 30, 30) for i in range(kp.shape[1])], np.uint8)
@@ -310,6 +320,10 @@ class Viewer:
                           for p, (a, b) in ((p, self._collision.pairs[p].tolist()) for p in colliding[:6]))
         more = f" and {len(colliding) - 6} more" if len(colliding) > 6 else ""
         return f"**self-collision**: {pairs}{more}"
+
+    def _in_view(self, points: torch.Tensor) -> torch.Tensor:
+        """Root-frame points ``(M, 3)`` -> the shown cloud's frame (through :attr:`pose`)."""
+        return apply(self.pose[None].to(points), points[None])[0]
 
     def _sphere_radius(self) -> np.ndarray:
         """Half the smallest delta of the pairs each keypoint is tested in (0 if it is in none)."""

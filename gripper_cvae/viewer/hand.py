@@ -12,7 +12,7 @@ import torch
 
 from ..data.point_clouds import SurfaceSamples
 from ..gripper.gripper import Gripper
-from ..transforms import transform_points
+from ..transforms import frames_in, transform_points
 
 HAND_COLOUR = (90, 170, 240)
 """RGB of the predicted hand's meshes (the browser test looks for it)."""
@@ -21,12 +21,16 @@ TRUTH_COLOUR = (70, 200, 110)
 """RGB of the ground-truth hand's meshes."""
 
 
-def link_poses(gripper: Gripper, q: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+def link_poses(gripper: Gripper, q: torch.Tensor, pose: torch.Tensor | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(J,)`` radians -> each cloud link's rotation as ``(C, 4)`` quaternions ``wxyz`` and its
-    origin ``(C, 3)`` metres in the root frame."""
+    origin ``(C, 3)`` metres in the frame ``pose`` ``(4, 4)`` maps the root frame into (an answer's
+    :attr:`~gripper_cvae.inference.answer.Answer.pose`: the cloud's frame; default the root frame)."""
     import viser.transforms as tf
 
-    frames = gripper.cloud_frames(torch.as_tensor(q, dtype=torch.float32)[None])[0].numpy().astype(np.float64)
+    frames = gripper.cloud_frames(torch.as_tensor(q, dtype=torch.float32)[None])
+    if pose is not None:
+        frames = frames_in(pose[None], frames)
+    frames = frames[0].numpy().astype(np.float64)
     return tf.SO3.from_matrix(frames[:, :, :3]).wxyz, frames[:, :, 3]
 
 
@@ -49,9 +53,10 @@ class HandMeshes:
                                             opacity=opacity)
                       for ln in gripper.cloud_links]
 
-    def pose(self, q: torch.Tensor) -> None:
-        """Move every link to its FK pose at ``(J,)`` radians."""
-        wxyz, position = link_poses(self.gripper, q)
+    def pose(self, q: torch.Tensor, pose: torch.Tensor | None = None) -> None:
+        """Move every link to its FK pose at ``(J,)`` radians, in the frame of ``pose`` ``(4, 4)``
+        (:func:`link_poses`)."""
+        wxyz, position = link_poses(self.gripper, q, pose)
         for handle, w, p in zip(self.links, wxyz, position):
             handle.wxyz, handle.position = w, p
 

@@ -1,7 +1,9 @@
 """A Rerun recording (``.rrd``) of clouds over time with the hand predicted for each.
 
 The link meshes are logged once (static) under ``hand/<link>``; every cloud then logs its
-points under ``cloud``, each link's FK pose as a ``Transform3D`` of ``hand/<link>``, and the
+points under ``cloud`` (in its own frame), each link's pose in that frame (FK at the answered
+joints, moved by the answered root-frame pose: :attr:`~gripper_cvae.inference.answer.Answer.pose`)
+as a ``Transform3D`` of ``hand/<link>``, the root frame's pose as one of ``root``, and the
 joints as scalars under ``joints/<name>`` (radians), on the ``cloud`` timeline (its index) and,
 where the source knows it (a bag message's stamp, a file's modification time), the ``time``
 timeline (seconds since the epoch). ``rerun out.rrd``
@@ -45,15 +47,16 @@ def _record(predictor: Predictor, clouds: Iterable[Frame], path: Path) -> int:
     count = 0
     n = predictor.model.hparams.num_points
     for index, frame in enumerate(clouds):
-        q = predictor.predict(resample(frame.points, n, seed=index)[None])[0]
+        answer = predictor.predict(resample(frame.points, n, seed=index)[None]).cpu()
         rec.set_time("cloud", sequence=index)
         if frame.time is not None:
             rec.set_time("time", timestamp=frame.time)
         rec.log("cloud", rr.Points3D(frame.points.numpy()))
-        frames = g.cloud_frames(q[None])[0].numpy()
-        for ln, frame in zip(g.cloud_links, frames):
-            rec.log(f"hand/{ln}", rr.Transform3D(translation=frame[:, 3], mat3x3=frame[:, :3]))
-        for name, value in zip(g.joint_names, q.tolist()):
+        pose = answer.pose[0].numpy()
+        rec.log("root", rr.Transform3D(translation=pose[:3, 3], mat3x3=pose[:3, :3]))
+        for ln, link in zip(g.cloud_links, answer.link_frames(g).numpy()):
+            rec.log(f"hand/{ln}", rr.Transform3D(translation=link[:, 3], mat3x3=link[:, :3]))
+        for name, value in zip(g.joint_names, answer.joints[0].tolist()):
             rec.log(f"joints/{name}", rr.Scalars(value))
         count += 1
     rec.flush()

@@ -111,7 +111,7 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     from gripper_cvae import Predictor, load_model
     expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy"), 4, torch.Generator().manual_seed(0),
                                                    select=True, refine=2)
-    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected.numpy(), atol=1e-5)
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected.joints.numpy(), atol=1e-5)
     capsys.readouterr()
     np.save(tmp_path / "bad.npy", np.full((2, 64, 3), np.nan, dtype=np.float32))
     assert main(["predict", *tiny(pincer, *CSV), "--ckpt_path", ckpt, "--data.path", "bad.npy"]) == 2
@@ -120,7 +120,7 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     assert "select_of: 4" in config
     # the checkpoint knows its gripper: no --gripper needed, and the answers are the same
     assert main(["predict", "--ckpt_path", ckpt, "--data.path", "clouds.npy", *CSV]) == 0
-    expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).numpy()
+    expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).joints.numpy()
     assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected, atol=1e-5)
     config = (tmp_path / "clouds.joints.config.yaml").read_text()
     assert main(["validate", *tiny("barrett", *CSV), "--ckpt_path", ckpt]) == 2
@@ -138,8 +138,8 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
     err = capsys.readouterr().err
     assert "older.ckpt: holds the hyperparameters select_of of an older gripper-cvae" in err
     assert "--predictor.select_of" in err and "Traceback" not in err
-    assert torch.equal(Predictor(load_model(tmp_path / "older.ckpt")).predict(np.load(tmp_path / "clouds.npy")),
-                       Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")))
+    assert torch.equal(Predictor(load_model(tmp_path / "older.ckpt")).predict(np.load(tmp_path / "clouds.npy")).joints,
+                       Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).joints)
 
 
 def test_predict_answers_the_files_users_have_at_any_point_count(pincer, tmp_path, monkeypatch, capsys):
@@ -164,7 +164,8 @@ def test_predict_answers_the_files_users_have_at_any_point_count(pincer, tmp_pat
     mtime = f"{(tmp_path / 'scans/a.ply').stat().st_mtime:.9f}"
     assert [r[:4] for r in rows[1:]] == [["a.ply", mtime, "128", "0"], ["b.pcd", rows[2][1], "40", "5"]]
     expected = Predictor(load_model(ckpt)).predict([dense, sparse])  # the Python API: the same rule
-    assert np.allclose(np.load(tmp_path / "scans.joints.npy"), expected.numpy(), atol=1e-5)
+    assert np.allclose(np.load(tmp_path / "scans.joints.npy"), expected.joints.numpy(), atol=1e-5)
+    assert expected.counts.tolist() == [128, 40] and expected.dropped.tolist() == [0, 5]
     # a ROS 2 bag in millimetres: one answer per message, stamped
     bag = write_bag(tmp_path / "grasp", [c.numpy() * 1000 for c in clouds[1:]], [1700000000.5, 1700000001.0])
     assert main(["predict", "--ckpt_path", ckpt, "--data.path", str(bag), "--data.units", "mm", *CSV]) == 0
@@ -172,32 +173,32 @@ def test_predict_answers_the_files_users_have_at_any_point_count(pincer, tmp_pat
     assert [r[:4] for r in rows[1:]] == [["grasp:/camera/points[0]", "1700000000.500000000", "64", "0"],
                                          ["grasp:/camera/points[1]", "1700000001.000000000", "64", "0"]]
     assert np.allclose(np.load(tmp_path / "grasp.joints.npy"),
-                       Predictor(load_model(ckpt)).predict(clouds[1:]).numpy(), atol=1e-4)
+                       Predictor(load_model(ckpt)).predict(clouds[1:]).joints.numpy(), atol=1e-4)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "allegro" else pytest.mark.slow)
                                   for n in sorted(discover())])
 def test_predict_and_evaluate_without_a_checkpoint_use_the_shipped_model(name, tmp_path, monkeypatch, capsys):
     from gripper_cvae import Predictor, load_gripper, load_model
-    from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+    from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.model.pretrained import pretrained_checkpoint
 
     monkeypatch.chdir(tmp_path)
     g = load_gripper(name, log=lambda *_: None)
     model = load_model(pretrained_checkpoint(name, "dense"))
     joints = held_out_joints(g, 8)
-    points = clouds_of(model, joints)
+    points = held_out_clouds(model.gripper, joints, *model.cloud_spec)
     np.save(tmp_path / "clouds.npy", points.numpy())
     assert main(["predict", "--gripper", name, "--data.path", "clouds.npy", *CSV]) == 0
     pred = np.load(tmp_path / "clouds.joints.npy")
     assert pred.shape == (8, g.num_joints)
-    assert np.allclose(pred, Predictor(model).predict(points).numpy(), atol=1e-5)
+    assert np.allclose(pred, Predictor(model).predict(points).joints.numpy(), atol=1e-5)
     mid = (g.kinematics.lower + g.kinematics.upper).numpy() / 2
     # a trained model, well below the mid-range guess
     assert np.abs(pred - joints.numpy()).mean() < 0.6 * np.abs(mid - joints.numpy()).mean()
     capsys.readouterr()
     assert main(["evaluate", "--gripper", name, "--num-samples", "50", "--best-of", "2", "--refine-clouds", "5",
-                 "--refine-steps", "1", "--baseline-clouds", "2", "--baseline-steps", "1", "-o", "eval"]) == 0
+                 "--predictor.refine_steps", "1", "--baseline-clouds", "2", "--baseline-steps", "1", "-o", "eval"]) == 0
     assert "| Mean joint error (rad) |" in capsys.readouterr().out and (tmp_path / "eval/table.json").is_file()
 
 
@@ -281,3 +282,64 @@ def test_configs_interpolate_and_scripts_build_what_fit_builds(pincer, tmp_path,
     cli = configured(["--config", "configs/default.yaml", "--model.latent_dim=8"])
     assert list(cli.model.hparams.point_widths) == [32, 64] and cli.model.hparams.latent_dim == 8
     assert cli.model.gripper.name == "allegro" and cli.trainer.logger is None
+
+
+def test_view_export_and_evaluate_spell_the_model_options_as_predict_does_and_keep_the_old_spellings(capsys):
+    from gripper_cvae.cli.main import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["evaluate", "--ckpt_path", "a.ckpt", "--predictor.refine_steps", "3",
+                              "--predictor.pose_hypotheses", "4", "--frame", "any", "--joints_ckpt_path", "none"])
+    assert (args.ckpt_path, args.refine_steps, args.pose_hypotheses, args.frame, args.joints_ckpt_path) == \
+        (["a.ckpt"], 3, 4, "any", "none")
+    assert capsys.readouterr().err == ""
+    old = parser.parse_args(["evaluate", "--ckpt", "a.ckpt", "--ckpt", "b.ckpt", "--refine-steps", "2",
+                             "--pose-hypotheses", "5"])
+    assert (old.ckpt_path, old.refine_steps, old.pose_hypotheses) == (["a.ckpt", "b.ckpt"], 2, 5)
+    assert "warning: --ckpt is deprecated: use --ckpt_path" in capsys.readouterr().err
+    for verb in ("view", "export"):
+        new = parser.parse_args([verb, "--data.cloud", "handprint", "--frame", "any"])
+        assert (new.cloud, new.frame) == ("handprint", "any")
+        assert parser.parse_args([verb, "--cloud", "cluster"]).cloud == "cluster"
+        assert "--cloud is deprecated: use --data.cloud" in capsys.readouterr().err
+    assert parser.parse_args(["view", "c.npy", "--units", "mm", "--data.topic", "/points"]).units == "mm"
+    assert "--units is deprecated: use --data.units" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # an old spelling keeps its checks
+        parser.parse_args(["view", "--units", "inch"])
+
+
+def test_frame_any_picks_the_shipped_any_frame_model_in_view_export_and_evaluate(tmp_path, monkeypatch, capsys):
+    from gripper_cvae import Predictor, load_model
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+    from gripper_cvae.data.sensor import Sensor
+    from gripper_cvae.inference.export import onnx_session
+    from gripper_cvae.model.pretrained import pretrained_checkpoint
+    from gripper_cvae.viewer import read_recording
+
+    monkeypatch.chdir(tmp_path)
+    pair = Predictor(load_model(pretrained_checkpoint("allegro", "dense", "any")),
+                     joint_model=load_model(pretrained_checkpoint("allegro", "dense")))
+    cam = PairSampler(pair.model.gripper, num_points=512, sensor=Sensor(camera=True)).sample(2, seeded_generator(0, 31))
+    np.save(tmp_path / "cam.npy", cam["points"].numpy())
+    answer = pair.predict(cam["points"])
+    # view --rerun: the hand where the answer puts it, its joints the shipped root-frame model's
+    assert main(["view", "cam.npy", "--frame", "any", "--rerun", "cam.rrd"]) == 0
+    link = pair.model.gripper.cloud_links[0]
+    batches = [b for b in read_recording(tmp_path / "cam.rrd")[f"/hand/{link}"] if "cloud" in b.schema.names]
+    logged = np.array([t for b in batches for t in b.column("Transform3D:translation").to_pylist()]).reshape(-1, 3)
+    assert np.allclose(logged, np.stack([answer.link_frames(pair.model.gripper, i)[0, :, 3].numpy()
+                                         for i in range(2)]), atol=1e-5)
+    # export: the any-frame model's graph, its pose output the model's own reading of the cloud
+    assert main(["export", "--frame", "any", "-o", "any.onnx"]) == 0
+    joints, pose = onnx_session(tmp_path / "any.onnx").run(None, {"points": cam["points"].numpy()})
+    own = pair.model.estimate(cam["points"])
+    assert np.abs(pose - own.pose.detach().numpy()).max() < 1e-4
+    # evaluate: only the shipped any-frame model, its joints by the shipped dense model
+    capsys.readouterr()
+    assert main(["evaluate", "--frame", "any", "--num-samples", "8", "--predictor.refine_steps", "0",
+                 "--predictor.pose_hypotheses", "2", "-o", "eval"]) == 0
+    import json
+
+    columns = json.loads((tmp_path / "eval/any_frame.json").read_text())["columns"]
+    assert columns and all(c.startswith("dense-any-frame (joints: dense)") for c in columns)
+    assert not (tmp_path / "eval/table.json").exists()  # no root-frame table: --frame any

@@ -10,7 +10,7 @@ from gripper_cvae import GripperError
 from gripper_cvae.cli.main import main
 from gripper_cvae.data.input_checks import InputRange
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
 from gripper_cvae.inference import Predictor
 from gripper_cvae.model.cvae import GripperCVAE, load_model
 from gripper_cvae.model.pretrained import pretrained_checkpoint
@@ -20,14 +20,15 @@ from gripper_cvae.model.pretrained import pretrained_checkpoint
 def allegro():
     model = load_model(pretrained_checkpoint("allegro", "dense"))
     joints = held_out_joints(model.gripper, 64)
-    return Predictor(model), clouds_of(model, joints), joints
+    return Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec), joints
 
 
 def test_millimetres_are_named_and_units_mm_reads_them(allegro):
     predictor, points, _ = allegro
     with pytest.raises(GripperError, match=r"this looks like millimetres: pass `--data.units mm`"):
         predictor.predict(points * 1000)
-    assert torch.allclose(predictor.predict(points * 1000, units="mm"), predictor.predict(points), atol=1e-5)
+    in_mm = predictor.predict(points * 1000, units="mm").joints
+    assert torch.allclose(in_mm, predictor.predict(points).joints, atol=1e-5)
 
 
 @pytest.mark.parametrize("shift", [[0.5, 0, 0], [0, 0, -0.3], [0.15, 0.15, 0]])
@@ -43,7 +44,7 @@ def test_what_a_sensor_does_to_a_cloud_still_passes(allegro):
     """The margins admit one view, noise and outliers (evaluate's sensor columns use them)."""
     predictor, points, _ = allegro
     for sensor in (Sensor(view=True), Sensor(outliers=0.05), Sensor(view=True, noise_mm=2, dropout=0.5)):
-        assert predictor.predict(sensor(points, torch.Generator().manual_seed(0))).shape == (64, 16)
+        assert predictor.predict(sensor(points, torch.Generator().manual_seed(0))).joints.shape == (64, 16)
 
 
 def test_fit_records_the_training_range_in_the_checkpoint(pincer, tmp_path, monkeypatch):
@@ -68,10 +69,10 @@ def test_answers_are_clamped_onto_the_limits_and_counted(pincer):
     from tests.helpers import pincer_clouds
 
     predictor = Predictor(model)
-    q = predictor.predict(pincer_clouds(pincer, 4))
-    k = model.kinematics
+    answer = predictor.predict(pincer_clouds(pincer, 4))
+    q, k = answer.joints, model.kinematics
     assert torch.equal(q[:, 0], k.upper[0].expand(4)) and torch.equal(q[:, 1], k.lower[1].expand(4))
-    assert predictor.last_clamped.tolist() == [4, 4, 0]
+    assert answer.clamped.tolist() == [4, 4, 0]
     assert ((q >= k.lower) & (q <= k.upper)).all()
 
 
@@ -91,7 +92,7 @@ def test_the_cli_reads_mm_refuses_what_it_cannot_answer_and_keeps_older_results(
     assert wandb.run is None  # the command's W&B run is finished: the next command gets its own
     assert "WANDB_SERVICE" not in os.environ  # and so is its service: a child process starts its own
     out = capsys.readouterr().out
-    assert np.allclose(np.load("mm.joints.npy"), predictor.predict(points[:8]).numpy(), atol=1e-5)
+    assert np.allclose(np.load("mm.joints.npy"), predictor.predict(points[:8]).joints.numpy(), atol=1e-5)
     assert "URDF joint limits" in out  # the clamping report
     # an empty file is refused and the earlier answer is left as it was
     written = np.load("mm.joints.npy")

@@ -15,12 +15,13 @@ from gripper_cvae.cli.main import main
 from gripper_cvae.data.datamodule import GripperDataModule
 from gripper_cvae.data.point_clouds import CloudSampler, SurfaceSamples
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.table import ROWS, beta_over_training, clouds_of, evaluate, held_out_joints
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+from gripper_cvae.evaluation.table import ROWS, beta_over_training, evaluate
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.fitting import ChamferFit, HandCloud, chamfer, select_by_chamfer
 from gripper_cvae.model.cvae import GripperCVAE, load_model
+from tests.helpers import TINY
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
 
 def train_checkpoint(pincer, folder, cloud="dense"):
@@ -85,7 +86,7 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
     predictor = Predictor(model)
     joints = held_out_joints(model.gripper, 60)
     with torch.inference_mode():
-        pred = predictor.predict(clouds_of(model, joints))
+        pred = predictor.predict(held_out_clouds(model.gripper, joints, *model.cloud_spec)).joints
     assert table.columns["dense"]["joint/rad"] == pytest.approx((pred - joints).abs().mean().item(), rel=1e-4)
     best, plain = table.columns["dense"]["joint_best/rad"], table.columns["dense"]["joint/rad"]
     assert 0 < best <= plain * 1.2  # best of 4 samples, picked with the truth
@@ -93,7 +94,8 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
     assert best <= chosen
     refined = table.columns["dense + refinement (3 steps, 20 clouds)"]
     with torch.inference_mode():
-        start = (predictor.predict(clouds_of(model, joints)[:20]) - joints[:20]).abs().mean().item()
+        clouds = held_out_clouds(model.gripper, joints, *model.cloud_spec)
+        start = (predictor.predict(clouds[:20]).joints - joints[:20]).abs().mean().item()
     assert refined["joint/rad"] < start  # the refinement improves the same model's answers
     assert table.columns["dense, noise 2 mm"]["joint/rad"] != plain
     assert table.columns["dense"]["time/batch1"] > 0 and table.columns["dense"]["time/batch"] > 0
@@ -131,7 +133,7 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
     header = ",".join(g.joint_names)
     (tmp_path / "ext.csv").write_text(header + "\n" + "\n".join(",".join(map(str, r.tolist())) for r in q) + "\n")
     out = tmp_path / "eval"
-    rc = main(["evaluate", "--ckpt", str(dense), "--joints", str(tmp_path / "ext.csv"), "--baseline-clouds", "0",
+    rc = main(["evaluate", "--ckpt_path", str(dense), "--joints", str(tmp_path / "ext.csv"), "--baseline-clouds", "0",
                "--best-of", "2", "-o", str(out)])
     printed = capsys.readouterr().out
     assert rc == 0 and "| Mean joint error (rad) |" in printed
@@ -146,7 +148,7 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
     assert json.loads((out / "table.json").read_text())["time_batch"] == 30
     # the same configurations as an unnamed array in reversed column order, named on the command line
     np.save(tmp_path / "reversed.npy", q.flip(1).numpy())
-    rc = main(["evaluate", "--ckpt", str(dense), "--joints", str(tmp_path / "reversed.npy"), "--baseline-clouds",
+    rc = main(["evaluate", "--ckpt_path", str(dense), "--joints", str(tmp_path / "reversed.npy"), "--baseline-clouds",
                "0", "--best-of", "2", "--joint-names", ",".join(g.joint_names[::-1]), "-o", str(tmp_path / "rev")])
     assert rc == 0
     assert json.loads((tmp_path / "rev/table.json").read_text())["columns"]["dense"]["joint/rad"] == \
@@ -154,10 +156,10 @@ def test_evaluate_on_an_external_file_reports_its_statistics(pincer, tmp_path, c
 
 
 def test_evaluate_errors_are_clear(pincer, tmp_path, capsys):
-    assert main(["evaluate", "--ckpt", str(tmp_path / "nope.ckpt")]) == 2
+    assert main(["evaluate", "--ckpt_path", str(tmp_path / "nope.ckpt")]) == 2
     assert "nope.ckpt: checkpoint file not found" in capsys.readouterr().err
     assert main(["evaluate", "--gripper", str(pincer)]) == 2
-    assert "ships no pretrained models; pass --ckpt" in capsys.readouterr().err
+    assert "ships no pretrained models (found []); pass --ckpt_path" in capsys.readouterr().err
 
 
 def test_an_any_frame_model_gets_the_any_frame_table(pincer, tmp_path):

@@ -11,8 +11,8 @@ from gripper_cvae.cli.main import main
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.export import InferenceGraph, export, onnx_session
 from gripper_cvae.model.cvae import GripperCVAE
+from tests.helpers import TINY
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
 
 @pytest.fixture
@@ -37,9 +37,9 @@ def test_onnx_matches_pytorch_at_any_batch_size(model, tmp_path):
     session = onnx_session(path)
     for batch in (1, 7):
         x = clouds(model, batch)
-        out = session.run(None, {"points": x.numpy()})[0]
-        assert out.shape == (batch, 3)
-        assert np.abs(out - Predictor(model).predict(x).numpy()).max() < 1e-5
+        out, pose = session.run(None, {"points": x.numpy()})  # every model answers the pose: here the identity
+        assert out.shape == (batch, 3) and np.array_equal(pose, np.broadcast_to(np.eye(4), (batch, 4, 4)))
+        assert np.abs(out - Predictor(model).predict(x).joints.numpy()).max() < 1e-5
 
 
 def test_latent_input_and_torch_export_match_pytorch(model, tmp_path):
@@ -48,11 +48,12 @@ def test_latent_input_and_torch_export_match_pytorch(model, tmp_path):
         k = model.kinematics
         expected = k.denormalise(model.decode(model.decoder_points(model.normalise_points(x)), z)).clamp(k.lower,
                                                                                                           k.upper)
-        assert torch.allclose(InferenceGraph(model, latent=True)(x, z), expected, atol=1e-6)
+        joints, pose = InferenceGraph(model, latent=True)(x, z)
+        assert torch.allclose(joints, expected, atol=1e-6) and torch.equal(pose, torch.eye(4).expand(7, 4, 4))
     session = onnx_session(export(model, tmp_path / "mz.onnx", latent=True))
     assert np.abs(session.run(None, {"points": x.numpy(), "z": z.numpy()})[0] - expected.numpy()).max() < 1e-5
     program = torch.export.load(export(model, tmp_path / "m.pt2", "torch-export"))
-    assert (program.module()(x) - Predictor(model).predict(x)).abs().max() < 1e-5
+    assert (program.module()(x)[0] - Predictor(model).predict(x).joints).abs().max() < 1e-5
     with pytest.raises(GripperError, match="export format must be one of"):
         export(model, tmp_path / "m.tflite", "tflite")
 
@@ -79,6 +80,6 @@ def test_export_command_writes_a_runnable_file(model, tmp_path, capsys):
     assert "points (B, N, 3) metres -> joints (B, J) radians" in capsys.readouterr().out
     x = clouds(model, 2)
     out = onnx_session(tmp_path / "cli.onnx").run(None, {"points": x.numpy()})[0]
-    assert np.abs(out - Predictor(model).predict(x).numpy()).max() < 1e-5
+    assert np.abs(out - Predictor(model).predict(x).joints.numpy()).max() < 1e-5
     assert main(["export", "--ckpt_path", str(tmp_path / "missing.ckpt")]) == 2
     assert "checkpoint file not found" in capsys.readouterr().err

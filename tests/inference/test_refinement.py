@@ -11,9 +11,8 @@ from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.refinement import Refiner
 from gripper_cvae.model.cvae import GripperCVAE
-from tests.helpers import MANIFEST, write_gripper
+from tests.helpers import MANIFEST, TINY, write_gripper
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
 
 @pytest.fixture
@@ -58,12 +57,12 @@ def test_predict_selects_one_of_its_samples_and_refines(pincer):
     model = GripperCVAE(str(pincer), **TINY).eval()
     predictor = Predictor(model)
     batch = PairSampler(model.gripper, num_points=64).sample(6, seeded_generator(0, 4))
-    samples = predictor.predict(batch["points"], 5, torch.Generator().manual_seed(0))
-    chosen = predictor.predict(batch["points"], 5, torch.Generator().manual_seed(0), select=True)
+    samples = predictor.predict(batch["points"], 5, torch.Generator().manual_seed(0)).joints
+    chosen = predictor.predict(batch["points"], 5, torch.Generator().manual_seed(0), select=True).joints
     assert chosen.shape == (6, 3)
     assert all(any(torch.equal(c, s) for s in candidates) for c, candidates in zip(chosen, samples))
-    refined = predictor.predict(batch["points"], refine=4)
-    plain = predictor.predict(batch["points"])
+    refined = predictor.predict(batch["points"], refine=4).joints
+    plain = predictor.predict(batch["points"]).joints
     assert refined.shape == (6, 3) and not torch.allclose(refined, plain)
     assert (refined - batch["joints"]).abs().mean() < (plain - batch["joints"]).abs().mean()
     with pytest.raises(GripperError, match="refine needs one answer per cloud"):

@@ -12,9 +12,10 @@ from lightning.pytorch.callbacks import Timer
 from gripper_cvae import GripperError
 from gripper_cvae.data.datamodule import GripperDataModule
 from gripper_cvae.inference import Predictor
-from gripper_cvae.model.cvae import GripperCVAE, PointNet, budget_fraction, load_model
+from gripper_cvae.model.cvae import GripperCVAE, PointNet, load_model
+from gripper_cvae.model.schedules import budget_fraction
+from tests.helpers import TINY
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
 
 @pytest.fixture
@@ -29,9 +30,9 @@ def clouds(model, n=5):
 
 def test_shapes_and_units(model):
     batch = clouds(model)
-    q = Predictor(model).predict(batch["points"])
+    q = Predictor(model).predict(batch["points"]).joints
     assert q.shape == (5, 3)
-    k = Predictor(model).predict(batch["points"], num_samples=7)
+    k = Predictor(model).predict(batch["points"], num_samples=7).joints
     assert k.shape == (5, 7, 3)
     out = model.losses(batch)
     assert set(out) == {"loss", "rmse", "kl"} and out["loss"].item() > 0
@@ -131,8 +132,8 @@ def test_trainer_predict_answers_through_the_predictor_it_is_given(model):
     out = trainer.predict(model, loader)
     # batch i draws its 3 latent samples from seed i and keeps the one its cloud matches best
     expected = [Predictor(model).predict(batch["points"][3 * i:3 * i + 3], 3, torch.Generator().manual_seed(i),
-                                         select=True) for i in range(2)]
-    assert all(torch.equal(o["joints"], e) for o, e in zip(out, expected))
+                                         select=True).joints for i in range(2)]
+    assert all(torch.equal(o.joints, e) for o, e in zip(out, expected))
 
 
 def test_checkpoint_of_another_gripper_is_a_clear_error(model, tmp_path):

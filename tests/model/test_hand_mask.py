@@ -13,9 +13,8 @@ from gripper_cvae.inference import Predictor
 from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.model.networks import PointNet
 from gripper_cvae.model.pose import perturb, rotation_error_deg
-from tests.helpers import CSV, tiny
+from tests.helpers import CSV, TINY, tiny
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 SCENE = Sensor(camera=True, object="sphere", table=True, share=1.0)
 
 
@@ -48,7 +47,7 @@ def test_a_segment_model_learns_the_mask_from_the_labels_alone(pincer):
     out["loss"].backward()
     # the rest of the model reads the mask detached: with no weight on its own loss it gets no gradient
     assert all(p.grad is None or p.grad.abs().sum() == 0 for p in model.hand_mask.parameters())
-    assert model.pose_net.head[-1].weight.grad.abs().sum() > 0
+    assert model.pose_head.coarse.head[-1].weight.grad.abs().sum() > 0
     trained = GripperCVAE(str(pincer), pose=True, segment=True, **TINY)
     opt = torch.optim.Adam(trained.hand_mask.parameters(), 3e-3)
     test = sampler.sample(64, seeded_generator(0, 1000))
@@ -100,7 +99,7 @@ def test_refinement_ignores_points_of_weight_zero(pincer):
     ball = hand["points"][:, :32].mean(1, keepdim=True) + 0.02 * torch.randn(8, 32, 3)
     cloud = torch.cat([hand["points"], ball], 1)  # 96 points, a third foreign
     weights = torch.cat([torch.ones(8, 64), torch.zeros(8, 32)], 1)
-    refiner = predictor.pose_refiner()
+    refiner = predictor.refiner()
     alone = refiner.refine_pose(hand["points"], hand["joints"], start, iterations=6)
     weighted = refiner.refine_pose(cloud, hand["joints"], start, iterations=6, weights=weights)
     assert torch.allclose(weighted[0], alone[0], atol=1e-4) and torch.allclose(weighted[1], alone[1], atol=1e-4)

@@ -13,14 +13,13 @@ from pytorch_kinematics.transforms import Transform3d, so3_exp_map, so3_relative
 from gripper_cvae import GripperError
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.inference import PoseAnswer, Predictor
+from gripper_cvae.inference import Answer, Predictor
 from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.model.metrics import PoseError
 from gripper_cvae.model.pose import (apply, canonical, compose, invert, perturb, pose_matrix, rotation_error_deg,
                                      translation_error_mm, turns)
-from tests.helpers import CSV, tiny
+from tests.helpers import CSV, TINY, tiny
 
-TINY = dict(point_widths=(16, 32), joint_widths=(32,), decoder_widths=(64,), latent_dim=4, best_of=4, num_points=64)
 
 
 def random_poses(n: int, seed: int = 0) -> torch.Tensor:
@@ -70,19 +69,21 @@ def test_an_any_frame_model_trains_on_posed_batches_and_answers_with_the_pose(pi
     out = model.losses(batch)
     assert {"pose_coarse", "pose_residual", "rmse", "kl"} <= set(out) and torch.isfinite(out["loss"])
     out["loss"].backward()
-    assert model.pose_net.head[-1].weight.grad.abs().sum() > 0 and model.residual_pose.head[-1].weight.grad is not None
+    head = model.pose_head
+    assert head.coarse.head[-1].weight.grad.abs().sum() > 0 and head.residual.head[-1].weight.grad is not None
     with pytest.raises(GripperError, match="set --data.sensor.camera true"):
         model.losses({k: v for k, v in batch.items() if k != "pose"})
     predictor = Predictor(model.eval())
     answer = predictor.predict(batch["points"])
-    assert isinstance(answer, PoseAnswer) and answer.joints.shape == (16, 3) and answer.pose.shape == (16, 4, 4)
+    assert isinstance(answer, Answer) and answer.estimated_pose
+    assert answer.joints.shape == (16, 3) and answer.pose.shape == (16, 4, 4)
     # the clouds sit half a metre from the camera: an any-frame model does not refuse them
     refined = predictor.predict(batch["points"], refine=4)
     assert not torch.allclose(refined.pose, answer.pose)
     assert torch.allclose(refined.pose[:, :3, :3] @ refined.pose[:, :3, :3].transpose(1, 2), torch.eye(3), atol=1e-5)
     # the predictor's pose refiner (robust, rigid first steps) from starts 15 degrees and 2 cm off
     start = perturb(batch["pose"], 15.0, 0.02, torch.Generator().manual_seed(0))
-    _, pose = predictor.pose_refiner().refine_pose(batch["points"], batch["joints"], start, iterations=8)
+    _, pose = predictor.refiner().refine_pose(batch["points"], batch["joints"], start, iterations=8)
     assert rotation_error_deg(pose, batch["pose"]).mean() < 0.1 * rotation_error_deg(start, batch["pose"]).mean()
 
 
@@ -154,12 +155,12 @@ def test_turns_are_uniform_rotations():
 
 
 def test_pose_hypotheses_of_many_clouds_are_read_in_bounded_passes(pincer, monkeypatch):
-    import gripper_cvae.inference.predictor as predictor_module
+    import gripper_cvae.inference.steps as steps_module
 
     model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
     points = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(
         10, seeded_generator(0, 4))["points"]
     whole = Predictor(model, pose_hypotheses=4).predict(points)
-    monkeypatch.setattr(predictor_module, "POSE_BATCH", 8)  # two clouds' four readings per pass
+    monkeypatch.setattr(steps_module, "POSE_BATCH", 8)  # two clouds' four readings per pass
     chunked = Predictor(model, pose_hypotheses=4).predict(points)
     assert torch.allclose(chunked.pose, whole.pose, atol=1e-5) and torch.allclose(chunked.joints, whole.joints, atol=1e-5)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from gripper_cvae.evaluation.table import clouds_of, held_out_joints, score
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+from gripper_cvae.evaluation.table import score
 from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
@@ -39,7 +40,8 @@ def markdown_table(path: Path, first_header: str, column: str | None = None) -> 
 def z0_error(path: Path, n: int) -> float:
     model = load_model(path)
     joints = held_out_joints(model.gripper, n)
-    return score(Predictor(model), clouds_of(model, joints), joints, best_of=1)[""]["joint/rad"]
+    points = held_out_clouds(model.gripper, joints, *model.cloud_spec)
+    return score(Predictor(model), points, joints, best_of=1)[""]["joint/rad"]
 
 
 def test_every_built_in_gripper_ships_a_dense_model_under_3_mb():

@@ -16,11 +16,13 @@ import torch
 from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.cli.main import main
 from gripper_cvae.data.cloud_files import Frame, resample
+from gripper_cvae.data.point_clouds import OWN_SEED
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
 from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference import Predictor
-from gripper_cvae.model import GripperCVAE
+from gripper_cvae.model import GripperCVAE, load_model, pretrained_checkpoint
 from gripper_cvae.viewer import Clouds, Viewer, read_recording, write_recording
 from gripper_cvae.viewer.hand import HAND_COLOUR, link_poses
 from tests.helpers import pincer_urdf, write_bag
@@ -72,11 +74,11 @@ def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pin
     points, joints = pincer_clouds(pincer_model)
     viewer = Viewer(pincer_model.model.gripper, pincer_model, Clouds.of(points, joints), port=free_port())
     try:
-        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1])[0], atol=1e-4)  # sliders: the answer
+        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1]).joints[0], atol=1e-4)  # the answer
         viewer.answer.value = "refined"
-        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1], refine=8)[0], atol=1e-4)
+        assert torch.allclose(viewer.joints(), pincer_model.predict(points[:1], refine=8).joints[0], atol=1e-4)
         viewer.answer.value = "best of K, chosen without ground truth"
-        chosen = pincer_model.predict(points[:1], 16, seeded_generator(0, 0), select=True)[0]
+        chosen = pincer_model.predict(points[:1], 16, seeded_generator(OWN_SEED, 0), select=True).joints[0]
         assert torch.allclose(viewer.joints(), chosen, atol=1e-4)
         viewer.answer.value = "ground truth"
         assert torch.allclose(viewer.joints(), joints[0], atol=1e-4)
@@ -99,7 +101,7 @@ def test_the_cloud_page_starts_at_each_answer_and_colours_points_by_distance(pin
     try:
         viewer.file.value = "d.ply"
         assert viewer.index.disabled and "**d.ply**: 40 points, 2 non-finite dropped" in viewer.status.content
-        expected = pincer_model.predict(resample(points[0, :40], 64, seed=0)[None])[0]
+        expected = pincer_model.predict(resample(points[0, :40], 64, seed=0)[None]).joints[0]
         assert torch.allclose(viewer.joints(), expected, atol=1e-4)
     finally:
         viewer.server.stop()
@@ -139,10 +141,62 @@ def test_a_recording_holds_every_cloud_and_its_predicted_hand(pincer_model, tmp_
     assert np.allclose(logged.reshape(3, 64, 3), points.numpy(), atol=1e-6)
     frames = [b.column("cloud").to_pylist() for b in clouds]
     assert sorted(x for f in frames for x in f) == [0, 1, 2]
-    q = pincer_model.predict(points)
+    q = pincer_model.predict(points).joints
     scalars = [b for b in found[f"/joints/{g.joint_names[0]}"] if "cloud" in b.schema.names]
     values = [v for b in scalars for v in b.column(b.schema.names[-1]).to_pylist()]
     assert np.allclose(np.ravel(values), q[:, 0].numpy(), atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def camera_clouds():
+    """The shipped Allegro pair that reads any frame (docs/pretrained.md) and two complete clouds in a camera's
+    frame 0.3-0.7 m from the hand, turned at random: the root frame lies far from where the hand is seen."""
+    predictor = Predictor(load_model(pretrained_checkpoint("allegro", "dense", "any")),
+                          joint_model=load_model(pretrained_checkpoint("allegro", "dense")))
+    batch = PairSampler(predictor.model.gripper, num_points=512, sensor=Sensor(camera=True)).sample(
+        2, seeded_generator(0, 21))
+    return predictor, batch["points"]
+
+
+def near_the_cloud(positions: np.ndarray, cloud: torch.Tensor) -> float:
+    """The largest distance (metres) of the hand's link origins from the cloud's nearest point."""
+    return float(torch.cdist(torch.as_tensor(positions, dtype=torch.float32), cloud).min(1).values.max())
+
+
+def test_view_draws_the_hand_of_an_any_frame_answer_at_its_pose(camera_clouds):
+    predictor, points = camera_clouds
+    g = predictor.model.gripper
+    viewer = Viewer(g, predictor, Clouds.of(points), port=free_port())
+    try:
+        drawn = np.stack([link.position for link in viewer.hand.links])
+        # each link of the drawn hand touches the cloud; in the root frame it would be tens of centimetres away
+        assert near_the_cloud(drawn, points[0]) < 0.03
+        answer = predictor.predict(points[:1])
+        assert near_the_cloud(g.cloud_frames(answer.joints)[0, :, :, 3].numpy(), points[0]) > 0.2
+        assert torch.allclose(viewer.pose, answer.pose[0], atol=1e-5)
+        assert np.allclose(drawn, answer.link_frames(g)[:, :, 3].numpy(), atol=1e-4)
+        median = float(viewer.status.content.split("median ")[1].split(" mm")[0])
+        assert median < 10.0  # the points lie on the drawn hand (drawn in the root frame: hundreds of mm)
+        viewer.answer.value = "refined"  # refinement moves the pose too, and the hand with it
+        refined = predictor.predict(points[:1], refine=8)
+        assert torch.allclose(viewer.pose, refined.pose[0], atol=1e-5)
+    finally:
+        viewer.server.stop()
+
+
+def test_a_recording_of_an_any_frame_model_holds_the_hand_at_its_pose(camera_clouds, tmp_path):
+    predictor, points = camera_clouds
+    g = predictor.model.gripper
+    write_recording(predictor, [Frame(p, f"c[{i}]", None) for i, p in enumerate(points)], tmp_path / "r.rrd")
+    found = read_recording(tmp_path / "r.rrd")
+    for link_index, ln in enumerate(g.cloud_links[:4]):
+        batches = [b for b in found[f"/hand/{ln}"] if "Transform3D:translation" in b.schema.names and
+                   "cloud" in b.schema.names]
+        logged = np.array([t for b in batches for t in b.column("Transform3D:translation").to_pylist()]).reshape(-1, 3)
+        assert all(near_the_cloud(logged[i:i + 1], points[i]) < 0.03 for i in range(2))  # the link where it is seen
+        answer = predictor.predict(points)
+        expected = np.stack([answer.link_frames(g, i)[link_index, :, 3].numpy() for i in range(2)])
+        assert np.allclose(logged, expected, atol=1e-5)
 
 
 def test_view_records_a_folder_of_clouds_from_the_command_line(pincer_model, tmp_path, capsys):

@@ -1,0 +1,334 @@
+"""Inference as a list of named steps, after lerobot's processor pipelines.
+
+A :class:`Pipeline` runs its steps in order on a :class:`Transition`, the working state of a
+batch of clouds, and ends in an :class:`~gripper_cvae.inference.answer.Answer`. Each step has
+one job and its own test (``tests/inference/test_steps.py``):
+
+=================== ==============================================================================
+step                 what it does
+=================== ==============================================================================
+:class:`CheckInput`  raw clouds -> ``(B, N, 3)`` metres: NaN points dropped, resampled to the model's
+                     ``N``, unit and frame checked against the training clouds
+:class:`PoseHypotheses` an any-frame model's pose: the cloud read as it comes and turned by ``K - 1``
+                     fixed rotations, the hypothesis whose answer matches the cloud best kept
+:class:`Read`        a model's reading of the clouds in the current root frame (the answered pose,
+                     or the clouds as given): the features its decoder answers from, its hand mask
+:class:`Decode`      joints at the prior mean or at K prior samples, clamped onto the URDF limits
+:class:`Select`      of K samples, the one whose hand cloud best matches the cloud (no ground truth)
+:class:`Refine`      Gauss-Newton steps on the joints through FK
+:class:`RefinePose`  Gauss-Newton steps on the pose and the joints, with a robust loss
+:class:`FitScore`    how far each cloud lies from its answered hand (millimetres)
+:class:`FitCheck`    the limit of that distance for clouds like the training ones; refuses (strict)
+=================== ==============================================================================
+
+:meth:`~gripper_cvae.inference.Predictor.pipeline` assembles the list from what the model can
+do (an any-frame model has a pose step) and the options; a new step (scene preparation, a
+viewpoint score, a warm start from the previous frame) is a new class here and one line there.
+
+>>> from gripper_cvae.inference import Predictor
+>>> from gripper_cvae.model import GripperCVAE
+>>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,), decoder_widths=(16,),
+...                                   latent_dim=4).eval())
+>>> predictor.pipeline(num_samples=8, select=True, refine=2).names
+['check_input', 'read', 'decode', 'select', 'refine', 'fit_score', 'fit_check']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import torch
+
+from ..data.cloud_files import model_clouds
+from ..data.input_checks import UNITS, InputRange
+from ..errors import GripperError
+from ..model.cvae import GripperCVAE
+from ..model.pose import canonical, compose, pose_matrix, turns
+from .answer import Answer, identity_poses
+from .fitting import HandCloud, SurfaceDistance, chamfer_scores, select_by_chamfer
+from .refinement import Refiner
+
+
+@dataclass
+class Transition:
+    """The working state of ``B`` clouds between steps; fields are ``None`` until a step sets them.
+
+    Attributes:
+        points: what the caller gave, until :class:`CheckInput` makes it ``(B, N, 3)`` metres in the
+            cloud's own frame.
+        dropped, counts: ``(B,)`` non-finite points dropped, finite points before resampling.
+        pose: ``(B, 4, 4)`` the root frame in the cloud's frame; ``None``: the clouds are read as
+            given (in the root frame).
+        hand: ``(B, N)`` in [0, 1]: the hand mask of a model that has one.
+        features: ``(B, F)`` what ``decoder`` answers from.
+        decoder: the model whose decoder reads ``features``.
+        joints: ``(B, J)`` or ``(B, K, J)`` radians; ``clamped`` ``(J,)`` counts.
+        score: ``(B,)`` mm; ``fit_limit``: mm.
+    """
+
+    points: Any
+    dropped: torch.Tensor | None = None
+    counts: torch.Tensor | None = None
+    pose: torch.Tensor | None = None
+    hand: torch.Tensor | None = None
+    features: torch.Tensor | None = None
+    decoder: GripperCVAE | None = None
+    joints: torch.Tensor | None = None
+    clamped: torch.Tensor | None = None
+    score: torch.Tensor | None = None
+    fit_limit: float | None = None
+
+    def root_points(self) -> torch.Tensor:
+        """``(B, N, 3)``: the clouds in the current root frame (the pose's, or as given)."""
+        return self.points if self.pose is None else canonical(self.points, self.pose).to(self.points.dtype)
+
+    def single_joints(self, step: str) -> torch.Tensor:
+        """``(B, J)``: the one answer per cloud that ``step`` needs, or a clear error."""
+        if self.joints.dim() != 2:
+            raise GripperError(f"{step} needs one answer per cloud: use num_samples=1 or select=True "
+                               f"(got {self.joints.shape[1]} samples per cloud)")
+        return self.joints
+
+    def answer(self) -> Answer:
+        pose = identity_poses(len(self.points), self.points.device) if self.pose is None else self.pose
+        return Answer(joints=self.joints, pose=pose,
+                      hand=self.hand, score=self.score, fit_limit=self.fit_limit, clamped=self.clamped,
+                      dropped=self.dropped, counts=self.counts, estimated_pose=self.pose is not None)
+
+
+class Step:
+    """One job of the pipeline: ``Transition -> Transition``. ``name``: how :attr:`Pipeline.names` lists it."""
+
+    name = "step"
+
+    def __call__(self, t: Transition) -> Transition:
+        raise NotImplementedError
+
+
+class Pipeline:
+    """Steps run in order: ``pipeline(points) -> Answer``.
+
+    >>> Pipeline([]).names
+    []
+    """
+
+    def __init__(self, steps: Sequence[Step]):
+        self.steps = list(steps)
+
+    @property
+    def names(self) -> list[str]:
+        return [s.name for s in self.steps]
+
+    def __call__(self, points) -> Answer:
+        t = Transition(points)
+        for step in self.steps:
+            t = step(t)
+        return t.answer()
+
+
+class CheckInput(Step):
+    """Clouds in ``units`` -> ``(B, N, 3)`` metres on ``device``, refused with a
+    :class:`~gripper_cvae.errors.GripperError` unless they look like the training clouds.
+
+    Args:
+        num_points: the model's ``N``: each cloud's finite points resampled to it
+            (:func:`~gripper_cvae.data.cloud_files.model_clouds`).
+        units: ``m`` or ``mm``.
+        training_range: the training clouds' extent and centre (:class:`InputRange`).
+        frame: check the centre too (clouds in the root frame); ``False`` for a model that reads any frame.
+        device: where the clouds go.
+    """
+
+    name = "check_input"
+
+    def __init__(self, num_points: int, units: str, training_range: Callable[[], InputRange], frame: bool,
+                 device: torch.device | str = "cpu"):
+        if units not in UNITS:
+            raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
+        self.num_points, self.units, self.training_range, self.frame = num_points, units, training_range, frame
+        self.device = device
+
+    def __call__(self, t: Transition) -> Transition:
+        raw = t.points
+        points, dropped = model_clouds(raw, self.num_points)
+        shape = getattr(raw, "shape", None)  # an array's point count, else each cloud's own
+        sizes = torch.full_like(dropped, shape[1]) if shape is not None and len(shape) == 3 else \
+            torch.tensor([len(c) for c in raw])
+        counts = sizes - dropped
+        points = points.to(self.device) * UNITS[self.units]
+        self.training_range().check(points, frame=self.frame)
+        return replace(t, points=points, dropped=dropped, counts=counts)
+
+
+class Read(Step):
+    """``model``'s reading of the clouds in the current root frame: the features its decoder answers
+    from (``model`` becomes the decoder), and its hand mask if it has one (else the one read before)."""
+
+    name = "read"
+
+    def __init__(self, model: GripperCVAE):
+        self.model = model
+
+    def __call__(self, t: Transition) -> Transition:
+        estimate = self.model.estimate(t.root_points())
+        return replace(t, features=estimate.features, decoder=self.model,
+                       hand=estimate.hand if estimate.hand is not None else t.hand)
+
+
+POSE_BATCH = 8192
+"""Readings (clouds times pose hypotheses) in one pass at most: 8,192 clouds of 512 points take about
+2 GB per 128-wide per-point layer."""
+
+
+class PoseHypotheses(Step):
+    """An any-frame model's pose of each cloud (metres, any frame), with its features and hand mask.
+
+    The cloud is read as it comes and turned by each of ``k - 1`` fixed rotations
+    (:func:`~gripper_cvae.model.pose.turns`), all in one batch; each reading's pose is turned back,
+    and the one whose answer at z = 0 (the model's own) best matches the cloud in that pose's root
+    frame is kept (:func:`~gripper_cvae.inference.fitting.chamfer_scores`, no ground truth): a pose
+    regressor's errors are mostly a wrong basin on some clouds, and another turn of the same cloud
+    lands elsewhere.
+    """
+
+    name = "pose_hypotheses"
+
+    def __init__(self, model: GripperCVAE, k: int, hand: Callable[[], HandCloud]):
+        if k < 1:
+            raise GripperError(f"pose_hypotheses must be >= 1, got {k}")
+        self.model, self.k, self.hand = model, k, hand
+
+    def __call__(self, t: Transition) -> Transition:
+        points = t.points
+        step = max(1, POSE_BATCH // self.k)  # K readings of every cloud: bound the memory
+        parts = [self._read(points[i:i + step]) for i in range(0, len(points), step)]
+        features, pose, hand = (None if parts[0][n] is None else torch.cat([p[n] for p in parts]) for n in range(3))
+        return replace(t, features=features, pose=pose, hand=hand, decoder=self.model)
+
+    def _read(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        model, (b, n) = self.model, points.shape[:2]
+        turn = turns(self.k).to(points)  # (K, 3, 3), the identity first
+        k = turn.shape[0]
+        features, pose, hand = model.estimate((points[:, None] @ turn.transpose(1, 2)).reshape(b * k, n, 3))
+        back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)  # (B K, 4, 4)
+        pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
+        if k == 1:
+            return features, pose, hand
+        root = canonical(points.repeat_interleave(k, 0), pose).to(points.dtype)  # (B K, N, 3)
+        # the any-frame model's own joints rank its poses (better than a joint model's, measured in
+        # docs/inference.md, and without K passes of the larger model)
+        score = chamfer_scores(self.hand(), root.view(b, k, n, 3), model.decode_joints(features).view(b, k, -1))
+        pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
+        return features[pick], pose[pick], None if hand is None else hand[pick]
+
+
+class Decode(Step):
+    """Joints from the features: at the prior mean (``num_samples`` 1: ``(B, J)``) or at K prior samples
+    (``(B, K, J)``, drawn from ``generator``), clamped onto the URDF limits and the clamped values counted."""
+
+    name = "decode"
+
+    def __init__(self, num_samples: int = 1, generator: torch.Generator | None = None):
+        self.num_samples, self.generator = num_samples, generator
+
+    def __call__(self, t: Transition) -> Transition:
+        k = t.decoder.kinematics
+        raw = t.decoder.decode_joints(t.features, self.num_samples, self.generator, clamp=False)
+        q = raw.clamp(k.lower, k.upper)
+        return replace(t, joints=q, clamped=(q != raw).reshape(-1, k.num_joints).sum(0))
+
+
+class Select(Step):
+    """Of K samples per cloud, the one whose hand cloud (through FK) best matches the cloud in the
+    answered root frame (:func:`~gripper_cvae.inference.fitting.select_by_chamfer`)."""
+
+    name = "select"
+
+    def __init__(self, hand: HandCloud):
+        self.hand = hand
+
+    def __call__(self, t: Transition) -> Transition:
+        if t.joints.dim() != 3:
+            return t
+        return replace(t, joints=select_by_chamfer(self.hand, t.root_points(), t.joints))
+
+
+class Refine(Step):
+    """``steps`` Gauss-Newton steps on the joints against the clouds in the root frame
+    (:class:`~gripper_cvae.inference.refinement.Refiner`), the hand mask weighting the points."""
+
+    name = "refine"
+
+    def __init__(self, refiner: Refiner, steps: int):
+        self.refiner, self.steps = refiner, steps
+
+    def __call__(self, t: Transition) -> Transition:
+        q = self.refiner(t.root_points(), t.single_joints("refine"), iterations=self.steps, weights=t.hand)
+        return replace(t, joints=q)
+
+
+class RefinePose(Refine):
+    """``steps`` Gauss-Newton steps on the pose and the joints together
+    (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`)."""
+
+    name = "refine_pose"
+
+    def __call__(self, t: Transition) -> Transition:
+        q, pose = self.refiner.refine_pose(t.points, t.single_joints("refine"), t.pose, iterations=self.steps,
+                                           weights=t.hand)
+        return replace(t, joints=q, pose=pose)
+
+
+FIT_POINTS = 64
+"""Points of a cloud (an even stride) :class:`FitScore` measures: the mean over 64 costs an eighth of
+512's and tells the same clouds apart (benchmarks/fit_check.py)."""
+
+
+class FitScore(Step):
+    """How far each cloud lies from its answered hand: ``(B,)`` millimetres, the mean distance of at
+    most :data:`FIT_POINTS` of its points (an even stride, in the answered root frame) from the hand's
+    surface (:class:`~gripper_cvae.inference.fitting.SurfaceDistance`). One way, from the cloud: a view
+    that sees one side of the hand fits as well as a complete cloud. K answers per cloud get none."""
+
+    name = "fit_score"
+
+    def __init__(self, surface: SurfaceDistance):
+        self.surface = surface
+
+    def __call__(self, t: Transition) -> Transition:
+        if t.joints.dim() != 2:
+            return t
+        return replace(t, score=fit_mm(self.surface, t.root_points(), t.joints))
+
+
+def fit_mm(surface: SurfaceDistance, root: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
+    """:class:`FitScore`'s distance for ``(B, N, 3)`` root-frame clouds and ``(B, J)`` radians -> ``(B,)`` mm."""
+    root = root[:, ::max(1, -(-root.shape[1] // FIT_POINTS))]
+    return torch.cat([surface(root[i:i + 64], joints[i:i + 64]).mean(-1)
+                      for i in range(0, len(root), 64)]) * 1e3  # in 64s: (64, N, S) distances at most
+
+
+class FitCheck(Step):
+    """The fit limit (``limit()``, millimetres: :meth:`~gripper_cvae.inference.Predictor.fit_limit`) on
+    the answer, so that :attr:`Answer.poor_fit` flags the clouds beyond it; ``strict``: such clouds are
+    refused instead."""
+
+    name = "fit_check"
+
+    def __init__(self, limit: Callable[[], float], strict: bool = False):
+        self.limit, self.strict = limit, strict
+
+    def __call__(self, t: Transition) -> Transition:
+        if t.score is None:
+            return t
+        limit = self.limit()
+        poor = t.score > limit
+        if self.strict and poor.any():
+            i = int(poor.nonzero()[0, 0])
+            raise GripperError(f"cloud {i} (and {int(poor.sum()) - 1} more) lies {float(t.score[i]):.1f} mm from "
+                               f"its answered hand, where clouds like this model's training ones lie within "
+                               f"{limit:.1f} mm: it is probably not this hand, or not in the frame the model "
+                               f"reads; refused (--predictor.strict)")
+        return replace(t, fit_limit=limit)

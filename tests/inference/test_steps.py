@@ -1,0 +1,144 @@
+"""Each named step of the inference pipeline on its own (``gripper_cvae.inference.steps``), on the toy pincer."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from gripper_cvae import GripperError
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
+from gripper_cvae.inference import Predictor
+from gripper_cvae.inference.fitting import chamfer
+from gripper_cvae.inference.steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PoseHypotheses, Read,
+                                          Refine, RefinePose, Select, Transition)
+from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.pose import perturb, rotation_error_deg
+from tests.helpers import TINY
+
+
+@pytest.fixture
+def root(pincer):
+    return Predictor(GripperCVAE(str(pincer), **TINY).eval())
+
+
+@pytest.fixture
+def batch(root):
+    return PairSampler(root.model.gripper, num_points=64).sample(6, seeded_generator(0, 5))
+
+
+def checked(predictor, points) -> Transition:
+    step = CheckInput(64, "m", predictor.training_range, frame=True)
+    return step(Transition(points))
+
+
+def test_check_input_resamples_drops_nan_counts_and_converts_units(root, batch):
+    cloud = torch.cat([batch["points"][0], batch["points"][1][:36]]) * 1000  # 100 points, millimetres
+    cloud[:7] = float("nan")
+    t = CheckInput(64, "mm", root.training_range, frame=True)(Transition([cloud, batch["points"][2] * 1000]))
+    assert t.points.shape == (2, 64, 3) and t.dropped.tolist() == [7, 0] and t.counts.tolist() == [93, 64]
+    assert t.points.abs().max() < 0.5  # metres now
+    with pytest.raises(GripperError, match="millimetres"):
+        checked(root, batch["points"] * 1000)
+    moved = batch["points"] + torch.tensor([0.0, 0.0, 0.5])  # the right size, half a metre off: another frame
+    with pytest.raises(GripperError, match="frame"):
+        checked(root, moved)
+    CheckInput(64, "m", root.training_range, frame=False)(Transition(moved))  # a model that reads any frame
+    with pytest.raises(GripperError, match="units must be one of"):
+        CheckInput(64, "inch", root.training_range, frame=True)
+
+
+def test_read_sets_the_decoder_and_reads_the_clouds_in_the_current_root_frame(root, batch):
+    t = Read(root.model)(checked(root, batch["points"]))
+    assert t.decoder is root.model and torch.equal(t.features, root.model.read(batch["points"]))
+    # with a pose, the cloud is read moved into it: the features of the root-frame cloud come back
+    pose = torch.eye(4).repeat(6, 1, 1)
+    pose[:, :3, 3] = torch.tensor([0.1, -0.2, 0.4])
+    moved = batch["points"] + pose[:, None, :3, 3]
+    posed = Read(root.model)(Transition(moved, pose=pose))
+    assert torch.allclose(posed.features, t.features, atol=1e-5)
+
+
+def test_decode_clamps_onto_the_limits_and_counts_what_it_clamped(root, batch):
+    t = Read(root.model)(checked(root, batch["points"]))
+    k = root.model.kinematics
+    with torch.no_grad():
+        root.model.decoder[-1].bias.fill_(50.0)  # every normalised answer far above 1: all clamped
+    out = Decode()(t)
+    assert torch.equal(out.joints, k.upper.expand(6, -1)) and out.clamped.tolist() == [6, 6, 6]
+    samples = Decode(4, torch.Generator().manual_seed(0))(t)
+    assert samples.joints.shape == (6, 4, 3) and samples.clamped.tolist() == [24, 24, 24]
+
+
+def test_select_keeps_the_sample_whose_hand_matches_the_cloud(root, batch):
+    t = checked(root, batch["points"])
+    wrong = batch["joints"].flip(0)
+    candidates = torch.stack([wrong, batch["joints"], wrong], 1)  # (6, 3, J): the truth in the middle
+    chosen = Select(root.hand_cloud())(Transition(t.points, joints=candidates))
+    assert torch.equal(chosen.joints, batch["joints"])
+    one = Select(root.hand_cloud())(Transition(t.points, joints=wrong))  # one answer each: nothing to choose
+    assert one.joints is wrong
+
+
+def test_refine_moves_a_perturbed_answer_toward_the_truth(root, batch):
+    start = batch["joints"] + 0.1
+    t = Refine(root.refiner(), 6)(Transition(checked(root, batch["points"]).points, joints=start))
+    assert (t.joints - batch["joints"]).abs().mean() < 0.3 * (start - batch["joints"]).abs().mean()
+    with pytest.raises(GripperError, match="refine needs one answer per cloud"):
+        Refine(root.refiner(), 2)(Transition(batch["points"], joints=start[:, None].expand(-1, 3, -1)))
+
+
+def test_refine_pose_corrects_a_pose_some_degrees_off(pincer):
+    predictor = Predictor(GripperCVAE(str(pincer), pose=True, **TINY).eval())
+    sampler = PairSampler(predictor.model.gripper, num_points=64, sensor=Sensor(camera=True))
+    cam = sampler.sample(8, seeded_generator(0, 6))
+    start = perturb(cam["pose"], 12.0, 0.01, torch.Generator().manual_seed(1))
+    t = RefinePose(predictor.refiner(), 8)(Transition(cam["points"], pose=start, joints=cam["joints"]))
+    assert rotation_error_deg(t.pose, cam["pose"]).mean() < 0.2 * rotation_error_deg(start, cam["pose"]).mean()
+
+
+def test_pose_hypotheses_of_one_turn_are_the_models_own_reading(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    predictor = Predictor(model)
+    cam = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(5, seeded_generator(0, 7))
+    with torch.no_grad():
+        own = model.estimate(cam["points"])
+        one = PoseHypotheses(model, 1, predictor.hand_cloud)(Transition(cam["points"]))
+        many = PoseHypotheses(model, 6, predictor.hand_cloud)(Transition(cam["points"]))
+    assert torch.equal(one.pose, own.pose) and torch.equal(one.features, own.features) and one.decoder is model
+    # of 6 readings, each cloud keeps the one its answer fits best: never worse than the cloud as it comes
+    def fit(t):
+        hand = predictor.hand_cloud()(model.decode_joints(t.features))
+        return chamfer(hand, t.root_points()[:, ::2])
+    assert torch.all(fit(many) <= fit(one) + 1e-9)
+    with pytest.raises(GripperError, match="pose_hypotheses must be >= 1"):
+        PoseHypotheses(model, 0, predictor.hand_cloud)
+
+
+def test_fit_score_is_small_at_the_truth_and_the_check_flags_or_refuses_beyond_the_limit(root, batch):
+    t = checked(root, batch["points"])
+    score = FitScore(root.fit_surface())
+    truth = score(Transition(t.points, joints=batch["joints"])).score
+    wrong = score(Transition(t.points, joints=batch["joints"].flip(0))).score
+    assert truth.shape == (6,) and truth.max() < 2.0 and torch.all(wrong > truth)  # mm: the cloud lies on its hand
+    assert score(Transition(t.points, joints=batch["joints"][:, None])).score is None  # K answers: no score
+    limit = float(truth.max()) + 0.01
+    flagged = FitCheck(lambda: limit)(Transition(t.points, joints=batch["joints"], score=wrong))
+    assert flagged.fit_limit == limit and flagged.answer().poor_fit.tolist() == (wrong > limit).tolist()
+    with pytest.raises(GripperError, match=r"cloud \d+ \(and \d+ more\) lies .* mm from its answered hand"):
+        FitCheck(lambda: limit, strict=True)(Transition(t.points, joints=batch["joints"], score=wrong))
+
+
+def test_a_pipeline_runs_its_steps_in_order_into_one_answer(root, batch):
+    class Shift:
+        name = "shift"
+
+        def __call__(self, t):
+            return Transition(t.points, joints=t.joints + 1, dropped=t.dropped, counts=t.counts, clamped=t.clamped)
+    steps = [CheckInput(64, "m", root.training_range, frame=True), Read(root.model), Decode(), Shift()]
+    pipeline = Pipeline(steps)
+    answer = pipeline(batch["points"])
+    plain = Pipeline(steps[:3])(batch["points"])
+    assert pipeline.names == ["check_input", "read", "decode", "shift"]
+    assert torch.equal(answer.joints, plain.joints + 1) and not answer.estimated_pose
+    assert torch.equal(answer.pose, torch.eye(4).expand(6, 4, 4))  # read in the root frame: the identity
