@@ -121,13 +121,24 @@ def precision() -> str:
 
 
 def progress(recipe: Recipe) -> tuple[int, float | None]:
-    """Steps done and the best validation ``val/joint_rad`` so far (``None`` before one)."""
+    """Steps done and the best validation ``val/joint_rad`` so far (``None`` before one); a recipe whose
+    training state is gone because it shipped (:func:`shipped_steps`) counts its budget as done."""
     from gripper_cvae.checkpoints import read_checkpoint
 
     if not recipe.last.is_file():
-        return 0, None
+        return shipped_steps(recipe), None
     ckpt = read_checkpoint(recipe.last)
     return int(ckpt["global_step"]), best_score(ckpt)
+
+
+def shipped_steps(recipe: Recipe) -> int:
+    """The steps the shipped model records having trained under this recipe (``gripper_cvae.zoo``), else 0."""
+    from gripper_cvae.checkpoints import read_checkpoint
+
+    if not recipe.shipped.is_file():
+        return 0
+    record = read_checkpoint(recipe.shipped).get("gripper_cvae", {}).get("zoo", {})
+    return int(record.get("steps", 0)) if record.get("recipe") == recipe.name else 0
 
 
 def best_score(ckpt: dict) -> float | None:
@@ -264,7 +275,8 @@ def report() -> None:
     for recipe in recipes():
         steps, best = progress(recipe)
         shipped = best_score(read_checkpoint(recipe.shipped)) if recipe.shipped.is_file() else None
-        state = recipe.last.relative_to(ROOT) if recipe.last.is_file() else "not started"
+        state = recipe.last.relative_to(ROOT) if recipe.last.is_file() else \
+            f"shipped: {recipe.shipped.relative_to(ROOT)}" if steps >= recipe.max_steps else "not started"
         print(f"| {recipe.name} | {steps} / {recipe.max_steps} | {_fmt(best)} | {_fmt(shipped)} | {state} |")
 
 

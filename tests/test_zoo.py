@@ -48,3 +48,7 @@ def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp
     assert "optimizer_states" not in shipped  # weights only
     assert not (tmp_path / "training/pincer-dense").exists()
     assert json.loads(json.dumps(record["figures"]))["evenly_spread_rad"] > 0
+    # shipped: a recipe done, not one to start again from step 0
+    assert "| pincer-dense | 12 / 12 | - |" in zoo(tmp_path) and "shipped:" in zoo(tmp_path)
+    third = zoo(tmp_path, "--minutes", "5", "--foreground")
+    assert "from step" not in third and not (tmp_path / "training/pincer-dense").exists()
