@@ -28,7 +28,6 @@ from torch import nn
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
 from ..outputs import staged
-from .answer import identity_poses
 
 FORMATS = {"onnx": ".onnx", "torch-export": ".pt2"}
 """Export format -> file suffix."""
@@ -49,9 +48,7 @@ class InferenceGraph(nn.Module):
     def forward(self, points: torch.Tensor, z: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """``(B, N, 3)`` metres [and ``(B, Z)``] -> ``(B, J)`` radians within the URDF limits and the
         root frame's pose in the cloud's frame ``(B, 4, 4)``."""
-        features, pose, _ = self.model.estimate(points)
-        if pose is None:  # read in the root frame: the Answer's identity
-            pose = identity_poses(points.shape[0], points.device).to(points.dtype)
+        features, pose, _ = self.model.estimate(points)  # the pose: the identity for a root-frame model
         return self.model.decode_joints(features, z=z), pose
 
     def example_inputs(self, batch: int = 2) -> tuple[torch.Tensor, ...]:

@@ -105,9 +105,9 @@ class Predictor:
         return self.model.reads_any_frame
 
     def pipeline(self, num_samples: int = 1, generator: torch.Generator | None = None, select: bool = False,
-                 refine: int = 0, units: str = "m", fit: bool = True, strict: bool | None = None) -> Pipeline:
+                 refine: int = 0, units: str = "m", fit: bool = True) -> Pipeline:
         """The steps of one :meth:`predict` call (:mod:`gripper_cvae.inference.steps`), from what the model
-        can do and these options (as :meth:`predict`'s; ``strict`` defaults to the predictor's)."""
+        can do and these options (:meth:`predict`'s)."""
         if num_samples < 1 or refine < 0:
             raise GripperError(f"num_samples must be >= 1 and refine >= 0, got {num_samples} and {refine}")
         if refine and num_samples > 1 and not select:
@@ -126,8 +126,7 @@ class Predictor:
         if refine:
             steps.append((RefinePose if self.reads_any_frame else Refine)(self.refiner(), refine))
         if fit:
-            steps += [FitScore(self.fit_surface()),
-                      FitCheck(self.fit_limit, self.strict if strict is None else strict)]
+            steps += [FitScore(self.fit_surface()), FitCheck(self.fit_limit, self.strict)]
         return Pipeline(steps)
 
     @torch.no_grad()

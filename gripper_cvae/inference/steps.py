@@ -92,10 +92,11 @@ class Transition:
         return self.joints
 
     def answer(self) -> Answer:
+        """The :class:`Answer` this state holds: the pose the identity where none was estimated."""
         pose = identity_poses(len(self.points), self.points.device) if self.pose is None else self.pose
-        return Answer(joints=self.joints, pose=pose,
-                      hand=self.hand, score=self.score, fit_limit=self.fit_limit, clamped=self.clamped,
-                      dropped=self.dropped, counts=self.counts, estimated_pose=self.pose is not None)
+        return Answer(joints=self.joints, pose=pose, hand=self.hand, score=self.score, fit_limit=self.fit_limit,
+                      clamped=self.clamped, dropped=self.dropped, counts=self.counts,
+                      estimated_pose=self.pose is not None)
 
 
 class Step:

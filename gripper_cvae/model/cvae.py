@@ -48,8 +48,9 @@ class Estimate(NamedTuple):
 
     features: torch.Tensor
     """``(B, F)``: the decoder's cloud features."""
-    pose: torch.Tensor | None
-    """``(B, 4, 4)``: an any-frame model's root frame in the cloud's frame; ``None`` for a root-frame model."""
+    pose: torch.Tensor
+    """``(B, 4, 4)``: the root frame in the cloud's frame, as the model reads it (the identity for a
+    root-frame model)."""
     hand: torch.Tensor | None
     """``(B, N)`` in [0, 1]: a ``segment`` model's probability that each point is the hand's; else ``None``."""
 

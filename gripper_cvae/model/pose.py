@@ -175,9 +175,11 @@ class RootFrame(nn.Module):
     reads_any_frame = False
 
     def read(self, points: torch.Tensor, hand: torch.Tensor | None, features: ReadFeatures
-             ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """``(B, N, 3)`` clouds -> the decoder's features ``(B, F)`` and no pose."""
-        return features(points, hand), None
+             ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(B, N, 3)`` clouds -> the decoder's features ``(B, F)`` and the pose the cloud was read in:
+        the identity ``(B, 4, 4)``."""
+        identity = torch.eye(4, dtype=torch.float32, device=points.device).expand(points.shape[0], 4, 4)
+        return features(points, hand), identity
 
     def training_view(self, points: torch.Tensor, batch: dict, hand: torch.Tensor | None,
                       generator: torch.Generator | None, losses: dict) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -193,7 +195,7 @@ class RootFrame(nn.Module):
     def metrics(self, gripper, reach, prefix: str) -> dict[str, MetricCollection]:
         return {}
 
-    def update(self, metrics: nn.ModuleDict, joints: torch.Tensor, pose: torch.Tensor | None, batch: dict) -> None:
+    def update(self, metrics: nn.ModuleDict, joints: torch.Tensor, pose: torch.Tensor, batch: dict) -> None:
         """Nothing to score."""
 
 
