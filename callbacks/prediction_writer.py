@@ -11,6 +11,7 @@ from lightning.pytorch.callbacks import BasePredictionWriter
 from pytorch_kinematics.transforms import matrix_to_quaternion
 
 from gripper_cvae.data.cloud_files import files_in
+from gripper_cvae.data.preparation import STEPS
 from gripper_cvae.inference.answer import Answer
 from gripper_cvae.outputs import check_outputs, staged
 
@@ -108,13 +109,18 @@ def _default_stem(path: Path) -> Path:
 
 
 def input_report(frames, n: int) -> str:
-    """One line: how many clouds were resampled to the model's ``n`` points and how many NaN points were dropped."""
+    """One line: how many clouds were resampled to the model's ``n`` points, how many NaN points were dropped
+    and how many points each scene-preparation step removed (``--data.scene.*``)."""
     other = [len(f.points) for f in frames if len(f.points) != n]
     dropped = [f.dropped for f in frames if f.dropped]
     parts = [f"resampled {len(other)} cloud(s) of {min(other)}-{max(other)} points to the model's {n}"
              if other else f"every cloud had the model's {n} points"]
     if dropped:
         parts.append(f"dropped {sum(dropped)} NaN or infinite point(s) from {len(dropped)} cloud(s)")
+    steps = {step: [f.removed[step] for f in frames if f.removed.get(step)] for step in STEPS}
+    prepared = [f"{step} {sum(counts)} from {len(counts)} cloud(s)" for step, counts in steps.items() if counts]
+    if any(f.removed for f in frames):
+        parts.append("scene preparation removed " + (", ".join(prepared) or "nothing"))
     return "; ".join(parts)
 
 

@@ -106,7 +106,8 @@ class GripperCLI(LightningCLI):
         parser.link_arguments("save_every_minutes", "last.train_time_interval", compute_fn=_minutes)
 
         # --predictor.select_of and --predictor.refine_steps (used by predict); built in before_predict
-        parser.add_class_arguments(Predictor, "predictor", skip={"model", "joint_model"}, instantiate=False)
+        # (the clouds' scene preparation is the data module's, --data.scene.*, done as it reads them)
+        parser.add_class_arguments(Predictor, "predictor", skip={"model", "joint_model", "scene"}, instantiate=False)
 
     def parse_arguments(self, parser, args) -> None:
         """Lightning's parsing, then ``--ckpt_path`` resolved before Lightning reads it: ``last``,

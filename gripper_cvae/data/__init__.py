@@ -7,6 +7,8 @@
 * :mod:`.datamodule`: the LightningDataModule of every gripper (distinct streams per rank
   and worker); :mod:`.joint_sets`: external joint files (MultiDex ``.pt``, ``.csv``, ``.npy``).
 * :mod:`.input_checks`: what the training clouds looked like, to refuse clouds unlike them.
+* :mod:`.preparation`: a camera's scene made into what a model reads (crop, voxel grid, plane, outliers).
+* :mod:`.held_out`: held-out configurations and their clouds (evaluation, the zoo, benchmarks).
 """
 
 import importlib
@@ -14,11 +16,12 @@ import importlib
 from .input_checks import InputRange
 from .joint_sets import load_joint_set
 from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
+from .preparation import ScenePreparation
 from .sampling import PairSampler, seeded_generator
 from .sensor import Sensor
 
-__all__ = ["CloudKind", "CloudSampler", "GripperDataModule", "InputRange", "PairSampler", "Sensor",
-           "SurfaceSamples", "load_joint_set", "seeded_generator"]
+__all__ = ["CloudKind", "CloudSampler", "GripperDataModule", "InputRange", "PairSampler", "ScenePreparation",
+           "Sensor", "SurfaceSamples", "load_joint_set", "seeded_generator"]
 
 
 def __getattr__(name: str):

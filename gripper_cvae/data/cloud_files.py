@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -44,12 +44,15 @@ class Frame:
         time: seconds since the epoch (a message's header stamp, a file's modification
             time), or ``None`` for clouds of one array file.
         dropped: how many non-finite points were removed.
+        removed: how many points each scene-preparation step removed
+            (:class:`~gripper_cvae.data.preparation.ScenePreparation`); empty where none ran.
     """
 
     points: torch.Tensor
     label: str
     time: float | None
     dropped: int = 0
+    removed: dict[str, int] = field(default_factory=dict)
 
 
 def read_clouds(path: str | Path, units: str = "m", topic: str | None = None) -> Iterator[Frame]:

@@ -40,6 +40,7 @@ from .cloud_files import Frame, model_clouds, read_clouds
 from .input_checks import UNITS
 from .point_clouds import CloudKind
 from .sampling import PairSampler, seeded_generator
+from .preparation import ScenePreparation
 from .sensor import Sensor
 
 TRAIN, VAL, TEST, FIXED, SHUFFLE, EVALUATE, NOISE = range(7)  # random streams (seeded_generator keys)
@@ -172,6 +173,9 @@ class GripperDataModule(L.LightningDataModule):
         units: ``predict`` only: ``m`` or ``mm``, the unit of the clouds in ``path``.
         topic: ``predict`` only: the ``sensor_msgs/PointCloud2`` topic of a ROS bag (needed
             when the bag has more than one).
+        scene: ``predict`` only: the scene preparation of every cloud before it is resampled (a crop,
+            a voxel grid, the table's plane, outliers), e.g. ``--data.scene.plane_mm 5
+            --data.scene.voxel_mm 3`` (:class:`~gripper_cvae.data.preparation.ScenePreparation`).
         sensor: sensor-like corruption of every cloud (training, validation and test), e.g.
             ``--data.sensor.noise_mm 1 --data.sensor.view true`` (:class:`~gripper_cvae.data.sensor.Sensor`).
         uniform_share: share of the training clouds whose points are area-uniform random on each
@@ -187,7 +191,8 @@ class GripperDataModule(L.LightningDataModule):
                  holdout_fraction: float = 0.2, batches_per_epoch: int = 100, val_size: int = 2000,
                  test_size: int = 2000,
                  delta: float | None = None, seed: int = 0, num_workers: int = 0, path: str | None = None,
-                 units: Literal["m", "mm"] = "m", topic: str | None = None, sensor: Sensor | None = None,
+                 units: Literal["m", "mm"] = "m", topic: str | None = None, scene: ScenePreparation | None = None,
+                 sensor: Sensor | None = None,
                  uniform_share: float = 0.0, layouts: int = 1):
         super().__init__()
         if cloud not in {k.value for k in CloudKind}:
@@ -201,9 +206,10 @@ class GripperDataModule(L.LightningDataModule):
         if num_workers < 0:
             raise GripperError(f"data.num_workers must be 0 or more, got {num_workers}")
         gripper = str(gripper)  # hyperparameters must load with torch.load(weights_only=True)
-        self.sensor = sensor or Sensor()
-        self.save_hyperparameters(ignore=["sensor"])
+        self.sensor, self.scene = sensor or Sensor(), scene or ScenePreparation()
+        self.save_hyperparameters(ignore=["sensor", "scene"])
         self.hparams["sensor"] = self.sensor.to_dict()  # plain values, for the same reason
+        self.hparams["scene"] = self.scene.to_dict()
         self.gripper_spec = gripper
         self.cloud, self.num_points, self.batch_size = cloud, num_points, batch_size
         if eval_batch_size < 1:
@@ -316,7 +322,7 @@ class GripperDataModule(L.LightningDataModule):
                                "a ROS bag or a folder of them")
         module = self.trainer.lightning_module if self.trainer is not None else None
         n = module.hparams.num_points if module is not None else self.num_points  # the model's count
-        self.frames = list(read_clouds(self.path, self.units, self.topic))
+        self.frames = [self.scene.prepare(frame) for frame in read_clouds(self.path, self.units, self.topic)]
         points = model_clouds([f.points for f in self.frames], n)[0]  # the Python API's rule, the same seeds
         return DataLoader(FixedBatches({"points": points}, self.batch_size), batch_size=None)
 

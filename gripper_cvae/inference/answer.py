@@ -18,7 +18,7 @@ of model answered.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import torch
 
@@ -51,6 +51,9 @@ class Answer:
         counts: ``(B,)`` finite points each cloud had before it was resampled to the model's ``N``.
         estimated_pose: whether ``pose`` was read from the clouds (an any-frame model) rather than
             the identity of clouds given in the root frame.
+        removed: scene-preparation step (``crop``, ``voxel``, ``plane``, ``outliers``) -> ``(B,)`` points it
+            removed from each cloud (:class:`~gripper_cvae.data.preparation.ScenePreparation`); empty
+            where the clouds were not prepared.
     """
 
     joints: torch.Tensor
@@ -62,6 +65,7 @@ class Answer:
     dropped: torch.Tensor
     counts: torch.Tensor
     estimated_pose: bool
+    removed: dict[str, torch.Tensor] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.joints)
@@ -89,8 +93,9 @@ class Answer:
 
     def cpu(self) -> Answer:
         """The same answer with every tensor on the CPU."""
-        return replace(self, **{f.name: getattr(self, f.name).cpu() for f in fields(self)
-                                if isinstance(getattr(self, f.name), torch.Tensor)})
+        moved = {f.name: getattr(self, f.name).cpu() for f in fields(self)
+                 if isinstance(getattr(self, f.name), torch.Tensor)}
+        return replace(self, **moved, removed={k: v.cpu() for k, v in self.removed.items()})
 
     @staticmethod
     def cat(answers: Sequence[Answer]) -> Answer:
@@ -102,4 +107,5 @@ class Answer:
             return None if any(v is None for v in values) else torch.cat(values)
         return Answer(joints=joined("joints"), pose=joined("pose"), hand=joined("hand"), score=joined("score"),
                       fit_limit=first.fit_limit, clamped=sum(a.clamped for a in answers), dropped=joined("dropped"),
-                      counts=joined("counts"), estimated_pose=first.estimated_pose)
+                      counts=joined("counts"), estimated_pose=first.estimated_pose,
+                      removed={k: torch.cat([a.removed[k] for a in answers]) for k in first.removed})

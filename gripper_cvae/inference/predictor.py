@@ -27,17 +27,21 @@ sets it from ``--predictor.select_of`` and ``--predictor.refine_steps``).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import torch
 
 from ..data.input_checks import InputRange
+from ..data.preparation import ScenePreparation
 from ..data.point_clouds import OWN_SEED, CloudSampler, SurfaceSamples
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
 from .answer import Answer
 from .fitting import HandCloud, SurfaceDistance
 from .refinement import Refiner
-from .steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PoseHypotheses, Read, Refine, RefinePose,
-                    Select, Step)
+from .viewpoint import ChamferScore, ViewScore
+from .steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PoseHypotheses, PrepareScene, Read, Refine,
+                    RefinePose, Select, Step)
 
 
 FIT_MARGIN = 3.0
@@ -69,6 +73,13 @@ class Predictor:
             ``K - 1`` turns of it (:func:`~gripper_cvae.model.pose.turns`); the best-matching one is kept.
         strict: for each predict batch, refuse clouds whose answer fits them poorly
             (:meth:`fit_limit`) instead of flagging them.
+        viewpoint: ``none``: the clouds are complete (a grasp generator's, a fused scan), and hypotheses
+            are ranked by the chamfer to the whole hand; ``origin``: each cloud is a camera's view with the
+            camera at the origin of its frame, and they are ranked by what that camera would see
+            (:class:`~gripper_cvae.inference.viewpoint.ViewScore`; a model that reads any frame).
+        scene: each cloud's scene preparation before the model reads it (a camera's cloud: crop, voxel
+            grid, the table's plane, outliers; :class:`~gripper_cvae.data.preparation.ScenePreparation`);
+            ``None``: none. ``gripper-cvae predict`` prepares its clouds as it reads them (``--data.scene.*``).
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
@@ -85,15 +96,25 @@ class Predictor:
     """
 
     def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
-                 joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False):
+                 joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
+                 viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         if pose_hypotheses < 1:
             raise GripperError(f"pose_hypotheses must be >= 1, got {pose_hypotheses}")
         if joint_model is not None:
             _check_joint_model(model, joint_model)
+        if viewpoint not in ("none", "origin"):
+            raise GripperError(f"viewpoint must be none or origin, got {viewpoint!r}")
+        if viewpoint == "origin" and not model.reads_any_frame:
+            raise GripperError("viewpoint origin ranks hypotheses as a camera at the cloud frame's origin sees them: "
+                               "it needs a model that reads any frame (clouds in the camera's frame); this model "
+                               "reads the root frame: use viewpoint none")
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
         self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
+        self.scene = scene if scene is not None and scene.active else None
+        self.viewpoint = viewpoint
+        self._score: ChamferScore | ViewScore | None = None
         self._surface: SurfaceSamples | None = None  # read once for the tables below
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
@@ -114,15 +135,16 @@ class Predictor:
             raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
                                f"(got num_samples={num_samples})")
         model = self.model
-        steps: list[Step] = [CheckInput(model.hparams.num_points, units, self.training_range,
-                                        frame=not self.reads_any_frame, device=model.device)]
+        steps: list[Step] = [PrepareScene(self.scene, units)] if self.scene is not None else []
+        steps.append(CheckInput(model.hparams.num_points, "m" if self.scene is not None else units,
+                                self.training_range, frame=not self.reads_any_frame, device=model.device))
         if self.reads_any_frame:
-            steps.append(PoseHypotheses(model, self.pose_hypotheses, self.hand_cloud))
+            steps.append(PoseHypotheses(model, self.pose_hypotheses, self.hypothesis_score()))
         if not self.reads_any_frame or self.joint_model is not None:
             steps.append(Read(self.joint_model or model))
         steps.append(Decode(num_samples, generator))
         if select and num_samples > 1:
-            steps.append(Select(self.hand_cloud()))
+            steps.append(Select(self.hypothesis_score()))
         if refine:
             steps.append((RefinePose if self.reads_any_frame else Refine)(self.refiner(), refine))
         if fit:
@@ -221,11 +243,20 @@ class Predictor:
             self._hand = HandCloud(model.gripper, sampler, points=64).to(model.device)
         return self._hand
 
+    def hypothesis_score(self) -> ChamferScore | ViewScore:
+        """What ranks pose hypotheses and latent samples (built once): :class:`ViewScore` with
+        ``viewpoint="origin"``, else :class:`ChamferScore` on :meth:`hand_cloud`."""
+        if self._score is None:
+            self._score = ViewScore(self.model.gripper, self.surface()).to(self.model.device) \
+                if self.viewpoint == "origin" else ChamferScore(self.hand_cloud())
+        return self._score
+
     def refiner(self) -> Refiner:
         """The :class:`~gripper_cvae.inference.refinement.Refiner` of :meth:`predict` (built once). For a
         model that reads any frame it refines pose and joints: Geman-McClure weights from 5 cm down to
         3 mm (foreign points do not pull the hand), the first :data:`POSE_RIGID_STEPS` steps on the pose
-        alone."""
+        alone (its robust loss keeps matches to the hidden side in check: matching only surface that faces the
+        camera measured worse, docs/inference.md, section 7)."""
         if self._refiner is None:
             robust = dict(robust_scale=0.003, robust_start=0.05, rigid_steps=POSE_RIGID_STEPS) \
                 if self.reads_any_frame else {}

@@ -7,6 +7,8 @@ one job and its own test (``tests/inference/test_steps.py``):
 =================== ==============================================================================
 step                 what it does
 =================== ==============================================================================
+:class:`PrepareScene` (optional) each camera cloud's scene preparation: crop, voxel grid, the table's
+                     plane, outliers (:class:`~gripper_cvae.data.preparation.ScenePreparation`)
 :class:`CheckInput`  raw clouds -> ``(B, N, 3)`` metres: NaN points dropped, resampled to the model's
                      ``N``, unit and frame checked against the training clouds
 :class:`PoseHypotheses` an any-frame model's pose: the cloud read as it comes and turned by ``K - 1``
@@ -36,19 +38,24 @@ viewpoint score, a warm start from the previous frame) is a new class here and o
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import torch
 
 from ..data.cloud_files import model_clouds
 from ..data.input_checks import UNITS, InputRange
+from ..data.preparation import STEPS, ScenePreparation
 from ..errors import GripperError
 from ..model.cvae import GripperCVAE
 from ..model.pose import canonical, compose, pose_matrix, turns
 from .answer import Answer, identity_poses
-from .fitting import HandCloud, SurfaceDistance, chamfer_scores, select_by_chamfer
+from .fitting import SurfaceDistance
 from .refinement import Refiner
+
+HypothesisScore = Callable[[torch.Tensor, "torch.Tensor | None", torch.Tensor], torch.Tensor]
+"""``(points (B, N, 3) cloud frame, pose (B, K, 4, 4) or None, joints (B, K, J)) -> (B, K)``, lower better
+(:mod:`gripper_cvae.inference.viewpoint`)."""
 
 
 @dataclass
@@ -66,6 +73,7 @@ class Transition:
         decoder: the model whose decoder reads ``features``.
         joints: ``(B, J)`` or ``(B, K, J)`` radians; ``clamped`` ``(J,)`` counts.
         score: ``(B,)`` mm; ``fit_limit``: mm.
+        removed: scene-preparation step -> ``(B,)`` points it removed from each cloud.
     """
 
     points: Any
@@ -79,6 +87,7 @@ class Transition:
     clamped: torch.Tensor | None = None
     score: torch.Tensor | None = None
     fit_limit: float | None = None
+    removed: dict[str, torch.Tensor] = field(default_factory=dict)
 
     def root_points(self) -> torch.Tensor:
         """``(B, N, 3)``: the clouds in the current root frame (the pose's, or as given)."""
@@ -96,7 +105,7 @@ class Transition:
         pose = identity_poses(len(self.points), self.points.device) if self.pose is None else self.pose
         return Answer(joints=self.joints, pose=pose, hand=self.hand, score=self.score, fit_limit=self.fit_limit,
                       clamped=self.clamped, dropped=self.dropped, counts=self.counts,
-                      estimated_pose=self.pose is not None)
+                      estimated_pose=self.pose is not None, removed=self.removed)
 
 
 class Step:
@@ -129,6 +138,30 @@ class Pipeline:
         return t.answer()
 
 
+class PrepareScene(Step):
+    """Each cloud (in ``units``, any point count) through a :class:`~gripper_cvae.data.preparation.ScenePreparation`
+    after its non-finite points are dropped: metres out, what each step removed in ``removed``."""
+
+    name = "prepare_scene"
+
+    def __init__(self, scene: ScenePreparation, units: str):
+        if units not in UNITS:
+            raise GripperError(f"units must be one of {sorted(UNITS)}, got {units!r}")
+        self.scene, self.scale = scene, UNITS[units]
+
+    def __call__(self, t: Transition) -> Transition:
+        clouds = [torch.as_tensor(c, dtype=torch.float32).cpu() for c in t.points]
+        for i, c in enumerate(clouds):
+            if c.dim() != 2 or c.shape[-1] != 3:
+                raise GripperError(f"cloud {i} has shape {tuple(c.shape)}; expected (P, 3)")
+        finite = [c[torch.isfinite(c).all(-1)] * self.scale for c in clouds]
+        prepared = [self.scene(c, f"cloud {i}") for i, c in enumerate(finite)]
+        removed = {step: torch.tensor([p.removed.get(step, 0) for p in prepared]) for step in STEPS
+                   if any(step in p.removed for p in prepared)}
+        dropped = torch.tensor([len(c) - len(f) for c, f in zip(clouds, finite)])
+        return replace(t, points=[p.points for p in prepared], dropped=dropped, removed=removed)
+
+
 class CheckInput(Step):
     """Clouds in ``units`` -> ``(B, N, 3)`` metres on ``device``, refused with a
     :class:`~gripper_cvae.errors.GripperError` unless they look like the training clouds.
@@ -154,10 +187,12 @@ class CheckInput(Step):
     def __call__(self, t: Transition) -> Transition:
         raw = t.points
         points, dropped = model_clouds(raw, self.num_points)
+        if t.dropped is not None:  # dropped before (scene preparation needs finite points)
+            dropped = dropped + t.dropped
         shape = getattr(raw, "shape", None)  # an array's point count, else each cloud's own
         sizes = torch.full_like(dropped, shape[1]) if shape is not None and len(shape) == 3 else \
             torch.tensor([len(c) for c in raw])
-        counts = sizes - dropped
+        counts = sizes - (dropped if t.dropped is None else dropped - t.dropped)
         points = points.to(self.device) * UNITS[self.units]
         self.training_range().check(points, frame=self.frame)
         return replace(t, points=points, dropped=dropped, counts=counts)
@@ -196,10 +231,10 @@ class PoseHypotheses(Step):
 
     name = "pose_hypotheses"
 
-    def __init__(self, model: GripperCVAE, k: int, hand: Callable[[], HandCloud]):
+    def __init__(self, model: GripperCVAE, k: int, score: HypothesisScore):
         if k < 1:
             raise GripperError(f"pose_hypotheses must be >= 1, got {k}")
-        self.model, self.k, self.hand = model, k, hand
+        self.model, self.k, self.score = model, k, score
 
     def __call__(self, t: Transition) -> Transition:
         points = t.points
@@ -217,10 +252,9 @@ class PoseHypotheses(Step):
         pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
         if k == 1:
             return features, pose, hand
-        root = canonical(points.repeat_interleave(k, 0), pose).to(points.dtype)  # (B K, N, 3)
         # the any-frame model's own joints rank its poses (better than a joint model's, measured in
         # docs/inference.md, and without K passes of the larger model)
-        score = chamfer_scores(self.hand(), root.view(b, k, n, 3), model.decode_joints(features).view(b, k, -1))
+        score = self.score(points, pose.view(b, k, 4, 4), model.decode_joints(features).view(b, k, -1))
         pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
         return features[pick], pose[pick], None if hand is None else hand[pick]
 
@@ -242,18 +276,22 @@ class Decode(Step):
 
 
 class Select(Step):
-    """Of K samples per cloud, the one whose hand cloud (through FK) best matches the cloud in the
-    answered root frame (:func:`~gripper_cvae.inference.fitting.select_by_chamfer`)."""
+    """Of K samples per cloud, the one that best explains the cloud at the answered pose (``score``: a
+    :class:`~gripper_cvae.inference.viewpoint.ChamferScore` or, for a camera's view,
+    :class:`~gripper_cvae.inference.viewpoint.ViewScore`)."""
 
     name = "select"
 
-    def __init__(self, hand: HandCloud):
-        self.hand = hand
+    def __init__(self, score: HypothesisScore):
+        self.score = score
 
     def __call__(self, t: Transition) -> Transition:
         if t.joints.dim() != 3:
             return t
-        return replace(t, joints=select_by_chamfer(self.hand, t.root_points(), t.joints))
+        b, k = t.joints.shape[:2]
+        pose = None if t.pose is None else t.pose[:, None].expand(b, k, 4, 4)
+        pick = self.score(t.points, pose, t.joints).argmin(dim=1)
+        return replace(t, joints=t.joints[torch.arange(b, device=t.joints.device), pick])
 
 
 class Refine(Step):

@@ -74,9 +74,9 @@ def test_select_keeps_the_sample_whose_hand_matches_the_cloud(root, batch):
     t = checked(root, batch["points"])
     wrong = batch["joints"].flip(0)
     candidates = torch.stack([wrong, batch["joints"], wrong], 1)  # (6, 3, J): the truth in the middle
-    chosen = Select(root.hand_cloud())(Transition(t.points, joints=candidates))
+    chosen = Select(root.hypothesis_score())(Transition(t.points, joints=candidates))
     assert torch.equal(chosen.joints, batch["joints"])
-    one = Select(root.hand_cloud())(Transition(t.points, joints=wrong))  # one answer each: nothing to choose
+    one = Select(root.hypothesis_score())(Transition(t.points, joints=wrong))  # one answer each: nothing to choose
     assert one.joints is wrong
 
 
@@ -103,8 +103,8 @@ def test_pose_hypotheses_of_one_turn_are_the_models_own_reading(pincer):
     cam = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(5, seeded_generator(0, 7))
     with torch.no_grad():
         own = model.estimate(cam["points"])
-        one = PoseHypotheses(model, 1, predictor.hand_cloud)(Transition(cam["points"]))
-        many = PoseHypotheses(model, 6, predictor.hand_cloud)(Transition(cam["points"]))
+        one = PoseHypotheses(model, 1, predictor.hypothesis_score())(Transition(cam["points"]))
+        many = PoseHypotheses(model, 6, predictor.hypothesis_score())(Transition(cam["points"]))
     assert torch.equal(one.pose, own.pose) and torch.equal(one.features, own.features) and one.decoder is model
     # of 6 readings, each cloud keeps the one its answer fits best: never worse than the cloud as it comes
     def fit(t):
@@ -112,7 +112,7 @@ def test_pose_hypotheses_of_one_turn_are_the_models_own_reading(pincer):
         return chamfer(hand, t.root_points()[:, ::2])
     assert torch.all(fit(many) <= fit(one) + 1e-9)
     with pytest.raises(GripperError, match="pose_hypotheses must be >= 1"):
-        PoseHypotheses(model, 0, predictor.hand_cloud)
+        PoseHypotheses(model, 0, predictor.hypothesis_score())
 
 
 def test_fit_score_is_small_at_the_truth_and_the_check_flags_or_refuses_beyond_the_limit(root, batch):

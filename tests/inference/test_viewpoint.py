@@ -1,0 +1,67 @@
+"""Hypothesis scores (``gripper_cvae.inference.viewpoint``): the whole-hand chamfer and the camera's view."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from gripper_cvae import GripperError
+from gripper_cvae.data.point_clouds import OWN_SEED, SurfaceSamples
+from gripper_cvae.data.sampling import PairSampler, seeded_generator
+from gripper_cvae.data.sensor import Sensor
+from gripper_cvae.gripper.gripper import load_gripper
+from gripper_cvae.inference import Predictor
+from gripper_cvae.inference.viewpoint import ViewScore
+from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.pose import compose, pose_matrix
+from pytorch_kinematics.transforms import so3_exp_map
+from tests.helpers import TINY
+
+
+def views(g, n=12, seed=2):
+    """One view of each of ``n`` hands in a camera's frame, with their true poses and joints."""
+    sampler = PairSampler(g, num_points=256, sensor=Sensor(camera=True, view=True))
+    return sampler.sample(n, seeded_generator(0, seed))
+
+
+def about_centre(pose: torch.Tensor, points: torch.Tensor, degrees: float, seed: int) -> torch.Tensor:
+    """``pose`` turned by ``degrees`` about a random axis through each cloud's centroid (in the cloud's frame)."""
+    axis = torch.nn.functional.normalize(torch.randn(len(pose), 3, generator=torch.Generator().manual_seed(seed)), dim=1)
+    turn = so3_exp_map(axis * math.radians(degrees))
+    centre = points.mean(1)
+    move = pose_matrix(turn, centre - (turn @ centre[..., None]).squeeze(-1))  # x -> R (x - c) + c
+    return compose(move, pose)
+
+
+def test_the_true_hypothesis_explains_its_view_best(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    batch = views(g)
+    score = ViewScore(g, SurfaceSamples(g, OWN_SEED))
+    wrong = [about_centre(batch["pose"], batch["points"], d, i) for i, d in enumerate((20, 45, 90, 180))]
+    poses = torch.stack([batch["pose"], *wrong], 1)  # (B, 5, 4, 4): the truth first
+    joints = batch["joints"][:, None].expand(-1, 5, -1)
+    ranked = score(batch["points"], poses, joints)
+    assert ranked.shape == (12, 5) and (ranked.argmin(1) == 0).float().mean() >= 0.9
+    # the hand moved 3 cm toward the camera: where it stands the camera saw through it (free space)
+    toward = batch["pose"].clone()
+    toward[:, :3, 3] -= 0.03 * torch.nn.functional.normalize(batch["points"].mean(1), dim=1)
+    pair = score(batch["points"], torch.stack([batch["pose"], toward], 1), joints[:, :2])
+    assert torch.all(pair[:, 0] < pair[:, 1])
+
+
+def test_a_viewpoint_needs_a_model_that_reads_any_frame_and_changes_the_ranking_steps(pincer):
+    root = GripperCVAE(str(pincer), **TINY).eval()
+    with pytest.raises(GripperError, match="viewpoint origin .* needs a model that reads any frame"):
+        Predictor(root, viewpoint="origin")
+    with pytest.raises(GripperError, match="viewpoint must be none or origin"):
+        Predictor(root, viewpoint="camera")
+    any_frame = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    predictor = Predictor(any_frame, viewpoint="origin", pose_hypotheses=3)
+    steps = predictor.pipeline(4, select=True).steps
+    assert isinstance(steps[1].score, ViewScore) and steps[1].score is steps[3].score  # pose_hypotheses, select
+    answer = predictor.predict(views(any_frame.gripper, 4)["points"], 4, torch.Generator().manual_seed(0), select=True)
+    assert answer.joints.shape == (4, 3) and answer.estimated_pose
+    with pytest.raises(GripperError, match="a viewpoint needs clouds in the camera's frame"):
+        ViewScore(any_frame.gripper, predictor.surface())(torch.zeros(1, 8, 3), None, torch.zeros(1, 2, 3))
