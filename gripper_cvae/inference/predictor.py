@@ -255,8 +255,8 @@ class Predictor:
         """The :class:`~gripper_cvae.inference.refinement.Refiner` of :meth:`predict` (built once). For a
         model that reads any frame it refines pose and joints: Geman-McClure weights from 5 cm down to
         3 mm (foreign points do not pull the hand), the first :data:`POSE_RIGID_STEPS` steps on the pose
-        alone (its robust loss keeps matches to the hidden side in check: matching only surface that faces the
-        camera measured worse, docs/inference.md, section 7)."""
+        alone (its robust loss keeps matches to the hidden side in check; matching only surface that faces the
+        camera answered one view worse in a trial)."""
         if self._refiner is None:
             robust = dict(robust_scale=0.003, robust_start=0.05, rigid_steps=POSE_RIGID_STEPS) \
                 if self.reads_any_frame else {}
