@@ -187,12 +187,12 @@ class CheckInput(Step):
     def __call__(self, t: Transition) -> Transition:
         raw = t.points
         points, dropped = model_clouds(raw, self.num_points)
-        if t.dropped is not None:  # dropped before (scene preparation needs finite points)
-            dropped = dropped + t.dropped
         shape = getattr(raw, "shape", None)  # an array's point count, else each cloud's own
         sizes = torch.full_like(dropped, shape[1]) if shape is not None and len(shape) == 3 else \
             torch.tensor([len(c) for c in raw])
-        counts = sizes - (dropped if t.dropped is None else dropped - t.dropped)
+        counts = sizes - dropped  # the finite points each cloud had
+        if t.dropped is not None:  # dropped before, by scene preparation (it needs finite points)
+            dropped = dropped + t.dropped
         points = points.to(self.device) * UNITS[self.units]
         self.training_range().check(points, frame=self.frame)
         return replace(t, points=points, dropped=dropped, counts=counts)
