@@ -1,16 +1,20 @@
 """One camera view, answered with pose and joints: the shipped Allegro any-frame pair on the sensor's views.
 
-Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--refine-steps 8]
+Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
+[--refine-steps 8]
 
-For each case (one view of the hand alone with 1 mm noise; one view with a grasped object and a
-table, 1 mm noise) it draws ``--clouds`` held-out clouds from the project's sensor (the camera
-0.3-0.7 m from the hand; the evaluation stream), answers each with the shipped any-frame pair
-(``dense-any-frame.ckpt``, its joints by ``dense.ckpt``) ranking ``K`` pose hypotheses by the
-chamfer to the whole hand (``viewpoint none``, the default) and by what the camera at the
-origin would see (``viewpoint origin``: :class:`~gripper_cvae.inference.viewpoint.ViewScore`),
-refined by ``--refine-steps`` Gauss-Newton steps; the table case through scene preparation
-(the plane at 5 mm). It prints the mean joint error (rad), rotation (degrees), translation (mm),
-the share within 10 degrees and the milliseconds per view at batch 1, one thread.
+For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
+the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
+hand's points) it draws ``--clouds`` held-out clouds from the project's sensor (the camera
+0.3-0.7 m from the hand, its direction uniform on the sphere; the evaluation stream), answers
+each with the shipped any-frame pair (``dense-any-frame.ckpt``, its joints by ``dense.ckpt``)
+ranking ``K`` pose hypotheses by the chamfer to the whole hand (``viewpoint none``, the default)
+and by what the camera at the origin would see (``viewpoint origin``:
+:class:`~gripper_cvae.inference.viewpoint.ViewScore`), refined by ``--refine-steps`` Gauss-Newton
+steps (``--keep m`` > 1: the ``m`` best-ranked hypotheses each refined, the best then kept:
+``Predictor(refine_hypotheses=m)``); the table case through scene preparation (the plane at 5 mm,
+``ScenePreparation(plane_mm=5)``). It prints the mean joint error (rad), rotation (degrees),
+translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread.
 """
 
 from __future__ import annotations
@@ -27,9 +31,11 @@ from gripper_cvae.model.pretrained import pretrained_checkpoint
 from gripper_cvae.timing import median_ms
 
 CASES = {
-    "one view, 1 mm noise": (Sensor(camera=True, view=True, noise_mm=1.0), None),
-    "one view, 1 mm noise, object, table": (Sensor(camera=True, view=True, noise_mm=1.0, object="any", table=True),
-                                            ScenePreparation(plane_mm=5, plane_extent_m=0.1)),
+    "pinhole view, 1 mm range noise": (Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0), None),
+    "pinhole view, 1 mm range noise, object, table 0.6 m": (
+        Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0, object="any", table=True,
+               table_extent_m=0.3, table_share=2.0),
+        ScenePreparation(plane_mm=5)),
 }
 
 
@@ -37,32 +43,34 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--clouds", type=int, default=500)
     parser.add_argument("--k", type=int, nargs="+", default=[16, 64])
+    parser.add_argument("--keep", type=int, nargs="+", default=[1], help="hypotheses refined (refine_hypotheses)")
+    parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
     parser.add_argument("--refine-steps", type=int, default=8)
     args = parser.parse_args()
     torch.set_num_threads(1)
     any_frame = load_model(pretrained_checkpoint("allegro", "dense", "any"))
     joints = load_model(pretrained_checkpoint("allegro", "dense"))
     print(f"allegro, {args.clouds} clouds a case, refined by {args.refine_steps} steps, one thread")
-    print("| case | viewpoint | K | joints (rad) | rotation (deg) | translation (mm) | within 10 deg | ms per view |")
-    print("| --- " * 8 + "|")
+    print("| case | viewpoint | K | refined | joints (rad) | rotation (deg) | translation (mm) | within 10 deg "
+          "| ms per view |")
+    print("| --- " * 9 + "|")
     for case, (sensor, scene) in CASES.items():
         clouds = posed_clouds(Predictor(any_frame), sensor, args.clouds)
-        for viewpoint in ("none", "origin"):
-            for k in args.k:
-                predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
-                                      scene=scene)
+        for viewpoint, k, keep in ((v, k, m) for v in args.viewpoints for k in args.k for m in args.keep):
+            predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
+                                  scene=scene, refine_hypotheses=keep)
 
-                def run(x, p=predictor):
-                    return p.predict(list(x) if scene is not None else x, refine=args.refine_steps, fit=False)
-                try:
-                    with torch.inference_mode():
-                        n = score_poses(run, predictor, clouds, batch_size=100 if scene is None else 1)
-                        ms = median_ms(lambda: run(clouds["points"][:1]), 10)
-                except GripperError as exc:
-                    print(f"| {case} | {viewpoint} | {k} | refused: {exc} |")
-                    continue
-                print(f"| {case} | {viewpoint} | {k} | {n['joint/rad']:.3f} | {n['pose/rotation_deg']:.1f} | "
-                      f"{n['pose/translation_mm']:.1f} | {n['pose/converged_pct']:.1f}% | {ms:.0f} |", flush=True)
+            def run(x, p=predictor):
+                return p.predict(list(x) if scene is not None else x, refine=args.refine_steps, fit=False)
+            try:
+                with torch.inference_mode():
+                    n = score_poses(run, predictor, clouds, batch_size=100 if scene is None else 1)
+                    ms = median_ms(lambda: run(clouds["points"][:1]), 10)
+            except GripperError as exc:
+                print(f"| {case} | {viewpoint} | {k} | {keep} | refused: {exc} |")
+                continue
+            print(f"| {case} | {viewpoint} | {k} | {keep} | {n['joint/rad']:.3f} | {n['pose/rotation_deg']:.1f} "
+                  f"| {n['pose/translation_mm']:.1f} | {n['pose/converged_pct']:.1f}% | {ms:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

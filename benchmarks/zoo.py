@@ -24,7 +24,8 @@ on held-out clouds of the training sampler and of area-uniform points
 (:func:`gripper_cvae.data.held_out.held_out_clouds`, as ``benchmarks/cloud_spread.py`` does); if
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
 with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder. An any-frame
-recipe is judged by its best validation against the shipped model's (or ships where none is).
+recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
+sensor and on complete clouds in a random camera's frame: both lower, it ships.
 """
 
 from __future__ import annotations
@@ -217,29 +218,38 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     are lower (module docstring). Returns whether it shipped."""
     from gripper_cvae.checkpoints import read_checkpoint
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+    from gripper_cvae.data.sensor import Sensor
+    from gripper_cvae.evaluation.pose_table import posed_clouds, score_poses
     from gripper_cvae.evaluation.table import score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
 
     best = best_path(recipe)
-    if recipe.frame == "any":  # its figures are the pose's: the validation of its own data decides
-        trained = best_score(read_checkpoint(recipe.last))
-        shipped = best_score(read_checkpoint(recipe.shipped)) if recipe.shipped.is_file() else float("inf")
-        return _ship(recipe, best, trained < shipped, {"val_joint_rad": trained})
+    if recipe.frame == "any":
+        # the pose's rotation error on clouds of the recipe's own sensor and on complete clouds
+        sensor = Sensor(**read_checkpoint(best)["datamodule_hyper_parameters"]["sensor"])
+        names, cases = ("sensor_rotation_deg", "complete_rotation_deg"), (sensor, Sensor(camera=True))
+    else:  # the joints' error on the training sampler's clouds and on area-uniform points
+        names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
     rows = {}
     for name, path in (("trained", best), ("shipped", recipe.shipped)):
         if not path.is_file():
             rows[name] = (float("inf"), float("inf"))
             continue
         model = load_model(path)
-        joints = held_out_joints(model.gripper, held_out)
-        rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0, u),
-                                 joints, best_of=1)[""]["joint/rad"] for u in (0.0, 1.0))
-        print(f"zoo: {recipe.name} {name} ({path}): evenly spread {rows[name][0]:.4f} rad, "
-              f"area-uniform {rows[name][1]:.4f} rad")
+        if recipe.frame == "any":
+            predictor = Predictor(model, pose_hypotheses=16)
+            rows[name] = tuple(score_poses(lambda x: predictor.predict(x, fit=False), predictor,
+                                           posed_clouds(predictor, case, held_out))["pose/rotation_deg"]
+                               for case in cases)
+        else:
+            joints = held_out_joints(model.gripper, held_out)
+            rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0,
+                                                                       u), joints, best_of=1)[""]["joint/rad"]
+                               for u in cases)
+        print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])))
     better = all(t < s for t, s in zip(rows["trained"], rows["shipped"]))
-    figures = {"evenly_spread_rad": rows["trained"][0], "area_uniform_rad": rows["trained"][1]}
-    return _ship(recipe, best, better, figures)
+    return _ship(recipe, best, better, dict(zip(names, rows["trained"])))
 
 
 def _ship(recipe: Recipe, best: Path, better: bool, figures: dict) -> bool:

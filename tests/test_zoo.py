@@ -52,3 +52,18 @@ def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp
     assert "| pincer-dense | 12 / 12 | - |" in zoo(tmp_path) and "shipped:" in zoo(tmp_path)
     third = zoo(tmp_path, "--minutes", "5", "--foreground")
     assert "from step" not in third and not (tmp_path / "training/pincer-dense").exists()
+
+
+def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_ones(pincer, tmp_path):
+    (tmp_path / "configs/zoo").mkdir(parents=True)
+    (tmp_path / "configs/tiny.yaml").write_text(TINY)
+    (tmp_path / "configs/view.yaml").write_text(
+        "model: {pose: true}\ndata: {sensor: {camera: true, pinhole: true, view: true, share: 0.5}}\n")
+    (tmp_path / "configs/zoo/pincer-dense-any-frame.yaml").write_text(
+        "configs: [configs/tiny.yaml, configs/view.yaml]\ngripper: pincer\ncloud: dense\nframe: any\nseed: 0\n"
+        "max_steps: 6\n")
+    out = zoo(tmp_path, "--minutes", "5", "--foreground", "--held-out", "64")
+    assert "sensor_rotation_deg" in out and "zoo: shipped" in out  # nothing shipped before: it ships
+    record = torch.load(pincer / "pretrained/dense-any-frame.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
+    assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg"}
+    assert all(0 < v <= 180 for v in record["figures"].values())

@@ -7,4 +7,4 @@ cloud: dense
 frame: any
 seed: 0
 max_steps: 60000
-priority: 4
+priority: 5

@@ -4,4 +4,4 @@ gripper: robotiq_3f
 cloud: dense
 seed: 0
 max_steps: 60000
-priority: 5
+priority: 6

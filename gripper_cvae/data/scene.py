@@ -132,13 +132,15 @@ def object_points(centre: torch.Tensor, size: torch.Tensor, m: int, shape: str,
 
 
 def table_points(points: torch.Tensor, direction: torch.Tensor, m: int, generator: torch.Generator | None,
-                 tilt_degrees: tuple[float, float] = (30.0, 75.0), gap: float = 0.02) -> torch.Tensor:
+                 tilt_degrees: tuple[float, float] = (30.0, 75.0), gap: float = 0.02,
+                 half_width: float | None = None) -> torch.Tensor:
     """``(B, M, 3)`` points on a table beneath ``points`` ``(B, P, 3)`` (the hand and its object).
 
     The table's normal makes an angle within ``tilt_degrees`` with the camera's ``direction``
     ``(B, 3)`` (the camera sees its top, obliquely); the plane lies 0 to ``gap`` metres below
     the lowest of ``points`` along that normal; the patch is a square as wide as the points'
-    bounding-box diagonal, centred under them (what a crop around the hand holds of the table).
+    bounding-box diagonal, centred under them (what a crop around the hand holds of the table),
+    or ``2 * half_width`` metres wide (a table that fills the camera's crop).
     """
     b, like = len(points), points
     lo, hi = (math.cos(math.radians(t)) for t in tilt_degrees)
@@ -150,7 +152,8 @@ def table_points(points: torch.Tensor, direction: torch.Tensor, m: int, generato
     height = (points * normal[:, None]).sum(-1).amin(1) - gap * _rand(b, generator=generator, like=like)  # (B,)
     centre = points.mean(1)
     centre = centre - ((centre * normal).sum(-1) - height)[:, None] * normal  # its foot on the plane
-    half = 0.5 * (points.amax(1) - points.amin(1)).norm(dim=-1)  # (B,)
+    half = 0.5 * (points.amax(1) - points.amin(1)).norm(dim=-1) if half_width is None else \
+        points.new_full((b,), half_width)  # (B,)
     e1, e2 = _basis(normal)
     ab = (2 * _rand(b, m, 2, generator=generator, like=like) - 1) * half[:, None, None]
     return centre[:, None] + ab[..., :1] * e1[:, None] + ab[..., 1:] * e2[:, None]

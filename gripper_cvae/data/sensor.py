@@ -20,6 +20,12 @@ that varies with the view; range noise that grows with the depth (``range_noise_
 ``cone_degrees`` of ``toward``, the cloud given in the camera's frame with the root frame's
 pose. :meth:`Sensor.observe` returns the cloud with that pose and which points are the hand's.
 
+``pinhole`` (with ``camera``): the view test is the camera's own, a perspective depth render from
+its position: each point's pixel is its direction from the camera (``pixel_mm`` at 0.5 m, so a
+pixel covers less of a nearer hand), its depth the distance along the optical axis, and range
+noise lies along each point's own ray. A table may then fill the camera's crop
+(``table_extent_m``), as it does a real camera's image; scene preparation removes it.
+
 >>> import torch
 >>> s = Sensor(noise_mm=1.0, dropout=0.5, view=True)
 >>> s.label
@@ -30,6 +36,7 @@ torch.Size([2, 64, 3])
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 
 import torch
@@ -53,6 +60,11 @@ class Sensor:
         depth_tolerance_mm: a point behind the nearest depth of its pixel by more than this is hidden (mm).
         camera: give clouds in the frame of a camera placed around the hand (its ``+z`` the
             optical axis), with the root frame's pose in it (:meth:`observe`).
+        pinhole: with ``camera`` and ``view``: the view test is a perspective render from the
+            camera's position (:func:`visible_from_camera`), ``pixel_mm`` the pixel's size at
+            0.5 m; range noise along each point's ray from the camera.
+        fov_degrees: the pinhole's field of view (degrees, each side of a square image): points
+            outside it are not seen.
         distance_m: ``[near, far]``: the camera's distance from the hand's centre (metres).
         cone_degrees: the camera's direction from the hand lies within this angle of ``toward``
             (180: anywhere on the sphere).
@@ -67,6 +79,10 @@ class Sensor:
         object_share: object points drawn per hand point before the view test.
         table: a table beneath the hand and the object, its top seen by the camera.
         table_share: table points drawn per hand point before the view test.
+        table_extent_m: the table's half-width (metres); 0: half the hand's and object's
+            bounding-box diagonal (what a crop around the hand holds of it).
+        foreign_share: the share of the corrupted clouds that hold the object and the table,
+            drawn per cloud; the others are views of the hand alone (one model learns both).
         share: the share of clouds the view, dropout, noise, range noise, outliers, object and
             table apply to, drawn per cloud; the others stay complete and clean (in the camera's frame with
             ``camera``), so that one model learns both.
@@ -80,6 +96,8 @@ class Sensor:
     pixel_mm: float = 4.0
     depth_tolerance_mm: float = 6.0
     camera: bool = False
+    pinhole: bool = False
+    fov_degrees: float = 90.0
     distance_m: tuple[float, float] = (0.3, 0.7)
     cone_degrees: float = 180.0
     toward: tuple[float, float, float] | None = None
@@ -89,6 +107,8 @@ class Sensor:
     object_share: float = 0.5
     table: bool = False
     table_share: float = 0.5
+    table_extent_m: float = 0.0
+    foreign_share: float = 1.0
     share: float = 1.0
 
     def __post_init__(self) -> None:
@@ -102,9 +122,10 @@ class Sensor:
         for name in ("pixel_mm", "depth_tolerance_mm"):
             if getattr(self, name) <= 0:
                 raise GripperError(f"sensor.{name} must be > 0 (mm), got {getattr(self, name)}")
-        if not 0.0 <= self.share <= 1.0:
-            raise GripperError(f"sensor.share must be in [0, 1], got {self.share}")
-        for name in ("range_noise_mm", "object_share", "table_share"):
+        for name in ("share", "foreign_share"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise GripperError(f"sensor.{name} must be in [0, 1], got {getattr(self, name)}")
+        for name in ("range_noise_mm", "object_share", "table_share", "table_extent_m"):
             if getattr(self, name) < 0:
                 raise GripperError(f"sensor.{name} must be >= 0, got {getattr(self, name)}")
         if self.object not in ("none", "any", *SHAPES):
@@ -115,6 +136,11 @@ class Sensor:
             raise GripperError(f"sensor.distance_m must be > 0 (metres), got {list(self.distance_m)}")
         if not 0 < self.cone_degrees <= 180:
             raise GripperError(f"sensor.cone_degrees must be in (0, 180], got {self.cone_degrees}")
+        if not 0 < self.fov_degrees < 180:
+            raise GripperError(f"sensor.fov_degrees must be in (0, 180), got {self.fov_degrees}")
+        if self.pinhole and not self.camera:
+            raise GripperError("sensor.pinhole needs sensor.camera true (the pinhole is the camera placed around "
+                               "the hand)")
         if self.toward is not None:
             self.toward = tuple(float(x) for x in self.toward)
             if len(self.toward) != 3 or sum(x * x for x in self.toward) == 0:
@@ -134,12 +160,16 @@ class Sensor:
     @property
     def label(self) -> str:
         """A short description, e.g. ``view, noise 1 mm`` (``perfect`` when inactive)."""
-        parts = (["camera frame"] if self.camera else []) + (["view"] if self.view else []) \
+        parts = (["camera frame"] if self.camera else []) \
+            + ([("pinhole " if self.pinhole else "") + "view"] if self.view else []) \
             + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
             + ([f"noise {self.noise_mm:g} mm"] if self.noise_mm else []) \
             + ([f"range noise {self.range_noise_mm:g} mm at 0.5 m"] if self.range_noise_mm else []) \
             + ([f"outliers {self.outliers:.0%}"] if self.outliers else []) \
-            + ([f"object ({self.object})"] if self.object != "none" else []) + (["table"] if self.table else [])
+            + ([f"object ({self.object})"] if self.object != "none" else []) \
+            + ([f"table {2 * self.table_extent_m:g} m wide" if self.table_extent_m else "table"] if self.table else [])
+        if self.foreign and self.foreign_share < 1:
+            parts[-1] += f" (in {self.foreign_share:.0%} of them)"
         label = ", ".join(parts) or "perfect"
         return label if self.share == 1 else f"{label} (on {self.share:.0%} of the clouds)"
 
@@ -221,11 +251,22 @@ class Sensor:
                                        generator))
         if self.table:
             scene.append(table_points(torch.cat(scene, 1), direction, max(int(round(self.table_share * n)), 1),
-                                      generator))
+                                      generator, half_width=self.table_extent_m or None))
         everything = torch.cat(scene, 1)  # (B, P, 3): the hand's N points first
         keep = torch.ones(everything.shape[:2], dtype=torch.bool, device=points.device)
-        if self.view:
-            keep &= visible_from(everything, direction, self.pixel_mm * 1e-3, self.depth_tolerance_mm * 1e-3)
+        if self.foreign and self.foreign_share < 1:  # the others' object and table are not there: they hide nothing
+            alone = torch.rand(b, generator=generator, device=points.device) >= self.foreign_share
+            keep[:, n:] &= ~alone[:, None]
+        distance = pose = None
+        if self.pinhole:  # the camera is placed first: the view test is its own
+            distance = self._distances(b, generator, points)
+            pose = camera_frames(centre, direction, distance, generator)
+            if self.view:
+                keep &= visible_from_camera(_apply(pose, everything), self.pixel_mm * 1e-3 / 0.5,
+                                            self.depth_tolerance_mm * 1e-3, self.fov_degrees, present=keep)
+        elif self.view:
+            keep &= visible_from(everything, direction, self.pixel_mm * 1e-3, self.depth_tolerance_mm * 1e-3,
+                                 present=keep)
         if self.dropout:
             keep &= torch.rand(keep.shape, generator=generator, device=points.device) >= self.dropout
         source = refill_index(keep, generator) if everything.shape[1] == n else choose_index(keep, n, generator)
@@ -233,15 +274,19 @@ class Sensor:
         hand = source < n
         if self.noise_mm:
             out = out + torch.randn(out.shape, generator=generator, device=out.device) * (self.noise_mm * 1e-3)
-        distance = None
-        if self.camera or self.range_noise_mm:
-            near, far = self.distance_m
-            distance = near + (far - near) * torch.rand(b, generator=generator, device=points.device)
+        if distance is None and (self.camera or self.range_noise_mm):
+            distance = self._distances(b, generator, points)
         if self.range_noise_mm:
-            depth = distance[:, None] - ((out - centre[:, None]) * direction[:, None]).sum(-1)  # (B, N) metres
+            if self.pinhole:  # along each point's own ray from the camera
+                ray = out - (centre + distance[:, None] * direction)[:, None]  # (B, N, 3) camera -> point
+                depth = ray.norm(dim=-1)
+                toward_camera = -ray / depth[..., None].clamp_min(1e-9)
+            else:
+                depth = distance[:, None] - ((out - centre[:, None]) * direction[:, None]).sum(-1)  # (B, N) metres
+                toward_camera = direction[:, None]
             sigma = self.range_noise_mm * 1e-3 * (depth / 0.5) ** 2
-            out = out - direction[:, None] * (sigma * torch.randn(depth.shape, generator=generator,
-                                                                   device=out.device))[..., None]
+            out = out - toward_camera * (sigma * torch.randn(depth.shape, generator=generator,
+                                                              device=out.device))[..., None]
         if self.outliers:
             margin = self.outlier_margin_mm * 1e-3
             lo, hi = out.amin(1, keepdim=True) - margin, out.amax(1, keepdim=True) + margin
@@ -254,10 +299,15 @@ class Sensor:
             hand = hand | clean[:, None]
         result = {"points": out, "hand": hand}
         if self.camera:
-            pose = camera_frames(centre, direction, distance, generator)
-            result["points"] = out @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+            pose = camera_frames(centre, direction, distance, generator) if pose is None else pose
+            result["points"] = _apply(pose, out)
             result["pose"] = pose
         return result
+
+    def _distances(self, b: int, generator: torch.Generator | None, like: torch.Tensor) -> torch.Tensor:
+        """``(B,)`` the camera's distance from each hand's centre (metres), uniform in ``distance_m``."""
+        near, far = self.distance_m
+        return near + (far - near) * torch.rand(b, generator=generator, device=like.device)
 
     def _directions(self, b: int, generator: torch.Generator | None, like: torch.Tensor,
                     palm: torch.Tensor | None) -> torch.Tensor:
@@ -277,13 +327,19 @@ def _range(name: str, value) -> tuple[float, float]:
     return value
 
 
+def _apply(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Root-frame points ``(B, N, 3)`` -> the camera's frame through ``(B, 4, 4)``: ``R x + t``."""
+    return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+
+
 def _random_directions(b: int, generator: torch.Generator | None, like: torch.Tensor) -> torch.Tensor:
     """``(B, 3)`` unit vectors, uniform on the sphere."""
     d = torch.randn(b, 3, generator=generator, device=like.device, dtype=like.dtype)
     return d / d.norm(dim=-1, keepdim=True).clamp_min(1e-9)
 
 
-def visible_from(points: torch.Tensor, direction: torch.Tensor, pixel: float, tolerance: float) -> torch.Tensor:
+def visible_from(points: torch.Tensor, direction: torch.Tensor, pixel: float, tolerance: float,
+                 present: torch.Tensor | None = None) -> torch.Tensor:
     """Which points an orthographic camera looking from ``direction`` sees.
 
     Args:
@@ -291,11 +347,12 @@ def visible_from(points: torch.Tensor, direction: torch.Tensor, pixel: float, to
         direction: ``(B, 3)`` unit vectors from the cloud towards the camera.
         pixel: pixel size (metres); each point covers 3 x 3 pixels of the depth buffer.
         tolerance: depth margin (metres) behind the nearest point of a pixel still counted as seen.
+        present: ``(B, N)`` bool, the points that are there (default all): the others hide nothing
+            and are not seen.
 
     Returns:
         ``(B, N)`` bool.
     """
-    b, n, _ = points.shape
     helper = torch.where(direction[:, :1].abs() < 0.9, points.new_tensor([1.0, 0.0, 0.0]),
                          points.new_tensor([0.0, 1.0, 0.0]))
     u = torch.linalg.cross(direction, helper)
@@ -303,19 +360,57 @@ def visible_from(points: torch.Tensor, direction: torch.Tensor, pixel: float, to
     v = torch.linalg.cross(direction, u)
     centred = points - points.mean(1, keepdim=True)
     depth = -(centred * direction[:, None]).sum(-1)  # (B, N): smaller is nearer the camera
-    ix = torch.floor((centred * u[:, None]).sum(-1) / pixel).long()
-    iy = torch.floor((centred * v[:, None]).sum(-1) / pixel).long()
+    return _depth_test((centred * u[:, None]).sum(-1) / pixel, (centred * v[:, None]).sum(-1) / pixel, depth,
+                       tolerance, present)
+
+
+def visible_from_camera(points: torch.Tensor, pixel: float, tolerance: float, fov_degrees: float = 90.0,
+                        present: torch.Tensor | None = None) -> torch.Tensor:
+    """Which points a pinhole camera at the origin, looking along ``+z``, sees.
+
+    Args:
+        points: ``(B, N, 3)`` metres in the camera's frame.
+        pixel: the pixel's angle (radians: its size over the focal length); each point covers
+            3 x 3 pixels of the depth buffer.
+        tolerance: depth margin (metres, along the optical axis) behind the nearest point of a
+            pixel still counted as seen.
+        fov_degrees: the field of view of the square image (degrees, each side).
+        present: as :func:`visible_from`'s.
+
+    Returns:
+        ``(B, N)`` bool; points behind the camera or outside its image are not seen.
+    """
+    z = points[..., 2]
+    half = math.tan(math.radians(fov_degrees) / 2)
+    z_safe = z.clamp_min(1e-6)
+    u, v = points[..., 0] / z_safe, points[..., 1] / z_safe
+    inside = (z > 1e-6) & (u.abs() <= half) & (v.abs() <= half)
+    inside = inside if present is None else inside & present
+    return _depth_test(u / pixel, v / pixel, z, tolerance, inside)
+
+
+def _depth_test(u: torch.Tensor, v: torch.Tensor, depth: torch.Tensor, tolerance: float,
+                present: torch.Tensor | None = None) -> torch.Tensor:
+    """``(B, N)`` image coordinates in pixels and depths (metres, smaller nearer) -> ``(B, N)`` bool:
+    a point is seen when it lies within ``tolerance`` of the nearest depth splatted over its
+    pixel's 3 x 3 neighbourhood; points not ``present`` (at pixel 0, say) hide nothing and are not seen."""
+    b, n = depth.shape
+    if present is not None:
+        u, v = torch.where(present, u, u.new_zeros(())), torch.where(present, v, v.new_zeros(()))
+        depth = torch.where(present, depth, depth.new_full((), float("inf")))
+    ix, iy = torch.floor(u).long(), torch.floor(v).long()
     ix, iy = ix - ix.amin(1, keepdim=True), iy - iy.amin(1, keepdim=True)
     side = int(max(ix.max(), iy.max())) + 1
-    pixel_of = (torch.arange(b, device=points.device)[:, None] * side * side + iy * side + ix).flatten()
-    zbuffer = points.new_full((b * side * side,), float("inf"))
+    pixel_of = (torch.arange(b, device=depth.device)[:, None] * side * side + iy * side + ix).flatten()
+    zbuffer = depth.new_full((b * side * side,), float("inf"))
     zbuffer.scatter_reduce_(0, pixel_of, depth.flatten(), reduce="amin")
     # the splat: each pixel takes the nearest depth of its 3 x 3 neighbourhood (a min-pool)
     z = torch.nn.functional.pad(zbuffer.view(b, side, side), (1, 1, 1, 1), value=float("inf"))
     z = torch.minimum(torch.minimum(z[:, :-2], z[:, 1:-1]), z[:, 2:])  # separable: rows, then columns
     z = torch.minimum(torch.minimum(z[..., :-2], z[..., 1:-1]), z[..., 2:])
     nearest = z.flatten()[pixel_of].view(b, n)
-    return depth <= nearest + tolerance
+    seen = depth <= nearest + tolerance
+    return seen if present is None else seen & present
 
 
 def refill(points: torch.Tensor, keep: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

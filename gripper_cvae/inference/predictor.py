@@ -17,6 +17,8 @@ from what the model can do and the options, and every call returns one
 4. ``decode``: the prior mean (z = 0) or K prior samples, clamped onto the URDF limits;
 5. ``select`` (optional): of K samples, the one whose own cloud best matches the input;
 6. ``refine`` / ``refine_pose`` (optional): Gauss-Newton steps through FK;
+   ``pick_hypothesis`` (``refine_hypotheses`` > 1): of each cloud's best few pose hypotheses,
+   each decoded and refined, the one that explains the cloud best;
 7. ``fit_score`` and ``fit_check``: how far each cloud lies from its answered hand, against the
    limit for clouds like the training ones (``strict``: refused beyond it).
 
@@ -40,8 +42,8 @@ from .answer import Answer
 from .fitting import HandCloud, SurfaceDistance
 from .refinement import Refiner
 from .viewpoint import ChamferScore, ViewScore
-from .steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PoseHypotheses, PrepareScene, Read, Refine,
-                    RefinePose, Select, Step)
+from .steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PickHypothesis, PoseHypotheses, PrepareScene,
+                    Read, Refine, RefinePose, Select, Step)
 
 
 FIT_MARGIN = 3.0
@@ -71,6 +73,10 @@ class Predictor:
             its own decoder.
         pose_hypotheses: a model that reads any frame: poses estimated from the cloud and from
             ``K - 1`` turns of it (:func:`~gripper_cvae.model.pose.turns`); the best-matching one is kept.
+        refine_hypotheses: a model that reads any frame: the ``m`` best-ranked of those poses are each
+            decoded and refined (``refine``), and the one that then explains the cloud best is kept
+            (coarse to fine: for one camera view, where the best-ranked hypothesis before refinement
+            is often not the one that converges; docs/inference.md, section 7). 1: the best-ranked alone.
         strict: for each predict batch, refuse clouds whose answer fits them poorly
             (:meth:`fit_limit`) instead of flagging them.
         viewpoint: ``none``: the clouds are complete (a grasp generator's, a fused scan), and hypotheses
@@ -97,11 +103,19 @@ class Predictor:
 
     def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
                  joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
-                 viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None):
+                 viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None,
+                 refine_hypotheses: int = 1):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
-        if pose_hypotheses < 1:
-            raise GripperError(f"pose_hypotheses must be >= 1, got {pose_hypotheses}")
+        for name, value in (("pose_hypotheses", pose_hypotheses), ("refine_hypotheses", refine_hypotheses)):
+            if value < 1:
+                raise GripperError(f"{name} must be >= 1, got {value}")
+        if refine_hypotheses > pose_hypotheses:
+            raise GripperError(f"refine_hypotheses ({refine_hypotheses}) keeps the best of the pose_hypotheses "
+                               f"({pose_hypotheses}): it cannot be larger")
+        if refine_hypotheses > 1 and not model.reads_any_frame:
+            raise GripperError("refine_hypotheses refines several pose hypotheses: it needs a model that reads any "
+                               "frame; a root-frame model has one pose")
         if joint_model is not None:
             _check_joint_model(model, joint_model)
         if viewpoint not in ("none", "origin"):
@@ -113,7 +127,7 @@ class Predictor:
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
         self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
         self.scene = scene if scene is not None and scene.active else None
-        self.viewpoint = viewpoint
+        self.viewpoint, self.refine_hypotheses = viewpoint, refine_hypotheses
         self._score: ChamferScore | ViewScore | None = None
         self._surface: SurfaceSamples | None = None  # read once for the tables below
         self._hand: HandCloud | None = None
@@ -139,7 +153,7 @@ class Predictor:
         steps.append(CheckInput(model.hparams.num_points, "m" if self.scene is not None else units,
                                 self.training_range, frame=not self.reads_any_frame, device=model.device))
         if self.reads_any_frame:
-            steps.append(PoseHypotheses(model, self.pose_hypotheses, self.hypothesis_score()))
+            steps.append(PoseHypotheses(model, self.pose_hypotheses, self.hypothesis_score(), self.refine_hypotheses))
         if not self.reads_any_frame or self.joint_model is not None:
             steps.append(Read(self.joint_model or model))
         steps.append(Decode(num_samples, generator))
@@ -147,6 +161,8 @@ class Predictor:
             steps.append(Select(self.hypothesis_score()))
         if refine:
             steps.append((RefinePose if self.reads_any_frame else Refine)(self.refiner(), refine))
+        if self.reads_any_frame and self.refine_hypotheses > 1:
+            steps.append(PickHypothesis(self.hypothesis_score()))
         if fit:
             steps += [FitScore(self.fit_surface()), FitCheck(self.fit_limit, self.strict)]
         return Pipeline(steps)

@@ -12,13 +12,16 @@ step                 what it does
 :class:`CheckInput`  raw clouds -> ``(B, N, 3)`` metres: NaN points dropped, resampled to the model's
                      ``N``, unit and frame checked against the training clouds
 :class:`PoseHypotheses` an any-frame model's pose: the cloud read as it comes and turned by ``K - 1``
-                     fixed rotations, the hypothesis whose answer matches the cloud best kept
+                     fixed rotations, the hypothesis whose answer matches the cloud best kept (or the
+                     ``keep`` best, each a row of its own until :class:`PickHypothesis`)
 :class:`Read`        a model's reading of the clouds in the current root frame (the answered pose,
                      or the clouds as given): the features its decoder answers from, its hand mask
 :class:`Decode`      joints at the prior mean or at K prior samples, clamped onto the URDF limits
 :class:`Select`      of K samples, the one whose hand cloud best matches the cloud (no ground truth)
 :class:`Refine`      Gauss-Newton steps on the joints through FK
 :class:`RefinePose`  Gauss-Newton steps on the pose and the joints, with a robust loss
+:class:`PickHypothesis` of each cloud's kept hypotheses, decoded and refined, the one that explains
+                     the cloud best: coarse (K readings ranked) to fine (the best few refined)
 :class:`FitScore`    how far each cloud lies from its answered hand (millimetres)
 :class:`FitCheck`    the limit of that distance for clouds like the training ones; refuses (strict)
 =================== ==============================================================================
@@ -74,6 +77,10 @@ class Transition:
         joints: ``(B, J)`` or ``(B, K, J)`` radians; ``clamped`` ``(J,)`` counts.
         score: ``(B,)`` mm; ``fit_limit``: mm.
         removed: scene-preparation step -> ``(B,)`` points it removed from each cloud.
+        candidates: rows per cloud: :class:`PoseHypotheses` with ``keep = m`` makes each cloud's
+            ``m`` best hypotheses rows of their own (``points``, ``pose``, ``hand``, ``features`` and
+            ``joints`` then have ``B m`` rows, cloud by cloud; ``dropped``, ``counts`` and ``removed``
+            keep ``B``) until :class:`PickHypothesis` keeps one.
     """
 
     points: Any
@@ -88,6 +95,7 @@ class Transition:
     score: torch.Tensor | None = None
     fit_limit: float | None = None
     removed: dict[str, torch.Tensor] = field(default_factory=dict)
+    candidates: int = 1
 
     def root_points(self) -> torch.Tensor:
         """``(B, N, 3)``: the clouds in the current root frame (the pose's, or as given)."""
@@ -102,6 +110,9 @@ class Transition:
 
     def answer(self) -> Answer:
         """The :class:`Answer` this state holds: the pose the identity where none was estimated."""
+        if self.candidates != 1:
+            raise GripperError(f"the pipeline kept {self.candidates} hypotheses per cloud and picked none: "
+                               f"end it with a PickHypothesis step")
         pose = identity_poses(len(self.points), self.points.device) if self.pose is None else self.pose
         return Answer(joints=self.joints, pose=pose, hand=self.hand, score=self.score, fit_limit=self.fit_limit,
                       clamped=self.clamped, dropped=self.dropped, counts=self.counts,
@@ -224,24 +235,32 @@ class PoseHypotheses(Step):
     The cloud is read as it comes and turned by each of ``k - 1`` fixed rotations
     (:func:`~gripper_cvae.model.pose.turns`), all in one batch; each reading's pose is turned back,
     and the one whose answer at z = 0 (the model's own) best matches the cloud in that pose's root
-    frame is kept (:func:`~gripper_cvae.inference.fitting.chamfer_scores`, no ground truth): a pose
-    regressor's errors are mostly a wrong basin on some clouds, and another turn of the same cloud
-    lands elsewhere.
+    frame is kept (``score``, no ground truth): a pose regressor's errors are mostly a wrong basin
+    on some clouds, and another turn of the same cloud lands elsewhere.
+
+    ``keep > 1``: the ``keep`` best-ranked hypotheses of each cloud are kept, each a row of its own
+    (:attr:`Transition.candidates`), for the later steps to decode and refine them all in one batch
+    and :class:`PickHypothesis` to choose: the ranking at z = 0 before refinement misses a
+    hypothesis that would have converged (docs/inference.md, section 7).
     """
 
     name = "pose_hypotheses"
 
-    def __init__(self, model: GripperCVAE, k: int, score: HypothesisScore):
+    def __init__(self, model: GripperCVAE, k: int, score: HypothesisScore, keep: int = 1):
         if k < 1:
             raise GripperError(f"pose_hypotheses must be >= 1, got {k}")
-        self.model, self.k, self.score = model, k, score
+        if keep < 1:
+            raise GripperError(f"the pose hypotheses kept (refine_hypotheses) must be >= 1, got {keep}")
+        self.model, self.k, self.score, self.keep = model, k, score, keep
 
     def __call__(self, t: Transition) -> Transition:
         points = t.points
         step = max(1, POSE_BATCH // self.k)  # K readings of every cloud: bound the memory
         parts = [self._read(points[i:i + step]) for i in range(0, len(points), step)]
         features, pose, hand = (None if parts[0][n] is None else torch.cat([p[n] for p in parts]) for n in range(3))
-        return replace(t, features=features, pose=pose, hand=hand, decoder=self.model)
+        m = len(features) // len(points)
+        return replace(t, points=points.repeat_interleave(m, 0) if m > 1 else points, features=features, pose=pose,
+                       hand=hand, decoder=self.model, candidates=m)
 
     def _read(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         model, (b, n) = self.model, points.shape[:2]
@@ -255,7 +274,8 @@ class PoseHypotheses(Step):
         # the any-frame model's own joints rank its poses (better than a joint model's, measured in
         # docs/inference.md, and without K passes of the larger model)
         score = self.score(points, pose.view(b, k, 4, 4), model.decode_joints(features).view(b, k, -1))
-        pick = score.argmin(dim=1) + torch.arange(b, device=points.device) * k
+        best = score.topk(min(self.keep, k), dim=1, largest=False).indices  # (B, m), the best first
+        pick = (best + torch.arange(b, device=points.device)[:, None] * k).flatten()
         return features[pick], pose[pick], None if hand is None else hand[pick]
 
 
@@ -318,6 +338,28 @@ class RefinePose(Refine):
         q, pose = self.refiner.refine_pose(t.points, t.single_joints("refine"), t.pose, iterations=self.steps,
                                            weights=t.hand)
         return replace(t, joints=q, pose=pose)
+
+
+class PickHypothesis(Step):
+    """Of each cloud's :attr:`~Transition.candidates` hypotheses (pose and joints, decoded and refined),
+    the one that best explains the cloud (``score``: what ranked them in :class:`PoseHypotheses`)."""
+
+    name = "pick_hypothesis"
+
+    def __init__(self, score: HypothesisScore):
+        self.score = score
+
+    def __call__(self, t: Transition) -> Transition:
+        m = t.candidates
+        if m == 1:
+            return t
+        joints = t.single_joints(self.name)
+        b = len(joints) // m
+        points = t.points[::m]  # each cloud once: its rows are copies
+        pick = self.score(points, t.pose.view(b, m, 4, 4), joints.view(b, m, -1)).argmin(dim=1)
+        rows = pick + torch.arange(b, device=pick.device) * m
+        return replace(t, points=points, pose=t.pose[rows], joints=joints[rows], features=t.features[rows],
+                       hand=None if t.hand is None else t.hand[rows], candidates=1)
 
 
 FIT_POINTS = 64

@@ -34,6 +34,9 @@ from .networks import PointBatchNorm, PointNet, max_over_points, mlp
 NEIGHBOURS = 16
 """Points in each point's neighbourhood for :func:`local_shape`."""
 
+ANCHORS = 128
+"""About how many anchors :func:`local_shape` measures neighbourhoods at (all points of smaller clouds)."""
+
 LOCAL_FEATURES = 4
 """Numbers :func:`local_shape` gives each point."""
 
@@ -68,11 +71,12 @@ class HandMask(AllHand):
         point_widths: its PointNet's per-point widths.
         widths: hidden widths of the per-point MLP on each point's features and the pooled ones.
         scale: ``1 / hand size`` (per metre): clouds are centred on their centroid and scaled by it.
+        neighbours, anchors: :func:`local_shape`'s.
         weight: weight of its loss.
     """
 
     def __init__(self, point_widths: list[int], widths: list[int], scale: float, neighbours: int = NEIGHBOURS,
-                 weight: float = 1.0):
+                 weight: float = 1.0, anchors: int = ANCHORS):
         super().__init__()
         self.weight = float(weight)
         # the inputs standardised first: the shape invariants are a few hundredths where the
@@ -80,11 +84,11 @@ class HandMask(AllHand):
         self.inputs = PointBatchNorm(3 + LOCAL_FEATURES, affine=False)
         self.points = PointNet(point_widths, in_features=3 + LOCAL_FEATURES)
         self.head = mlp([2 * point_widths[-1], *widths, 1])
-        self.scale, self.neighbours = float(scale), int(neighbours)
+        self.scale, self.neighbours, self.anchors = float(scale), int(neighbours), int(anchors)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         centred = (points - points.mean(1, keepdim=True)) * self.scale  # hand sizes
-        inputs = torch.cat([centred, local_shape(centred, self.neighbours).to(centred.dtype)], -1)
+        inputs = torch.cat([centred, local_shape(centred, self.neighbours, self.anchors).to(centred.dtype)], -1)
         h = self.points.per_point(self.inputs(inputs))  # (B, N, F)
         pooled = max_over_points(h, keepdim=True).expand_as(h)
         return self.head(torch.cat([h, pooled], -1)).squeeze(-1).float()
@@ -120,31 +124,41 @@ def hand_metrics(prefix: str) -> MetricCollection:
                              "foreign_rejected": BinarySpecificity()}, prefix=prefix)
 
 
-def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS) -> torch.Tensor:
+def local_shape(points: torch.Tensor, neighbours: int = NEIGHBOURS, anchors: int = ANCHORS) -> torch.Tensor:
     """What each point's neighbourhood looks like, whatever the frame: ``(B, N, 3)`` -> ``(B, N, 4)``.
 
-    From the covariance ``C`` of each point's ``neighbours`` nearest points, its three rotation
-    invariants (the coefficients of its characteristic polynomial, so the same information as
-    its eigenvalues, from products and sums that every exporter takes): the spread
-    ``sqrt(tr C)``, and the shape ``I2 / tr(C)^2`` and ``det C / tr(C)^3`` (a line: both near 0;
-    a plane: the last near 0); then the point's distance from the cloud's centroid. Spread and
-    distance are in the units of ``points``. In float32, outside autocast.
+    From the covariance ``C`` of the ``neighbours`` nearest points around an anchor, its three
+    rotation invariants (the coefficients of its characteristic polynomial, so the same
+    information as its eigenvalues, from products and sums that every exporter takes): the
+    spread ``sqrt(tr C)``, and the shape ``I2 / tr(C)^2`` and ``det C / tr(C)^3`` (a line: both
+    near 0; a plane: the last near 0); then the point's distance from the cloud's centroid.
+    Spread and distance are in the units of ``points``. In float32, outside autocast.
+
+    The anchors are every ``N // anchors``-th point (all of them where ``N < 2 anchors``), and
+    each point takes its nearest anchor's shape: the nearest-neighbour search, most of this
+    function's cost, then runs over about ``anchors`` rows instead of ``N`` (at N = 512, 128
+    anchors train the mask to the same accuracy in a fraction of the time: ``benchmarks/hand_mask.py``,
+    docs/inference.md section 7).
     """
     with torch.autocast(device_type=points.device.type, enabled=False):
         p = points.float()
+        anchors = p[:, :: max(1, p.shape[1] // anchors)]  # (B, A, 3)
         k = min(neighbours, p.shape[1])
-        index = torch.cdist(p, p).topk(k, dim=-1, largest=False).indices  # (B, N, k)
+        index = torch.cdist(anchors, p).topk(k, dim=-1, largest=False).indices  # (B, A, k)
         near = p.gather(1, index.flatten(1)[..., None].expand(-1, -1, 3)).view(*index.shape, 3)
         near = near - near.mean(2, keepdim=True)
-        c = near.transpose(-1, -2) @ near / k  # (B, N, 3, 3)
+        c = near.transpose(-1, -2) @ near / k  # (B, A, 3, 3)
         trace = c.diagonal(dim1=-2, dim2=-1).sum(-1)
         second = 0.5 * (trace.square() - (c * c).sum((-1, -2)))  # the sum of the principal 2 x 2 minors
         det = (c[..., 0, 0] * (c[..., 1, 1] * c[..., 2, 2] - c[..., 1, 2] * c[..., 2, 1])
                - c[..., 0, 1] * (c[..., 1, 0] * c[..., 2, 2] - c[..., 1, 2] * c[..., 2, 0])
                + c[..., 0, 2] * (c[..., 1, 0] * c[..., 2, 1] - c[..., 1, 1] * c[..., 2, 0]))
         t = trace.clamp_min(1e-12)
+        shape = torch.stack([t.sqrt(), second / t.square(), det / t.pow(3)], -1)  # (B, A, 3)
+        owner = torch.cdist(p, anchors).argmin(-1)  # (B, N): each point's nearest anchor
+        shape = shape.gather(1, owner[..., None].expand(-1, -1, 3))
         distance = (p - p.mean(1, keepdim=True)).norm(dim=-1)
-        return torch.stack([t.sqrt(), second / t.square(), det / t.pow(3), distance], -1)
+        return torch.cat([shape, distance[..., None]], -1)
 
 
 def weighted_centroid(points: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:

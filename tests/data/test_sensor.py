@@ -9,7 +9,7 @@ from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.data.datamodule import GripperDataModule
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.scene import camera_directions, object_points, table_points
-from gripper_cvae.data.sensor import Sensor, choose_index, refill, visible_from
+from gripper_cvae.data.sensor import Sensor, choose_index, refill, visible_from, visible_from_camera
 
 
 def two_walls(n: int = 400) -> torch.Tensor:
@@ -26,6 +26,43 @@ def test_a_camera_sees_the_front_wall_and_not_the_one_behind():
     assert seen[:400].float().mean() > 0.95 and seen[400:].float().mean() < 0.05
     from_behind = visible_from(points, torch.tensor([[0.0, 0.0, -1.0]]), pixel=0.004, tolerance=0.006)[0]
     assert from_behind[:400].float().mean() < 0.05 and from_behind[400:].float().mean() > 0.95
+
+
+def square(side: float, z: float, n: int = 2500) -> torch.Tensor:
+    """``(n, 3)``: a grid over a ``side``-metre square centred on the optical axis at depth ``z``."""
+    a = torch.linspace(-side / 2, side / 2, int(n ** 0.5))
+    x, y = torch.meshgrid(a, a, indexing="ij")
+    return torch.stack([x.flatten(), y.flatten(), torch.full((x.numel(),), z)], -1)
+
+
+def test_a_pinhole_sees_in_perspective_within_its_field_of_view():
+    # a 10 cm square at 0.3 m covers the same angles as a 20 cm square at 0.6 m: it hides all of it,
+    # where an orthographic view along z would hide only the far square's middle quarter
+    near, far = square(0.1, 0.3), square(0.2, 0.6)
+    points = torch.cat([near, far])[None]
+    seen = visible_from_camera(points, pixel=0.008, tolerance=0.006)[0]
+    assert seen[:len(near)].float().mean() > 0.99 and seen[len(near):].float().mean() < 0.02
+    ortho = visible_from(points, torch.tensor([[0.0, 0.0, -1.0]]), pixel=0.004, tolerance=0.006)[0]
+    assert 0.6 < ortho[len(near):].float().mean() < 0.8  # 3/4, less the splat's pixel around the near square
+    # behind the camera or outside a 60-degree field of view: not seen
+    aside = torch.tensor([[[0.0, 0.0, -0.5], [0.5, 0.0, 0.5], [0.25, 0.0, 0.5]]])  # tan 45 > tan 30 > tan 26.6
+    assert visible_from_camera(aside, 0.008, 0.006, fov_degrees=60.0)[0].tolist() == [False, False, True]
+
+
+def test_pinhole_range_noise_lies_along_each_points_ray_and_grows_with_depth():
+    wide = torch.cat([square(0.4, 0.0, 400), square(0.4, 0.0, 400)[:, [0, 2, 1]]])[None]  # two crossed planes
+    sensor = Sensor(camera=True, pinhole=True, range_noise_mm=2.0, distance_m=(0.5, 0.5))
+    noisy, clean = (s.observe(wide.clone(), torch.Generator().manual_seed(1)) for s in
+                    (sensor, Sensor(camera=True, pinhole=True, distance_m=(0.5, 0.5))))
+    assert torch.equal(noisy["pose"], clean["pose"])  # the same camera drawn
+    shift = noisy["points"][0] - clean["points"][0]
+    ray = torch.nn.functional.normalize(clean["points"][0], dim=-1)
+    along = (shift * ray).sum(-1)
+    assert torch.linalg.cross(shift, ray).norm(dim=-1).max() < 1e-6  # along the ray from the camera
+    depth = clean["points"][0].norm(dim=-1)
+    assert along.div((depth / 0.5) ** 2).std().item() == pytest.approx(0.002, rel=0.1)
+    # off-axis rays are not the optical axis: the noise is not along one direction
+    assert torch.linalg.matrix_rank(shift, atol=1e-6) == 3
 
 
 def test_refill_keeps_the_point_count_and_copies_only_kept_points():
@@ -59,6 +96,8 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("object", "teapot", "sensor.object must be one of none, any, sphere, cylinder, box; got 'teapot'"),
     ("distance_m", (0.5, 0.2), r"sensor.distance_m must be \[low, high\]"), ("cone_degrees", 0.0, "cone_degrees"),
     ("toward", (0.0, 0.0, 0.0), "sensor.toward must be a non-zero"),
+    ("pinhole", True, "sensor.pinhole needs sensor.camera true"), ("fov_degrees", 180.0, "sensor.fov_degrees"),
+    ("table_extent_m", -0.1, "sensor.table_extent_m must be >= 0"), ("foreign_share", 1.5, "sensor.foreign_share"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
@@ -146,6 +185,23 @@ def test_a_grasped_object_and_a_table_join_the_cloud_labelled_and_hide_what_is_b
     assert (foreign > 0.05).all() and (foreign < 0.95).all()
     # the view: fewer distinct hand points than the clean cloud's 256
     assert all(len(torch.unique(p[h], dim=0)) < 200 for p, h in zip(seen["points"], seen["hand"]))
+
+
+def test_views_with_and_without_foreign_points_mix(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    clean = PairSampler(g, num_points=128).sample(200, seeded_generator(0, 5))
+    sensor = Sensor(camera=True, pinhole=True, view=True, object="any", table=True, foreign_share=0.4)
+    seen = PairSampler(g, num_points=128, sensor=sensor).sample(200, seeded_generator(0, 5))
+    alone = seen["hand"].all(1)
+    assert alone.float().mean().item() == pytest.approx(0.6, abs=0.08)
+    assert (1 - seen["hand"][~alone].float().mean(1)).min() > 0.05  # the others hold foreign points
+    # a view of the hand alone is still a view: points of the clean cloud, one side of it
+    back = (seen["points"] - seen["pose"][:, None, :3, 3]) @ seen["pose"][:, :3, :3]
+    near, source = torch.cdist(back[alone], clean["points"][alone], compute_mode="donot_use_mm_for_euclid_dist").min(-1)
+    assert near.max() < 1e-5
+    seen_points = torch.tensor([len(torch.unique(c)) for c in source]).float()
+    assert seen_points.mean() < 100  # copies of the points it sees, not all 128
+    assert sensor.label.endswith("table (in 40% of them)")
 
 
 def test_choose_index_takes_only_kept_points_and_all_of_them_when_few():

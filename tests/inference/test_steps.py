@@ -10,7 +10,8 @@ from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.sensor import Sensor
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.fitting import chamfer
-from gripper_cvae.inference.steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PoseHypotheses, Read,
+from gripper_cvae.inference.steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PickHypothesis,
+                                          PoseHypotheses, Read,
                                           Refine, RefinePose, Select, Transition)
 from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.model.pose import perturb, rotation_error_deg
@@ -113,6 +114,36 @@ def test_pose_hypotheses_of_one_turn_are_the_models_own_reading(pincer):
     assert torch.all(fit(many) <= fit(one) + 1e-9)
     with pytest.raises(GripperError, match="pose_hypotheses must be >= 1"):
         PoseHypotheses(model, 0, predictor.hypothesis_score())
+
+
+def test_kept_hypotheses_are_each_refined_and_the_one_that_explains_the_view_best_is_picked(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    one = Predictor(model, pose_hypotheses=6, viewpoint="origin")
+    three = Predictor(model, pose_hypotheses=6, viewpoint="origin", refine_hypotheses=3)
+    assert three.pipeline(refine=2).names == ["check_input", "pose_hypotheses", "decode", "refine_pose",
+                                              "pick_hypothesis", "fit_score", "fit_check"]
+    assert "pick_hypothesis" not in one.pipeline(refine=2).names
+    views = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True, view=True)).sample(
+        8, seeded_generator(0, 8))["points"]
+    with torch.no_grad():
+        kept = PoseHypotheses(model, 6, three.hypothesis_score(), keep=3)(Transition(views))
+        first = PoseHypotheses(model, 6, three.hypothesis_score())(Transition(views))
+        a, b = (p.predict(views, refine=2, fit=False) for p in (one, three))
+        score = three.hypothesis_score()
+        before, after = (score(views, x.pose[:, None], x.joints[:, None])[:, 0] for x in (a, b))
+    # each cloud's 3 best rows, the best first: the single-hypothesis pipeline's row among them
+    assert kept.candidates == 3 and kept.pose.shape == (24, 4, 4) and torch.equal(kept.points[::3], first.points)
+    assert torch.equal(kept.pose[::3], first.pose) and torch.equal(kept.features[::3], first.features)
+    with pytest.raises(GripperError, match="picked none"):
+        kept.answer()
+    # the best-ranked hypothesis is among those refined: picking after refinement is never worse
+    assert b.joints.shape == (8, model.gripper.num_joints) and b.pose.shape == (8, 4, 4)
+    assert torch.all(after <= before + 1e-6) and torch.any(after < before - 1e-6)
+    assert PickHypothesis(score)(first) is first  # one row a cloud: nothing to pick
+    with pytest.raises(GripperError, match="cannot be larger"):
+        Predictor(model, pose_hypotheses=4, refine_hypotheses=5)
+    with pytest.raises(GripperError, match="needs a model that reads any frame"):
+        Predictor(GripperCVAE(str(pincer), **TINY).eval(), refine_hypotheses=2)
 
 
 def test_fit_score_is_small_at_the_truth_and_the_check_flags_or_refuses_beyond_the_limit(root, batch):

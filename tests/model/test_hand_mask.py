@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import pytest
 import torch
+from pytorch_kinematics.transforms import quaternion_to_matrix
 
 from gripper_cvae import GripperError
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.sensor import Sensor
 from gripper_cvae.inference import Predictor
 from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.hand_mask import local_shape
 from gripper_cvae.model.networks import PointNet
 from gripper_cvae.model.pose import perturb, rotation_error_deg
 from tests.helpers import CSV, TINY, tiny
@@ -64,7 +66,7 @@ def test_a_segment_model_learns_the_mask_from_the_labels_alone(pincer):
         opt.zero_grad()
         trained.losses(sampler.sample(32, seeded_generator(0, 2 + step)))["segment"].backward()
         opt.step()
-    # measured: 0.50 before (half the points are the hand's), 0.81 after 120 steps
+    # measured: 0.50 before (half the points are the hand's), 0.81 after 120 steps (every point an anchor at N = 64)
     assert before < 0.6 and accuracy() > 0.76
     metrics = trained.eval().val_metrics["hand"]
     metrics.update(trained.hand(test["points"]), test["hand"].long())
@@ -146,3 +148,20 @@ def test_a_root_frame_segment_model_validates_with_its_mask(pincer, tmp_path):
                                          sensor=Sensor(object="sphere")))
     metrics = trainer.callback_metrics
     assert {"val/hand_accuracy", "val/hand_kept", "val/foreign_rejected", "val/segment", "val/joint_rad"} <= set(metrics)
+
+
+def test_local_shape_tells_a_plane_from_a_blob_whatever_the_rotation_from_anchors_alone():
+    g = torch.Generator().manual_seed(0)
+    plane = torch.cat([torch.rand(1, 256, 2, generator=g), torch.zeros(1, 256, 1)], -1)
+    blob = torch.randn(1, 256, 3, generator=g) * 0.3 + 5.0
+    points = torch.cat([plane, blob], 1)[:, torch.randperm(512, generator=g)]  # anchors from both
+    is_plane = (points[0] - 5.0).norm(dim=-1) > 2.5
+    q = torch.nn.functional.normalize(torch.randn(4, generator=g), dim=0)
+    turned = points @ quaternion_to_matrix(q).T
+    shape = local_shape(points)  # 128 anchors
+    assert torch.allclose(local_shape(turned), shape, atol=1e-4)
+    flatness = shape[0, :, 2]  # det C / tr(C)^3: 0 on a plane, up to 1/27 for a round blob
+    assert flatness[is_plane].max() < 1e-4 and flatness[~is_plane].median() > 5e-3
+    # every point its own anchor: the same features where a point is an anchor
+    exact = local_shape(points, anchors=512)
+    assert torch.allclose(exact[:, ::4], shape[:, ::4], atol=1e-5)
