@@ -4,7 +4,7 @@ Usage: python benchmarks/train.py [CONFIG[+KEY=VALUE...] ...] [--batch 500] [--t
        [--rounds 3] [--fp32] [--compile] [--system-malloc]
 
 e.g. ``configs/default.yaml configs/default.yaml+model.shared_pointnet=false``. Each config's
-``model:`` section, with the overrides after ``+``, builds a model (``trainer.precision: bf16-mixed`` turns on
+``model:`` section, with the overrides after ``+``, builds a model (``trainer.precision: bf16-mixed``, or unset on bf16 hardware, turns on
 bf16 autocast for its training step, ``--fp32`` turns it off). Training: full steps
 (forward, backward, Adam) at ``--batch`` on real clouds from the data pipeline, the data made
 beforehand so only the model is timed. Inference: ``model(points)`` at batch 1 and 100 with

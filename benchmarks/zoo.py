@@ -116,9 +116,10 @@ def recipes() -> list[Recipe]:
 
 
 def precision() -> str:
-    """The precision this CPU trains fastest at (docs/training.md): bf16 autocast with bf16 units, else fp32."""
-    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").is_file() else ""
-    return "bf16-mixed" if ("avx512_bf16" in flags or "amx_bf16" in flags) else "32-true"
+    """The precision this CPU trains fastest at (:func:`gripper_cvae.precision.fastest_precision`)."""
+    from gripper_cvae.precision import fastest_precision
+
+    return fastest_precision("cpu")[0]
 
 
 def progress(recipe: Recipe) -> tuple[int, float | None]:

@@ -7,7 +7,8 @@ seed_everything: 0
 trainer:
   max_steps: 21000
   max_time: "00:01:00:00"      # a cap for slow machines, not the budget
-  precision: bf16-mixed        # bf16 autocast: faster on CPUs with AVX-512/AMX and on GPUs
+  # precision: unset, so the hardware's fastest (gripper_cvae/precision.py, printed at start): bf16
+  # autocast on GPUs and CPUs with AVX512-BF16 or AMX units, float32 elsewhere (4.3x faster there)
   val_check_interval: 1.0
   log_every_n_steps: 10
 model:

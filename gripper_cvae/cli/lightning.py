@@ -51,6 +51,7 @@ from ..gripper.registry import DEFAULT_GRIPPER, find, gripper_name
 from ..inference.predictor import Predictor
 from ..model.cvae import GripperCVAE, load_model
 from ..model.pretrained import resolve_checkpoint, shipped_joint_model
+from ..precision import fastest_precision
 from ..provenance import fit_entry
 
 TRAINER_DEFAULTS = {
@@ -143,6 +144,11 @@ class GripperCLI(LightningCLI):
             config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
         config.gripper = config.gripper or DEFAULT_GRIPPER
         config.data.gripper = config.model.gripper = config.gripper
+        if config.trainer.get("precision") is None:  # unset: the hardware's fastest (gripper_cvae.precision)
+            config.trainer.precision, why = fastest_precision(config.trainer.get("accelerator"))
+            if sub == "fit":
+                print(f"gripper-cvae: training at precision {config.trainer.precision}: {why} "
+                      f"(--trainer.precision sets it)", flush=True)
 
     def before_instantiate_classes(self) -> None:
         """The gripper chosen in :meth:`parse_arguments` builds the model and the data, whatever the

@@ -17,6 +17,7 @@ import torch
 
 from gripper_cvae.cli.main import main
 from gripper_cvae.gripper.registry import discover
+from gripper_cvae.precision import fastest_precision
 from tests.helpers import CSV, pincer_clouds, run_cli, tiny, write_bag
 
 
@@ -27,6 +28,9 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
     assert "`weights_only` was not set" not in caplog.text  # last.ckpt says what it saves: the full state
     out = capsys.readouterr().out
     assert "best checkpoint outputs/version_0/checkpoints/best-" in out
+    # no precision given: the hardware's fastest, said at start and recorded in the run's config
+    chosen, why = fastest_precision()
+    assert f"gripper-cvae: training at precision {chosen}: {why}" in out
     last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
     assert last.is_file()
     # one last.ckpt beside the best one: not a last-v1.ckpt from a second callback
@@ -43,6 +47,7 @@ def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys
     assert "test/joint_rad" in capsys.readouterr().out
     # each run's config lies in its own folder, none in a shared one
     assert "max_epochs: 2" in (tmp_path / "outputs/version_0/config.yaml").read_text()
+    assert f"precision: {chosen}" in (tmp_path / "outputs/version_0/config.yaml").read_text()
     assert f"ckpt_path: {last}" in (tmp_path / "outputs/version_1/config.yaml").read_text()
     assert not (tmp_path / "outputs/config.yaml").exists()
 
@@ -282,6 +287,11 @@ def test_configs_interpolate_and_scripts_build_what_fit_builds(pincer, tmp_path,
     cli = configured(["--config", "configs/default.yaml", "--model.latent_dim=8"])
     assert list(cli.model.hparams.point_widths) == [32, 64] and cli.model.hparams.latent_dim == 8
     assert cli.model.gripper.name == "allegro" and cli.trainer.logger is None
+    # the default's precision is the hardware's; an explicit one is kept
+    assert cli.config.trainer.precision == fastest_precision("auto")[0]
+    for given in ("bf16-mixed", "32-true"):
+        assert configured(["--config", "configs/default.yaml", "--trainer.precision", given]).config.trainer.precision \
+            == given
 
 
 def test_view_export_and_evaluate_spell_the_model_options_as_predict_does_and_keep_the_old_spellings(capsys):
