@@ -6,8 +6,10 @@ Fixtures live in ``conftest.py`` (``pincer``: this gripper written to a temporar
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import lightning as L
@@ -163,3 +165,27 @@ def write_bag(path: Path, clouds: list[np.ndarray], stamps: list[float], ros: in
                 writer.write(conn, int(s * 1e9), typestore.serialize_cdr(pointcloud2(typestore, c, s, i % 2 == 1),
                                                                            msgtype))
     return path
+
+
+# ---- a second process on a file lock -------------------------------------------------------
+LOCK_LOG = ("import logging, sys; logging.basicConfig(stream=sys.stderr); "
+            "logging.getLogger('filelock').setLevel(logging.DEBUG); ")
+"""Python code that makes a child process log filelock's waits on its stderr (``python -c LOCK_LOG + code``)."""
+
+
+def wait_until_blocked(proc: subprocess.Popen, lock_file: Path, timeout: float = 120.0) -> None:
+    """Return once ``proc`` (run with :data:`LOCK_LOG`, ``stderr=PIPE``, text) logs that it waits on
+    ``lock_file`` (filelock: "Lock ... not acquired on FILE, waiting ..."); fail if it exits first or
+    says nothing of it within ``timeout`` seconds. No sleep: the child itself says it is blocked."""
+    deadline, said = time.monotonic() + timeout, ""
+    while time.monotonic() < deadline:
+        if select.select([proc.stderr], [], [], 0.5)[0]:
+            line = proc.stderr.readline()
+            said += line
+            if "not acquired on" in line and str(lock_file) in line:
+                return
+            if not line:  # end of file: the child is gone
+                break
+        elif proc.poll() is not None:
+            break
+    raise AssertionError(f"the child never waited on {lock_file} (exit {proc.poll()}); it said: {said[-2000:]}")

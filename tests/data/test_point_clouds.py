@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -9,6 +11,7 @@ import trimesh
 
 from gripper_cvae import load_gripper
 from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples, cluster_centres
+from tests.helpers import LOCK_LOG, wait_until_blocked
 
 
 @pytest.fixture(scope="module", params=["allegro", "barrett"])
@@ -122,7 +125,6 @@ def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, mon
     import os
     import subprocess
     import sys
-    import time
 
     from filelock import FileLock
 
@@ -132,14 +134,15 @@ def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, mon
     path = SurfaceSamples.cache_file(g, 7, np.bincount(reference.link))
     assert path.is_file()
     path.unlink()
-    code = ("import sys, numpy as np; from gripper_cvae import load_gripper; "
+    code = LOCK_LOG + ("import sys, numpy as np; from gripper_cvae import load_gripper; "
             "from gripper_cvae.data.point_clouds import SurfaceSamples; "
             "np.save(sys.argv[2], SurfaceSamples(load_gripper(sys.argv[1], log=lambda *_: None), 7).points)")
-    with FileLock(str(path.with_suffix(".lock"))):
+    with FileLock(str(path.with_suffix(".lock"))) as lock:
         proc = subprocess.Popen([sys.executable, "-c", code, str(pincer), str(tmp_path / "points.npy")],
                                 env={**os.environ}, stderr=subprocess.PIPE, text=True)
-        time.sleep(4)
-        assert proc.poll() is None and not path.exists()  # waiting on the lock
-    assert proc.wait(timeout=300) == 0, proc.stderr.read()[-2000:]
+        wait_until_blocked(proc, Path(lock.lock_file))
+        assert not path.exists()  # it waits on the lock, having written nothing
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
     assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, path.with_suffix(".lock").name])
     assert np.array_equal(np.load(tmp_path / "points.npy"), reference.points)

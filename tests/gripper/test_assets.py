@@ -5,13 +5,14 @@ from __future__ import annotations
 import hashlib
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
 from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.gripper.assets import asset_dir, resolve
 from gripper_cvae.gripper.manifest import AssetSource
-from tests.helpers import pincer_urdf, write_gripper
+from tests.helpers import LOCK_LOG, pincer_urdf, wait_until_blocked, write_gripper
 
 
 def make_wheel(folder, name="toyhands", version="1.0"):
@@ -196,7 +197,6 @@ def test_deletes_are_refused_outside_the_asset_cache(tmp_path, cache):
 def test_a_second_process_waits_for_the_unpack_lock(tmp_path, cache, monkeypatch):
     """While one process holds the wheel's lock, another does not unpack; it finishes once released."""
     import subprocess
-    import time
 
     from filelock import FileLock
 
@@ -209,12 +209,12 @@ def test_a_second_process_waits_for_the_unpack_lock(tmp_path, cache, monkeypatch
     lock = FileLock(str(cache / "locks" / f"{asset_dir(source).name}.lock"))
     (cache / "locks").mkdir(parents=True)
     with lock:
-        proc = subprocess.Popen([sys.executable, "-c", "from gripper_cvae.gripper.assets import resolve; from gripper_cvae."
-                                 "gripper.manifest import load_manifest; from pathlib import Path; m = Path(r'%s'); "
-                                 "print(resolve(load_manifest(m).model.source, m))" % (tmp_path / "hand/gripper.yaml")],
-                                env=env, stdout=subprocess.PIPE, text=True)
-        time.sleep(3)
-        assert proc.poll() is None  # blocked on the lock
+        proc = subprocess.Popen([sys.executable, "-c", LOCK_LOG + "from gripper_cvae.gripper.assets import resolve; "
+                                 "from gripper_cvae.gripper.manifest import load_manifest; from pathlib import Path; "
+                                 "m = Path(r'%s'); print(resolve(load_manifest(m).model.source, m))"
+                                 % (tmp_path / "hand/gripper.yaml")],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        wait_until_blocked(proc, Path(lock.lock_file))
         assert not (asset_dir(source) / "toyhands/models/pincer").exists()
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0 and (asset_dir(source) / "toyhands/models/pincer/pincer.urdf").is_file()
