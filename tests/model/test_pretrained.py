@@ -1,7 +1,9 @@
-"""The shipped models still score what their model cards say (within 0.005 rad, same held-out sets).
+"""The shipped models still score what their model cards say, cell by cell, on the same held-out sets.
 
 The figures are read from the documents themselves, so a retrained model, a changed metric or
-a changed sampler fails here until the documents are remeasured with their commands.
+a changed sampler fails here until the documents are remeasured with their commands. Each cell
+is held within :data:`RELATIVE` of its value (other CPUs round otherwise), or half a unit of its
+last printed digit where that is more (a 0.008 printed is anything from 0.0075 to 0.0085).
 """
 
 from __future__ import annotations
@@ -19,7 +21,18 @@ from gripper_cvae.evaluation.pose_table import CASES, posed_clouds, score_poses
 from gripper_cvae.model.pretrained import ANY_FRAME, pretrained_checkpoint, pretrained_checkpoints
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
-TOLERANCE = 0.005  # rad
+RELATIVE = 0.02
+"""A documented figure holds within 2%: the same model on the same clouds differs by rounding alone,
+so a regression of a few percent fails."""
+
+
+def documented(cell: str):
+    """``pytest.approx`` of a table cell (``"0.071 ± 0.027"``, ``"0.229"``): its value within
+    :data:`RELATIVE`, or half a unit of its last printed digit where that is more."""
+    text = cell.split("±")[0].strip().rstrip("%")
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    value = float(text)
+    return pytest.approx(value, rel=RELATIVE, abs=0.5 * 10 ** -decimals)
 
 
 def markdown_table(path: Path, first_header: str, column: str | None = None) -> list[dict[str, str]]:
@@ -37,11 +50,13 @@ def markdown_table(path: Path, first_header: str, column: str | None = None) -> 
     return rows
 
 
-def z0_error(path: Path, n: int) -> float:
+def z0_scores(path: Path, n: int) -> dict[str, float]:
+    """The z = 0 answers' metrics on ``n`` held-out configurations (``joint/rad``, ``cartesian/mm``,
+    ``joint/batchmin_rad``, ...), as ``evaluate`` and ``benchmarks/all_grippers.py`` compute them."""
     model = load_model(path)
     joints = held_out_joints(model.gripper, n)
     points = held_out_clouds(model.gripper, joints, *model.cloud_spec)
-    return score(Predictor(model), points, joints, best_of=1)[""]["joint/rad"]
+    return score(Predictor(model), points, joints, best_of=1)[""]
 
 
 def test_every_built_in_gripper_ships_a_dense_model_under_3_mb():
@@ -55,8 +70,10 @@ def test_every_built_in_gripper_ships_a_dense_model_under_3_mb():
 def test_shipped_dense_models_score_their_figure_in_the_all_grippers_table(name):
     """docs/grippers.md: `python benchmarks/all_grippers.py` (1,000 held-out configurations)."""
     row = next(r for r in markdown_table(DOCS / "grippers.md", "gripper") if r["gripper"] == name)
-    documented = float(row["joint error (rad)"])
-    assert z0_error(pretrained_checkpoint(name, "dense"), 1000) == pytest.approx(documented, abs=TOLERANCE)
+    numbers = z0_scores(pretrained_checkpoint(name, "dense"), 1000)
+    assert numbers["joint/rad"] == documented(row["joint error (rad)"])
+    assert numbers["cartesian/mm"] == documented(row["Cartesian error (mm)"])
+    assert numbers["cartesian/pct"] == documented(row["Cartesian (% of reach)"])
 
 
 ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if not k.endswith(ANY_FRAME)]
@@ -67,9 +84,13 @@ ANY = [k for k in pretrained_checkpoints("allegro") if k.endswith(ANY_FRAME)]
 @pytest.mark.parametrize("kind", ROOT_FRAME)
 def test_shipped_allegro_models_score_their_table_one_figure(kind):
     """docs/pretrained.md: `gripper-cvae evaluate` (5,000 held-out configurations)."""
-    row = next(r for r in markdown_table(DOCS / "pretrained.md", "Metric") if r["Metric"] == "Mean joint error (rad)")
-    documented = float(row[kind].split("±")[0])
-    assert z0_error(pretrained_checkpoint("allegro", kind), 5000) == pytest.approx(documented, abs=TOLERANCE)
+    rows = {r["Metric"]: r[kind] for r in markdown_table(DOCS / "pretrained.md", "Metric")}
+    numbers = z0_scores(pretrained_checkpoint("allegro", kind), 5000)
+    for key, metric in (("joint/rad", "Mean joint error (rad)"),
+                        ("joint/batchmin_rad", "Mean of lowest joint error per batch of 100, the paper's (rad)"),
+                        ("cartesian/mm", "Mean Cartesian error, moving keypoints (mm)"),
+                        ("cartesian/batchmin_mm", "Mean of lowest Cartesian error per batch of 100, the paper's (mm)")):
+        assert numbers[key] == documented(rows[metric]), metric
 
 
 def any_frame_predictor(name: str, **options) -> Predictor:
@@ -82,14 +103,20 @@ def any_frame_predictor(name: str, **options) -> Predictor:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ANY)
 def test_shipped_any_frame_models_score_their_figures(name):
-    """docs/pretrained.md: the any-frame table of `gripper-cvae evaluate` (5,000 clouds per case)."""
+    """docs/pretrained.md: the any-frame table of `gripper-cvae evaluate` (5,000 clouds per case, the
+    refinement on the first 500)."""
     predictor = any_frame_predictor(name)
     column = f"{name} (joints: {predictor.model.hparams.cloud}), complete, random frame"
     rows = {r["Metric"]: r[column] for r in markdown_table(DOCS / "pretrained.md", "Metric", column)}
-    numbers = score_poses(predictor.predict, predictor, posed_clouds(predictor, CASES["complete, random frame"], 5000))
-    assert numbers["joint/rad"] == pytest.approx(float(rows["Mean joint error (rad)"].split("±")[0]), abs=TOLERANCE)
-    assert numbers["pose/rotation_deg"] == pytest.approx(float(rows["Rotation error (degrees)"].split("±")[0]),
-                                                         abs=0.1)
+    refined = {r["Metric"]: r[f"{column} + refinement (8 steps)"]
+               for r in markdown_table(DOCS / "pretrained.md", "Metric", column)}
+    clouds = posed_clouds(predictor, CASES["complete, random frame"], 5000)
+    first = {k: v[:500] for k, v in clouds.items()}  # evaluate refines the first 500
+    for cells, run, case in ((rows, predictor.predict, clouds),
+                             (refined, lambda x: predictor.predict(x, refine=8), first)):
+        numbers = score_poses(run, predictor, case)
+        assert numbers["joint/rad"] == documented(cells["Mean joint error (rad)"])
+        assert numbers["pose/rotation_deg"] == documented(cells["Rotation error (degrees)"])
 
 
 @pytest.mark.parametrize("name", ANY)
