@@ -61,12 +61,16 @@ def write_gripper(folder: Path, manifest: str = MANIFEST, urdf: str | None = Non
 
 
 # ---- the command line on the test gripper ------------------------------------------------
-def tiny(pincer, *extra: str) -> list[str]:
+def tiny(pincer, *extra: str, precision: str | None = "32-true") -> list[str]:
+    """A small model of the test gripper on the command line. In float32 unless ``precision`` says
+    otherwise (``None``: unset, so the hardware's rule: ``gripper_cvae.precision``), so that the
+    small learning checks built on it answer alike on CPUs with and without bf16 units."""
+    pinned = ["--trainer.precision", precision] if precision else []
     return ["--gripper", str(pincer), "--model.point_widths", "[16, 32]", "--model.joint_widths", "[32]",
             "--model.decoder_widths", "[64]", "--model.latent_dim", "4", "--model.best_of", "4",
             "--data.num_points", "64", "--data.batch_size", "32", "--data.batches_per_epoch", "4",
             "--data.val_size", "64", "--data.test_size", "64", "--trainer.enable_model_summary", "false",
-            "--trainer.log_every_n_steps", "1", *extra]
+            "--trainer.log_every_n_steps", "1", *pinned, *extra]
 
 
 def pincer_clouds(pincer, n: int, seed: int = 1) -> torch.Tensor:

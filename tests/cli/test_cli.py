@@ -24,7 +24,7 @@ from tests.helpers import CSV, pincer_clouds, run_cli, tiny, write_bag
 def test_fit_validate_test_with_csv_logger(pincer, tmp_path, monkeypatch, capsys, caplog):
     monkeypatch.chdir(tmp_path)
     with caplog.at_level("INFO", logger="lightning.pytorch"):
-        assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV)]) == 0
+        assert main(["fit", *tiny(pincer, "--trainer.max_epochs", "2", *CSV, precision=None)]) == 0
     assert "`weights_only` was not set" not in caplog.text  # last.ckpt says what it saves: the full state
     out = capsys.readouterr().out
     assert "best checkpoint outputs/version_0/checkpoints/best-" in out
