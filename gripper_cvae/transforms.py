@@ -74,3 +74,8 @@ def frames_in(pose: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
     rotation = pose[:, None, :3, :3].to(frames)
     moved = rotation @ frames
     return torch.cat([moved[..., :3], moved[..., 3:] + pose[:, None, :3, 3:].to(frames)], -1)
+
+
+def apply_pose(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Root-frame points ``(B, N, 3)`` -> the cloud's frame through ``(B, 4, 4)``: ``R x + t``."""
+    return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]

@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass, fields
 import torch
 
 from ..errors import GripperError
+from ..transforms import apply_pose
 from .scene import SHAPES, camera_directions, camera_frames, object_points, table_points
 
 
@@ -262,7 +263,7 @@ class Sensor:
             distance = self._distances(b, generator, points)
             pose = camera_frames(centre, direction, distance, generator)
             if self.view:
-                keep &= visible_from_camera(_apply(pose, everything), self.pixel_mm * 1e-3 / 0.5,
+                keep &= visible_from_camera(apply_pose(pose, everything), self.pixel_mm * 1e-3 / 0.5,
                                             self.depth_tolerance_mm * 1e-3, self.fov_degrees, present=keep)
         elif self.view:
             keep &= visible_from(everything, direction, self.pixel_mm * 1e-3, self.depth_tolerance_mm * 1e-3,
@@ -300,7 +301,7 @@ class Sensor:
         result = {"points": out, "hand": hand}
         if self.camera:
             pose = camera_frames(centre, direction, distance, generator) if pose is None else pose
-            result["points"] = _apply(pose, out)
+            result["points"] = apply_pose(pose, out)
             result["pose"] = pose
         return result
 
@@ -325,11 +326,6 @@ def _range(name: str, value) -> tuple[float, float]:
     if len(value) != 2 or value[0] > value[1] or value[0] < 0:
         raise GripperError(f"sensor.{name} must be [low, high] with 0 <= low <= high, got {list(value)}")
     return value
-
-
-def _apply(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """Root-frame points ``(B, N, 3)`` -> the camera's frame through ``(B, 4, 4)``: ``R x + t``."""
-    return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
 
 
 def _random_directions(b: int, generator: torch.Generator | None, like: torch.Tensor) -> torch.Tensor:

@@ -36,6 +36,7 @@ from torch import nn
 from torchmetrics import MetricCollection
 
 from ..errors import GripperError
+from ..transforms import apply_pose as apply  # noqa: F401 (this module's name for it)
 from .hand_mask import weighted_centroid
 from .networks import PointNet, mlp
 
@@ -61,11 +62,6 @@ def invert(pose: torch.Tensor) -> torch.Tensor:
 def compose(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """``a @ b`` for ``(B, 4, 4)`` poses: ``b`` first, then ``a``."""
     return a @ b
-
-
-def apply(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """Root-frame points ``(B, N, 3)`` -> the cloud's frame through ``(B, 4, 4)``: ``R x + t``."""
-    return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
 
 
 def canonical(points: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
