@@ -7,7 +7,7 @@ model) it prints, for each method, the mean joint error (rad), the mean Cartesia
 error (mm) and the time per cloud in a batch of 100 and for a single cloud (one thread,
 medians), with the ratio to the CVAE's own time:
 
-* the CVAE at z = 0 (``model.predict``), and its self-selected best of 16 latent samples;
+* the CVAE at z = 0 (``Predictor.predict``, input checks included, no fit score), and its self-selected best of 16 latent samples;
 * the CVAE followed by 2-16 Gauss-Newton steps (:class:`gripper_cvae.inference.refinement.Refiner`);
 * the Gauss-Newton steps from the true joints (the floor of their cost, with the default
   256 and with all 512 observed points);
@@ -44,7 +44,9 @@ def main() -> None:
     def sixteen(x):
         return predictor.predict(x, 16, torch.Generator().manual_seed(0), select=True, fit=False).joints
 
-    methods = {"CVAE (z = 0)": predictor.predict, "CVAE, self-selected best of 16": sixteen}
+    # every row through the Predictor (its input checks included, no fit score), so the rows compare;
+    # Table I's time rows are the network alone
+    methods = {"CVAE (z = 0)": lambda x: predictor.predict(x, fit=False).joints, "CVAE, self-selected best of 16": sixteen}
     for steps in (2, 4, 8, 16):
         methods[f"CVAE + {steps} Gauss-Newton steps"] = \
             lambda x, s=steps: predictor.predict(x, refine=s, fit=False).joints

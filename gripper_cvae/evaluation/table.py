@@ -322,16 +322,18 @@ def _refinement_column(table: Table, name: str, predictor: Predictor, subset: to
 
 def _baseline_column(table: Table, predictor: Predictor, subset: torch.Tensor, joints: torch.Tensor, steps: int,
                      seed: int) -> dict:
-    """Add the column of :class:`ChamferFit` from mid-range on ``subset`` (timed on all cores)."""
+    """Add the column of :class:`ChamferFit` from mid-range on ``subset``, fitted and timed on one
+    thread like every other column (its fit is too slow to repeat for a median: one timed call)."""
     model = predictor.model
     sampler = held_out_sampler(model.gripper, *model.cloud_spec, seed)
     fit = ChamferFit(HandCloud(model.gripper, sampler), steps=steps)
-    start = time.perf_counter()
-    fitted = fit(subset)
-    batch_ms = 1e3 * (time.perf_counter() - start) * table.time_batch / len(subset)  # per `time_batch` clouds
-    start = time.perf_counter()
-    fit(subset[:1])
-    single_ms = 1e3 * (time.perf_counter() - start)
+    with threads(1):
+        start = time.perf_counter()
+        fitted = fit(subset)
+        batch_ms = 1e3 * (time.perf_counter() - start) * table.time_batch / len(subset)  # per `time_batch` clouds
+        start = time.perf_counter()
+        fit(subset[:1])
+        single_ms = 1e3 * (time.perf_counter() - start)
     results = score(predictor, subset, joints[:len(subset)], 1, predictions=fitted)
     table.columns[f"chamfer fit ({model.hparams.cloud}, {len(subset)} clouds)"] = {
         **results[""], "time/batch": batch_ms, "time/batch1": single_ms}

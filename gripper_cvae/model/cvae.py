@@ -40,7 +40,7 @@ from .hand_mask import AllHand, HandMask
 from .metrics import configuration_errors, keypoint_reach
 from .networks import PointNet, mlp
 from .pose import PoseHead, RootFrame, upgrade_state_dict
-from .schedules import budget_fraction, cosine_lr, writes_step_logs
+from .schedules import budget_fraction, cosine_lr, warmup_factor, writes_step_logs
 
 
 class Estimate(NamedTuple):
@@ -86,6 +86,9 @@ class GripperCVAE(L.LightningModule):
             from ``lr`` to 0 over the training budget (:func:`~gripper_cvae.model.schedules.budget_fraction`:
             ``max_steps``, ``max_epochs`` or ``max_time``, whichever ends training first).
         lr_patience: validations without improvement before ``plateau`` halves the learning rate.
+        lr_warmup_steps: the learning rate rises linearly from ``lr / lr_warmup_steps`` to the
+            schedule's over the first this many steps (:func:`~gripper_cvae.model.schedules.warmup_factor`;
+            0: none), whatever the schedule.
         beta: KL weight when no BetaSchedule callback drives it.
         best_of: K latent samples for the best-of-K validation metrics (0 disables them).
         shared_pointnet: one PointNet for encoder and decoder (fewer FLOPs per step) instead of two.
@@ -122,7 +125,7 @@ class GripperCVAE(L.LightningModule):
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
                  lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
-                 beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
+                 lr_warmup_steps: int = 0, beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
                  free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0, pose: bool = False,
                  pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
                  perturb_m: float = 0.02, segment: bool = False, segment_weight: float = 1.0,
@@ -130,6 +133,8 @@ class GripperCVAE(L.LightningModule):
         super().__init__()
         if lr_schedule not in ("constant", "plateau", "cosine"):
             raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
+        if lr_warmup_steps < 0:
+            raise GripperError(f"lr_warmup_steps must be 0 or more, got {lr_warmup_steps}")
         gripper = str(gripper)
         self.save_hyperparameters()
         self.gripper: Gripper = load_gripper(gripper)
@@ -310,7 +315,8 @@ class GripperCVAE(L.LightningModule):
             bs = len(batch["joints"])
             self.log_dict({f"train/{k}": v for k, v in out.items()}, prog_bar=True, batch_size=bs)
             self.log("train/beta", self.beta, batch_size=bs)
-            self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"], batch_size=bs)
+            warmup = warmup_factor(self.trainer.global_step, self.hparams.get("lr_warmup_steps", 0))
+            self.log("train/lr", self.trainer.optimizers[0].param_groups[0]["lr"] * warmup, batch_size=bs)
         return out["loss"]
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
@@ -368,6 +374,21 @@ class GripperCVAE(L.LightningModule):
         if self.hparams.lr_schedule == "cosine":
             lr = cosine_lr(self.hparams.lr, budget_fraction(self.trainer))
             for group in self.trainer.optimizers[0].param_groups:
+                group["lr"] = lr
+
+    def optimizer_step(self, epoch, batch_idx, optimizer, optimizer_closure=None):
+        # the warm-up scales whatever rate the schedule set, for this step only, so that it composes
+        # with the plateau's halvings and the cosine
+        factor = warmup_factor(self.trainer.global_step, self.hparams.get("lr_warmup_steps", 0))
+        if factor == 1.0:
+            return super().optimizer_step(epoch, batch_idx, optimizer, optimizer_closure)
+        rates = [group["lr"] for group in optimizer.param_groups]
+        for group, lr in zip(optimizer.param_groups, rates):
+            group["lr"] = lr * factor
+        try:
+            return super().optimizer_step(epoch, batch_idx, optimizer, optimizer_closure)
+        finally:
+            for group, lr in zip(optimizer.param_groups, rates):
                 group["lr"] = lr
 
     def configure_optimizers(self):

@@ -1,5 +1,5 @@
 """What a training step reads of the trainer's progress: the cosine learning rate over the budget,
-and whether this step's values reach the loggers.
+the warm-up's share of it, and whether this step's values reach the loggers.
 
 The KL weight's schedule is the :class:`~gripper_cvae.callbacks.BetaSchedule` callback; the learning
 rate's is the model's hyperparameter ``lr_schedule`` (``constant``, ``plateau``: Lightning's
@@ -22,6 +22,16 @@ from ..errors import GripperError
 def cosine_lr(lr: float, fraction: float) -> float:
     """A cosine from ``lr`` at ``fraction`` 0 to 0 at ``fraction`` 1 (the budget spent, :func:`budget_fraction`)."""
     return lr * 0.5 * (1 + math.cos(math.pi * fraction))
+
+
+def warmup_factor(step: int, warmup_steps: int) -> float:
+    """The share of the scheduled learning rate that step ``step`` (0-based) takes in a linear warm-up
+    of ``warmup_steps`` steps: ``(step + 1) / warmup_steps`` until it reaches 1 (0 steps: always 1).
+
+    >>> [warmup_factor(s, 4) for s in range(5)], warmup_factor(0, 0)
+    ([0.25, 0.5, 0.75, 1.0, 1.0], 1.0)
+    """
+    return 1.0 if warmup_steps <= 0 else min(1.0, (step + 1) / warmup_steps)
 
 
 def budget_fraction(trainer: L.Trainer) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import glob
+import json
 import os
 import signal
 import subprocess
@@ -204,7 +205,13 @@ def test_predict_and_evaluate_without_a_checkpoint_use_the_shipped_model(name, t
     capsys.readouterr()
     assert main(["evaluate", "--gripper", name, "--num-samples", "50", "--best-of", "2", "--refine-clouds", "5",
                  "--predictor.refine_steps", "1", "--baseline-clouds", "2", "--baseline-steps", "1", "-o", "eval"]) == 0
-    assert "| Mean joint error (rad) |" in capsys.readouterr().out and (tmp_path / "eval/table.json").is_file()
+    # the table's z = 0 cell is the plain mean absolute error of the shipped model's answers on the
+    # first 50 held-out configurations, and the printed table shows it
+    held = held_out_joints(g, 50)
+    answers = Predictor(model).predict(held_out_clouds(model.gripper, held, *model.cloud_spec)).joints
+    cell = json.loads((tmp_path / "eval/table.json").read_text())["columns"]["dense"]["joint/rad"]
+    assert cell == pytest.approx((answers - held).abs().mean().item(), rel=1e-4)
+    assert f"| Mean joint error (rad) | {cell:.3f} ± " in capsys.readouterr().out
 
 
 def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp_path):

@@ -32,12 +32,21 @@ def test_index_and_middle_folded_into_each_other_collide(allegro):
     assert col.free(allegro.keypoints_of(q[None])).item()
 
 
-def test_cost_is_the_papers_sum(allegro):
+def test_cost_is_the_papers_sum_of_each_pairs_shortfall(allegro):
+    """Keypoints laid out by hand, 1 m apart on a line, then a few moved: the cost is the sum over
+    the tested pairs of (0.025 m - distance), the built-in Allegro's delta, where that is positive."""
     col = SelfCollision(allegro)
-    kp = allegro.keypoints_of(allegro.kinematics.denormalise(torch.rand(64, 16, generator=torch.Generator().manual_seed(0))))
-    d = (kp[:, col.pairs[:, 0]] - kp[:, col.pairs[:, 1]]).norm(dim=-1)
-    assert torch.allclose(col(kp), torch.relu(col.delta - d).sum(-1), atol=1e-6)
-    assert torch.equal(col.free(kp), col(kp) == 0)
+    names = allegro.cloud_links
+    kp = (torch.arange(len(names), dtype=torch.float32)[:, None] * torch.tensor([1.0, 0.0, 0.0]))[None].repeat(3, 1, 1)
+    index_tip, middle_tip, ring_tip = (names.index(f"link_{n}.0_tip") for n in (3, 7, 11))
+    kp[0, middle_tip] = kp[0, index_tip] + torch.tensor([0.0, 0.010, 0.0])  # 15 mm inside the margin
+    kp[0, ring_tip] = kp[0, middle_tip] + torch.tensor([0.0, 0.0, 0.020])  # 5 mm inside; 22.4 mm from the index tip
+    kp[1, middle_tip] = kp[1, index_tip] + torch.tensor([0.0, 0.030, 0.0])  # outside the margin
+    kp[2, names.index("link_3.0")] = kp[2, index_tip]  # a link and its own tip: never a pair
+    index_to_ring = (0.010 ** 2 + 0.020 ** 2) ** 0.5
+    expected = torch.tensor([0.015 + 0.005 + (0.025 - index_to_ring), 0.0, 0.0])
+    assert torch.allclose(col(kp), expected, atol=1e-6)
+    assert col.free(kp).tolist() == [False, True, True]
 
 
 def test_neighbours_on_the_chain_are_not_tested(allegro):

@@ -96,7 +96,8 @@ def test_keypoints_shape_and_units(gripper):
     q = gripper.q_zero[None].repeat(3, 1)
     kp = gripper.keypoints_of(q)
     assert kp.shape == (3, len(gripper.cloud_links), 3)
-    assert kp.abs().max() < 1.0  # metres: a hand is well under a metre from its root
+    # metres: every built-in hand reaches 5-50 cm from its root (in cm or mm it would read 5-500)
+    assert 0.05 < kp.norm(dim=-1).max() < 0.5
 
 
 def _central_difference(k, q, links, h=1e-6):

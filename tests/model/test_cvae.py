@@ -28,7 +28,7 @@ def clouds(model, n=5):
     return dm.pair_sampler.sample(n, torch.Generator().manual_seed(0))
 
 
-def test_shapes_and_units(model):
+def test_shapes_of_the_answer_the_encoder_and_the_latent(model):
     batch = clouds(model)
     q = Predictor(model).predict(batch["points"]).joints
     assert q.shape == (5, 3)
@@ -235,6 +235,40 @@ def test_cosine_schedule_follows_the_step_budget(pincer, tmp_path):
                                          val_size=8, test_size=8))
     expected = [1e-3 * 0.5 * (1 + math.cos(math.pi * step / 8)) for step in range(8)]
     assert record.lrs == pytest.approx(expected)
+
+
+class RecordSteps(L.Callback):
+    """The largest change of any weight in each optimiser step."""
+
+    def __init__(self):
+        self.steps = []
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        self.before = [p.detach().clone() for p in pl_module.parameters()]
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        self.steps.append(max((p.detach() - b).abs().max().item() for p, b in zip(pl_module.parameters(), self.before)))
+
+
+@pytest.mark.parametrize("schedule", ["constant", "plateau", "cosine"])
+def test_a_warm_up_scales_the_first_steps_of_every_schedule(pincer, tmp_path, schedule):
+    """Adam moves a weight by about ``lr`` on its first steps (its update is ``lr m / sqrt(v)``, whose
+    largest entry is 1 early on): with a 4-step warm-up the steps move weights by lr / 4, 2 lr / 4, ...
+    and the schedule's own rate is left as it was."""
+    torch.manual_seed(0)
+    model = GripperCVAE(str(pincer), lr=1e-3, lr_schedule=schedule, lr_warmup_steps=4, **TINY)
+    record, rates = RecordSteps(), RecordLR()
+    trainer = L.Trainer(max_steps=6, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=tmp_path, accelerator="cpu", limit_val_batches=0, callbacks=[record, rates],
+                        enable_checkpointing=False)
+    trainer.fit(model, GripperDataModule(model.hparams.gripper, num_points=64, batch_size=8, batches_per_epoch=8,
+                                         val_size=8, test_size=8))
+    scheduled = [1e-3 * (0.5 * (1 + math.cos(math.pi * step / 6)) if schedule == "cosine" else 1.0) for step in range(6)]
+    assert rates.lrs == pytest.approx(scheduled)
+    expected = [lr * min(1.0, (step + 1) / 4) for step, lr in enumerate(scheduled)]
+    assert record.steps[:4] == pytest.approx(expected[:4], rel=0.02)
+    with pytest.raises(GripperError, match="lr_warmup_steps"):
+        GripperCVAE(str(pincer), lr_warmup_steps=-1, **TINY)
 
 
 def test_budget_fraction_uses_the_time_budget_and_needs_one(pincer, tmp_path):

@@ -1,11 +1,14 @@
-"""Metrics: the torchmetrics classes agree with their functional twins and with hand computations."""
+"""Metrics: the torchmetrics classes and their functional twins, each against hand computations or
+an independent reading of the URDF."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
+import yourdfpy
 
 from gripper_cvae import load_gripper
 from gripper_cvae.model.metrics import CartesianError, JointError, cartesian_error, joint_error, keypoint_reach
@@ -26,7 +29,7 @@ def test_joint_error_against_hand_computation():
     assert out["second_rad"].item() == pytest.approx(0.8 / 3)
     # % of range: joint 0 range 1, joint 1 range 2
     assert out["pct"].item() == pytest.approx(100 * ((0.1 + 0.0 + 0.1) / 1 + (0.2 + 0.4 + 0.2) / 2) / 6)
-    assert torch.allclose(joint_error(pred, target), per_sample)
+    assert torch.allclose(joint_error(pred, target), per_sample)  # the functional twin, against the same hand values
 
 
 def test_best_of_k_picks_the_lowest_error_candidate():
@@ -36,6 +39,11 @@ def test_best_of_k_picks_the_lowest_error_candidate():
     m = JointError(torch.zeros(2), torch.ones(2))
     m.update(cands, target)
     assert m.compute()["rad"].item() == pytest.approx((0.1 + 0.1) / 2)
+
+
+def functional_error_mm(gripper, pred, target, links) -> float:
+    """The functional twin's mean Cartesian error over ``links``, mm (its first cloud)."""
+    return 1000 * cartesian_error(gripper.keypoints_of(pred), gripper.keypoints_of(target), links)[0].item()
 
 
 @pytest.fixture(scope="module")
@@ -58,9 +66,18 @@ def test_cartesian_error_in_millimetres_is_a_mean_over_the_keypoints_that_move(a
     m = CartesianError(allegro, {"index_tip": moving})
     m.update(moved, q)
     out = m.compute()
-    expected = cartesian_error(allegro.keypoints_of(moved), allegro.keypoints_of(q), moving)
-    assert out["index_tip_mm"].item() == pytest.approx(expected[0].item() * 1000, rel=1e-4)
-    assert 0.5 < out["index_tip_mm"].item() < 5.0  # levers of a few cm turned by 0.1 rad
+    # the reference from the URDF as yourdfpy reads it, not from our FK: each keypoint turns about
+    # the joint's axis (through link_3.0's origin), so it moves a chord 2 rho sin(0.1 / 2), rho its
+    # distance from the axis
+    urdf = yourdfpy.URDF.load(str(allegro.urdf_path), load_meshes=False, build_scene_graph=True)
+    axis = np.asarray(urdf.joint_map[allegro.kinematics.joint_names[3]].axis, dtype=float)
+    chords = []
+    for i in moving:
+        to_joint_child = urdf.get_transform(allegro.cloud_links[i], "link_3.0")
+        p = to_joint_child[:3, :3] @ allegro.keypoints_local[i].double().numpy() + to_joint_child[:3, 3]
+        chords.append(2 * np.linalg.norm(p - (p @ axis) * axis) * math.sin(0.05))
+    assert out["index_tip_mm"].item() == pytest.approx(1000 * np.mean(chords), rel=1e-4)
+    assert functional_error_mm(allegro, moved, q, moving) == pytest.approx(1000 * np.mean(chords), rel=1e-4)
     # the palm and the three finger bases, whose keypoints sit on their joints' axes, never move
     still = {n for n, r in zip(allegro.cloud_links, keypoint_reach(allegro)) if r < 1e-4}
     assert still == {"base_link", "link_0.0", "link_4.0", "link_8.0"}

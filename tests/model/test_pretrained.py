@@ -2,7 +2,7 @@
 
 The figures are read from the documents themselves, so a retrained model, a changed metric or
 a changed sampler fails here until the documents are remeasured with their commands. Each cell
-is held within :data:`RELATIVE` of its value (other CPUs round otherwise), or half a unit of its
+is held within ``tests.docs.RELATIVE`` of its value (other CPUs round otherwise), or half a unit of its
 last printed digit where that is more (a 0.008 printed is anything from 0.0075 to 0.0085).
 """
 
@@ -20,34 +20,7 @@ from gripper_cvae.model.cvae import load_model
 from gripper_cvae.evaluation.pose_table import CASES, posed_clouds, score_poses
 from gripper_cvae.model.pretrained import ANY_FRAME, pretrained_checkpoint, pretrained_checkpoints
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
-RELATIVE = 0.02
-"""A documented figure holds within 2%: the same model on the same clouds differs by rounding alone,
-so a regression of a few percent fails."""
-
-
-def documented(cell: str):
-    """``pytest.approx`` of a table cell (``"0.071 ± 0.027"``, ``"0.229"``): its value within
-    :data:`RELATIVE`, or half a unit of its last printed digit where that is more."""
-    text = cell.split("±")[0].strip().rstrip("%")
-    decimals = len(text.split(".")[1]) if "." in text else 0
-    value = float(text)
-    return pytest.approx(value, rel=RELATIVE, abs=0.5 * 10 ** -decimals)
-
-
-def markdown_table(path: Path, first_header: str, column: str | None = None) -> list[dict[str, str]]:
-    """The rows of the first table in ``path`` whose header starts with ``| first_header |`` (and
-    has a column ``column``)."""
-    lines = path.read_text().splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |")
-                 and (column is None or f"| {column} |" in line))
-    header = [c.strip() for c in lines[start].strip("|").split("|")]
-    rows = []
-    for line in lines[start + 2:]:
-        if not line.startswith("|"):
-            break
-        rows.append(dict(zip(header, (c.strip() for c in line.strip("|").split("|")))))
-    return rows
+from tests.docs import DOCS, documented, markdown_table
 
 
 def z0_scores(path: Path, n: int) -> dict[str, float]:
