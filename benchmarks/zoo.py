@@ -25,7 +25,9 @@ on held-out clouds of the training sampler and of area-uniform points
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
 with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder. An any-frame
 recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
-sensor and on complete clouds in a random camera's frame: both lower, it ships.
+sensor and on complete clouds in a random camera's frame: both lower, it ships. Both models answer
+the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
+table; how many each refused is printed).
 """
 
 from __future__ import annotations
@@ -217,6 +219,8 @@ def _cpu() -> str:
 def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     """Score a finished recipe's best weights beside the shipped model; ship them if both errors
     are lower (module docstring). Returns whether it shipped."""
+    import torch
+
     from gripper_cvae.checkpoints import read_checkpoint
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.data.sensor import Sensor
@@ -233,16 +237,36 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     else:  # the joints' error on the training sampler's clouds and on area-uniform points
         names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
     rows = {}
+    paths = {"trained": best, **({"shipped": recipe.shipped} if recipe.shipped.is_file() else {})}
+    models = {name: load_model(path) for name, path in paths.items()}
+    if recipe.frame == "any":
+        # the same clouds for both, made once; both models answer the clouds that both accept (a model
+        # trained without tables refuses a scene that holds much table), and the count each refused is
+        # printed; where no cloud is accepted by both, a model that accepts them all is scored on them all,
+        # and one that refused any scores infinity there
+        sampling = Predictor(models["trained"])
+        clouds = [posed_clouds(sampling, case, held_out) for case in cases]
+        accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
+                    for c in clouds]
+        for name, c, a in zip(names, clouds, accepted):
+            both = torch.stack(list(a.values())).all(0)
+            refused = ", ".join(f"{who} {int((~ok).sum())}" for who, ok in a.items())
+            print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
     for name, path in (("trained", best), ("shipped", recipe.shipped)):
-        if not path.is_file():
+        if name not in models:
             rows[name] = (float("inf"), float("inf"))
             continue
-        model = load_model(path)
+        model = models[name]
         if recipe.frame == "any":
             predictor = Predictor(model, pose_hypotheses=16)
-            rows[name] = tuple(score_poses(lambda x: predictor.predict(x, fit=False), predictor,
-                                           posed_clouds(predictor, case, held_out))["pose/rotation_deg"]
-                               for case in cases)
+            scores = []
+            for c, a in zip(clouds, accepted):
+                both = torch.stack(list(a.values())).all(0)
+                kept = both if both.any() else a[name] if a[name].all() else None
+                scores.append(float("inf") if kept is None else score_poses(
+                    lambda x: predictor.predict(x, fit=False), predictor,
+                    {k: v[kept] for k, v in c.items()})["pose/rotation_deg"])
+            rows[name] = tuple(scores)
         else:
             joints = held_out_joints(model.gripper, held_out)
             rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0,

@@ -1,6 +1,6 @@
 # Default: a useful Allegro model on a 2-core CPU (on-the-fly data), bounded by steps with a
 # fixed seed so that its figure does not depend on the machine's load (docs/training.md):
-# 21,000 steps took 8.7 minutes on this project's quiet 2-core CPU; max_time only caps it.
+# 21,000 steps took 15 minutes on one thread of an AMD EPYC (docs/training.md); max_time only caps it.
 # gripper-cvae fit --config configs/default.yaml
 gripper: allegro
 seed_everything: 0

@@ -176,3 +176,32 @@ def test_a_source_remeasured_without_its_quotes_fails(tmp_path):
     leap = {(doc, pattern) for doc, pattern, cells in QUOTES if any(c.row == (("gripper", "leap"),)
                                                                     and c.column == "joint error (rad)" for c in cells)}
     assert len(leap) == 2 and failing == leap
+
+
+def test_the_learning_checks_table_is_the_tests_own():
+    """docs/grippers.md's table of learning checks prints tests/test_learning.py's measurements and bars."""
+    from tests import test_learning as learning
+
+    family = "AuthenticAMD AVX2 32-true"
+    rows = markdown_table(DOCS / "grippers.md", "check", "bar on other families")
+    assert [r["check"] for r in rows] == list(learning.WIDEST)
+    for r in rows:
+        check = r["check"]
+        printed = {"measured there": learning.MEASURED[family][check], "bar there": learning.bar_of(check, family),
+                   "widest read anywhere": learning.WIDEST[check], "bar on other families": learning.bar_of(check, "")}
+        wrong = {k: (r[k], v) for k, v in printed.items() if not printed_equal(r[k].rstrip("%"), v)}
+        assert not wrong, f"docs/grippers.md, learning check {check!r}: printed, and the test's own: {wrong}"
+
+
+def test_the_main_jobs_time_is_the_measured_one_everywhere():
+    """The default run's wall time, measured in docs/training.md, as the README and the config quote it."""
+    measured = re.search(r"time OMP_NUM_THREADS=1 gripper-cvae fit --config configs/default.yaml ``` took (\d+) s "
+                         r"\((\S+) minutes", prose(DOCS / "training.md"))
+    assert measured, "docs/training.md no longer gives the default run's measured time"
+    seconds, minutes = int(measured.group(1)), measured.group(2)
+    assert printed_equal(minutes, seconds / 60)
+    readme = re.search(r"21,000 steps: (\d+) minutes on one thread of this project's 2-core AMD EPYC",
+                       prose(ROOT / "README.md"))
+    config = re.search(r"# 21,000 steps took (\d+) minutes on one thread", (ROOT / "configs/default.yaml").read_text())
+    assert readme and config
+    assert printed_equal(readme.group(1), seconds / 60) and printed_equal(config.group(1), seconds / 60)

@@ -4,6 +4,7 @@ sessions to its budget, judged against the shipped model and shipped with its se
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,3 +68,18 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     record = torch.load(pincer / "pretrained/dense-any-frame.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
     assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg"}
     assert all(0 < v <= 180 for v in record["figures"].values())
+    # a recipe of scenes with a wide table, judged against that model, which never saw one and refuses
+    # the scenes that are mostly table: both are scored on the clouds both accept, the refusals counted
+    (tmp_path / "configs/table.yaml").write_text(
+        "model: {pose: true}\ndata: {sensor: {camera: true, pinhole: true, view: true, share: 0.5, object: any, "
+        "table: true, table_extent_m: 0.4}}\n")
+    (tmp_path / "configs/zoo/pincer-dense-table-any-frame.yaml").write_text(
+        "configs: [configs/tiny.yaml, configs/table.yaml]\ngripper: pincer\ncloud: dense\nframe: any\nseed: 0\n"
+        "max_steps: 6\n")
+    out = zoo(tmp_path, "--minutes", "5", "--foreground", "--held-out", "64")
+    scored = re.search(r"sensor_rotation_deg: (\d+) of 64 clouds scored \(refused: trained (\d+), shipped (\d+)\)", out)
+    assert scored, out
+    both, trained, shipped = (int(g) for g in scored.groups())
+    assert trained == 0 and 0 < shipped < 64 and both == 64 - shipped
+    assert "complete_rotation_deg: 64 of 64 clouds scored (refused: trained 0, shipped 0)" in out
+    assert re.search(r"shipped \(.*\): sensor_rotation_deg \d+\.\d+, complete_rotation_deg \d+\.\d+", out)

@@ -93,12 +93,24 @@ class InputRange:
                 f"above {EXTENT_ABOVE * self.extent_max:.3f} m or below {EXTENT_BELOW * self.extent_min:.3f} m "
                 f"across, or centred beyond {self.centre_limit:.3f} m")
 
+    def _limits(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor,
+                                                       torch.Tensor]:
+        """``(B, N, 3)`` clouds -> their extents and centres' distances (m) and the masks of the clouds
+        too large, too small and centred too far, each ``(B,)``."""
+        extent = _extents(points)
+        distance = (points.mean(1) - points.new_tensor(self.centre)).norm(dim=-1)
+        return (extent, distance, extent > EXTENT_ABOVE * self.extent_max, extent < EXTENT_BELOW * self.extent_min,
+                distance > self.centre_limit)
+
+    def accepts(self, points: torch.Tensor, frame: bool = True) -> torch.Tensor:
+        """``(B,)`` bool: which of the ``(B, N, 3)`` clouds :meth:`check` lets through (``frame`` as there)."""
+        _, _, large, small, far = self._limits(points)
+        return ~(large | small | (far if frame else torch.zeros_like(far)))
+
     def check(self, points: torch.Tensor, frame: bool = True) -> None:
         """Raise :class:`GripperError` for the ``(B, N, 3)`` clouds this model was not trained on;
         ``frame=False`` checks the extent only (an any-frame model reads clouds wherever they are)."""
-        extent = _extents(points)
-        large = extent > EXTENT_ABOVE * self.extent_max
-        small = extent < EXTENT_BELOW * self.extent_min
+        extent, distance, large, small, far = self._limits(points)
         trained = f"this model's training clouds were {self.extent_min:.3f} to {self.extent_max:.3f} m across"
         if large.any():
             i = _first(large)
@@ -113,11 +125,7 @@ class InputRange:
             i = _first(small)
             raise GripperError(f"{_which(small)} is only {float(extent[i]):.4f} m across where {trained}: is it in "
                                f"metres (not kilometres or a unit cube)?")
-        if not frame:
-            return
-        distance = (points.mean(1) - points.new_tensor(self.centre)).norm(dim=-1)
-        far = distance > self.centre_limit
-        if far.any():
+        if frame and far.any():
             i = _first(far)
             raise GripperError(
                 f"{_which(far)} is centred {float(distance[i]):.2f} m from where this model's training clouds were "

@@ -40,6 +40,24 @@ def test_a_cloud_outside_the_root_frame_is_refused(allegro, shift):
         predictor.predict(moved)
 
 
+def test_accepts_marks_exactly_the_clouds_check_refuses(allegro):
+    """One cloud each: in millimetres, moved out of the root frame, shrunk to a unit's millimetre, and as
+    it was: ``accepts`` is False for the three ``check`` names, in either frame mode."""
+    predictor, points, _ = allegro
+    limits = predictor.training_range()
+    clouds = points[:4].clone()
+    clouds[0] *= 1000
+    clouds[1] += torch.tensor([0.5, 0.0, 0.0])
+    clouds[2] *= 0.001
+    assert limits.accepts(clouds).tolist() == [False, False, False, True]
+    assert limits.accepts(clouds, frame=False).tolist() == [False, True, False, True]  # the extent alone
+    for i, frame in ((0, True), (1, True), (2, False)):
+        with pytest.raises(GripperError):
+            limits.check(clouds[i:i + 1], frame=frame)
+    limits.check(clouds[1:2], frame=False)
+    limits.check(clouds[3:4])
+
+
 def test_what_a_sensor_does_to_a_cloud_still_passes(allegro):
     """The margins admit one view, noise and outliers (evaluate's sensor columns use them)."""
     predictor, points, _ = allegro
