@@ -125,9 +125,9 @@ class GripperCVAE(L.LightningModule):
                  point_widths: tuple[int, ...] = (64, 128, 256), joint_widths: tuple[int, ...] = (128, 128),
                  decoder_widths: tuple[int, ...] = (256, 256), lr: float = 1e-3,
                  lr_schedule: Literal["constant", "plateau", "cosine"] = "constant", lr_patience: int = 3,
-                 lr_warmup_steps: int = 0, beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False, compile: bool = False,
-                 free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0, pose: bool = False,
-                 pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
+                 lr_warmup_steps: int = 0, beta: float = 1e-4, best_of: int = 8, shared_pointnet: bool = False,
+                 compile: bool = False, free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0,
+                 pose: bool = False, pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
                  perturb_m: float = 0.02, segment: bool = False, segment_weight: float = 1.0,
                  init_from: str | None = None):
         super().__init__()
