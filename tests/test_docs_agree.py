@@ -41,6 +41,7 @@ class Cell:
 
 
 def table_one(row: str, column: str) -> Cell:
+    """A cell of docs/pretrained.md's tables (Table I, or the any-frame table by its column)."""
     return Cell("pretrained.md", "Metric", (("Metric", row),), column)
 
 
@@ -50,7 +51,7 @@ ANY_VIEW = "dense-any-frame (joints: dense), one view"
 
 
 def any_frame(row: str, column: str = ANY_COMPLETE) -> Cell:
-    return Cell("pretrained.md", "Metric", (("Metric", row),), column)
+    return table_one(row, column)
 
 
 def gripper(name: str, column: str, scale: float = 1.0) -> Cell:
