@@ -248,8 +248,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         clouds = [posed_clouds(sampling, case, held_out) for case in cases]
         accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
                     for c in clouds]
-        for name, c, a in zip(names, clouds, accepted):
-            both = torch.stack(list(a.values())).all(0)
+        both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]
+        for name, a, both in zip(names, accepted, both_accept):
             refused = ", ".join(f"{who} {int((~ok).sum())}" for who, ok in a.items())
             print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
     for name, path in (("trained", best), ("shipped", recipe.shipped)):
@@ -260,8 +260,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         if recipe.frame == "any":
             predictor = Predictor(model, pose_hypotheses=16)
             scores = []
-            for c, a in zip(clouds, accepted):
-                both = torch.stack(list(a.values())).all(0)
+            for c, a, both in zip(clouds, accepted, both_accept):
                 kept = both if both.any() else a[name] if a[name].all() else None
                 scores.append(float("inf") if kept is None else score_poses(
                     lambda x: predictor.predict(x, fit=False), predictor,
