@@ -172,7 +172,7 @@ def fit_command(recipe: Recipe, minutes: float, steps: int = 0) -> list[str]:
         args += ["--config", str(ROOT / config)]
     args += ["--gripper", recipe.gripper, "--data.cloud", recipe.cloud, "--seed_everything", str(recipe.seed),
              "--trainer.max_steps", str(recipe.max_steps), "--trainer.max_time", "null",
-             "--trainer.precision", precision(), "--trainer.enable_progress_bar", "false",
+             "--trainer.precision", precision(),  # its log gets a progress line every 500 steps
              "--session.minutes", f"{minutes:.2f}", "--session.steps", str(steps), "--save_every_minutes", "3",
              # relative, as every session has written them (Lightning compares the recorded folder as text)
              "--last.dirpath", str(recipe.folder.relative_to(ROOT)),

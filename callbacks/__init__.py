@@ -10,9 +10,10 @@ from .beta_schedule import BetaSchedule
 from .fit_limit import FitLimit
 from .last_checkpoint import LastCheckpoint
 from .prediction_writer import PredictionWriter
+from .progress_lines import ProgressLines
 from .session_limit import SessionLimit
 from .throughput import Throughput
 from .validation_plots import ValidationPlots
 
-__all__ = ["AtomicCheckpointIO", "BetaSchedule", "FitLimit", "LastCheckpoint", "PredictionWriter", "SessionLimit",
-           "Throughput", "ValidationPlots"]
+__all__ = ["AtomicCheckpointIO", "BetaSchedule", "FitLimit", "LastCheckpoint", "PredictionWriter", "ProgressLines",
+           "SessionLimit", "Throughput", "ValidationPlots"]

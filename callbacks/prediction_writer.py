@@ -31,7 +31,9 @@ class PredictionWriter(BasePredictionWriter):
             then the joints under their URDF names. Where the answers estimate the pose (a model that
             reads any frame) also ``clouds.poses.npy`` (``(N, 4, 4)``: the root frame's pose in each
             cloud's frame, metres) and the CSV columns ``x y z`` (metres) and ``qw qx qy qz`` (its
-            rotation as a unit quaternion).
+            rotation as a unit quaternion). With ``--predictor.track true`` also the column ``track``:
+            ``tracked`` (answered from the frame before), ``first`` or ``reinitialised`` (answered in
+            full: the stream's first frame, or the track was lost).
     """
 
     COLUMNS = ["cloud", "time", "points", "nan_dropped", "fit_mm", "fit"]
@@ -71,6 +73,7 @@ class PredictionWriter(BasePredictionWriter):
         frames = trainer.datamodule.frames
         files = self.files(trainer, answer.estimated_pose)
         pose_columns, pose_rows = [], [[] for _ in joints]
+        track = track_labels(answer.tracked)
         if poses is not None:
             quaternion = matrix_to_quaternion(poses[:, :3, :3].double())
             pose_columns = self.POSE_COLUMNS
@@ -84,17 +87,23 @@ class PredictionWriter(BasePredictionWriter):
                     np.save(fh, poses.numpy().astype(np.float32))
             with partial[1].open("w", newline="", encoding="utf-8") as fh:
                 writer = csv.writer(fh)
-                writer.writerow(self.COLUMNS + list(pl_module.gripper.joint_names) + pose_columns)
-                for frame, q, pose, mm, bad in zip(frames, joints.tolist(), pose_rows, fit, poor):
+                writer.writerow(self.COLUMNS + (["track"] if track else []) + list(pl_module.gripper.joint_names)
+                                + pose_columns)
+                for i, (frame, q, pose, mm, bad) in enumerate(zip(frames, joints.tolist(), pose_rows, fit, poor)):
                     time = "" if frame.time is None else f"{frame.time:.9f}"
                     writer.writerow([frame.label, time, len(frame.points), frame.dropped, f"{mm:.2f}",
-                                     "poor" if bad else "ok", *q, *pose])
+                                     "poor" if bad else "ok", *track[i:i + 1], *q, *pose])
         self.written = files
         npy, csv_path = files[:2]
         print(f"gripper-cvae: wrote {len(joints)} joint configurations (radians) to {npy} and {csv_path}"
               + (f", and their poses to {files[2]}" if poses is not None else ""))
         print(f"gripper-cvae: {input_report(frames, pl_module.hparams.num_points)}")
         print(f"gripper-cvae: {clamping_report(clamped, pl_module.gripper.joint_names)}")
+        if track:
+            again = [f.label for f, t in zip(frames, track) if t == "reinitialised"]
+            print(f"gripper-cvae: tracked {track.count('tracked')} of {len(track)} frames from the frame before; "
+                  + (f"the track was lost and the frame answered in full at {len(again)}: {', '.join(again[:5])}"
+                     if again else "the track was never lost"))
         if any(poor):
             labels = [f.label for f, bad in zip(frames, poor) if bad]
             print(f"gripper-cvae: warning: {len(labels)} cloud(s) lie farther from their answered hand than clouds "
@@ -106,6 +115,17 @@ class PredictionWriter(BasePredictionWriter):
 def _default_stem(path: Path) -> Path:
     """``clouds.npy`` -> ``clouds.joints``; a folder or a bag ``scans`` -> ``scans.joints``."""
     return path.with_suffix(".joints") if path.is_file() else path.with_name(path.name + ".joints")
+
+
+def track_labels(tracked: torch.Tensor | None) -> list[str]:
+    """The CSV's ``track`` column of a stream's :attr:`Answer.tracked` (empty when the clouds were not tracked).
+
+    >>> track_labels(torch.tensor([False, True, False, True]))
+    ['first', 'tracked', 'reinitialised', 'tracked']
+    """
+    if tracked is None:
+        return []
+    return ["tracked" if t else "first" if i == 0 else "reinitialised" for i, t in enumerate(tracked.tolist())]
 
 
 def input_report(frames, n: int) -> str:

@@ -23,11 +23,11 @@ import sys
 from pathlib import Path
 
 from .errors import GripperError
-from .gripper import Gripper, load_gripper
 
-_LAZY = {"GripperCVAE": "model", "load_model": "model", "Predictor": "inference", "GripperDataModule": "data"}
-"""Public names whose subpackage imports Lightning: loaded on first use, so that
-``import gripper_cvae`` stays light."""
+_LAZY = {"GripperCVAE": "model", "load_model": "model", "Predictor": "inference", "GripperDataModule": "data",
+         "Gripper": "gripper", "load_gripper": "gripper"}
+"""Public names whose subpackage imports torch (and Lightning): loaded on first use, so that
+``import gripper_cvae`` and ``gripper-cvae --help`` stay light."""
 
 __all__ = ["Gripper", "GripperCVAE", "GripperDataModule", "GripperError", "Predictor", "load_gripper", "load_model"]
 __version__ = "0.1.0"

@@ -69,8 +69,12 @@ def test_the_callbacks_import_from_the_top_level_folder():
             "ValidationPlots"} <= set(dir(callbacks))
 
 
-def test_the_command_line_parser_loads_without_lightning():
-    """``gripper-cvae --help`` and the argparse verbs start without importing Lightning (seconds on a CPU)."""
-    code = "import sys, gripper_cvae.cli; print('lightning' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split() \
-        == ["False"]
+def test_the_command_line_parser_loads_without_torch():
+    """``gripper-cvae --help`` and the argparse verbs' parsing start without importing torch or Lightning
+    (torch alone takes seconds to import on a CPU)."""
+    code = ("import sys\nfrom gripper_cvae.cli.main import build_parser\nparser = build_parser()\n"
+            "for verb in ('evaluate', 'export', 'view', 'grippers'):\n"
+            "    try:\n        parser.parse_args([verb, '--help'])\n    except SystemExit:\n        pass\n"
+            "print('torch' in sys.modules, 'lightning' in sys.modules, file=sys.stderr)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stderr.split()[-2:] == ["False", "False"]

@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 
 from ..allocator import keep_freed_memory
-from ..data.sensor import Sensor
 from ..errors import GripperError
 from .options import add_model_options, count, positive, renamed
 
@@ -93,6 +92,8 @@ def _names(text: str) -> list[str]:
 def _sensor(text: str):
     """``--sensor 'noise_mm=1,view=true'`` -> a :class:`~gripper_cvae.data.sensor.Sensor` (:meth:`Sensor.from_text`)."""
     try:
+        from ..data.sensor import Sensor  # torch loads only when a verb runs
+
         return Sensor.from_text(text)
     except GripperError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None

@@ -13,18 +13,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import torch
-
-from .. import plotting
-from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
-from ..data.sampling import PairSampler, seeded_generator
 from ..errors import GripperError
 from ..gripper import assets
-from ..gripper.gripper import load_gripper
 from ..gripper.manifest import load_manifest
-from ..gripper.onboarding import new_gripper
 from ..gripper.registry import discover
 from .options import positive
+
+# torch, the data pipeline and matplotlib load inside the verbs that need them: `--help` and the
+# parsing stay light
 
 
 def add_parser(sub, common: argparse.ArgumentParser) -> None:
@@ -64,6 +60,8 @@ def list_grippers(args=None) -> int:
             rows.append((name, "?", "invalid manifest", "-", str(exc)))
             continue
         cached = assets.is_available(manifest.model.source)
+        from ..gripper.gripper import load_gripper
+
         joints = str(load_gripper(folder, log=lambda *_: None).num_joints) if cached else "?"
         rows.append((name, joints, assets.describe(manifest.model.source), "yes" if cached else "no", str(folder)))
     header = ("name", "joints", "asset source", "cached", "folder")
@@ -78,6 +76,8 @@ def _check(args) -> int:
 
 
 def _new(args) -> int:
+    from ..gripper.onboarding import new_gripper
+
     new_gripper(args.path, args.urdf, force=args.force)
     return 0
 
@@ -98,6 +98,12 @@ def check_gripper(spec: str | Path, num_points: int = 512, configs: int = 10_000
     Returns:
         The problems found (empty when the gripper is ready to train on).
     """
+    import torch
+
+    from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
+    from ..data.sampling import PairSampler
+    from ..gripper.gripper import load_gripper
+
     try:
         g = load_gripper(spec, log=out)
     except GripperError as exc:
@@ -159,6 +165,13 @@ def show_gripper(spec: str | Path, output: Path | None = None, num_points: int =
                  seed: int = 0) -> Path:
     """Write a grid of 3-D scatter plots: rows = collision-free configurations (the first
     is q = 0), columns = the three cloud kinds, keypoints in black. Returns the PNG path."""
+    import torch
+
+    from .. import plotting
+    from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
+    from ..data.sampling import PairSampler, seeded_generator
+    from ..gripper.gripper import load_gripper
+
     plt = plotting.pyplot()
     g = load_gripper(spec)
     surface = SurfaceSamples(g)

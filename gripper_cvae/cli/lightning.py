@@ -42,8 +42,8 @@ from lightning.pytorch.cli import LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import WandbLogger
 
 from ..allocator import keep_freed_memory
-from ..callbacks import (AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, SessionLimit,
-                         Throughput, ValidationPlots)
+from ..callbacks import (AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, ProgressLines,
+                         SessionLimit, Throughput, ValidationPlots)
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
@@ -157,13 +157,15 @@ class GripperCLI(LightningCLI):
         config.data.gripper = config.model.gripper = config.gripper
 
     def instantiate_trainer(self, **kwargs):
-        """The trainer, with a rich progress bar unless the user turned bars off."""
+        """The trainer, with a rich progress bar on a terminal and a progress line every 500 steps elsewhere
+        (a log file, CI: :class:`~gripper_cvae.callbacks.ProgressLines`), unless the user turned bars off."""
         trainer = (self.config_init[self.subcommand] if self.subcommand else self.config_init).get("trainer", {})
         if trainer.get("enable_progress_bar") is False:
             return super().instantiate_trainer(**kwargs)
         given = trainer.get("callbacks") or []
-        return super().instantiate_trainer(callbacks=[*(given if isinstance(given, list) else [given]),
-                                                      RichProgressBar()], **kwargs)
+        bar = RichProgressBar() if sys.stdout.isatty() else ProgressLines()
+        return super().instantiate_trainer(callbacks=[*(given if isinstance(given, list) else [given]), bar],
+                                           **kwargs)
 
     def before_fit(self) -> None:
         """Record the code's commit and this run's full config in the model's checkpoints; a

@@ -35,6 +35,9 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
     view.add_argument("--host", default="127.0.0.1", help="interface to serve on (default localhost only)")
     view.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     view.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording of the clouds instead of serving")
+    view.add_argument("--predictor.track", dest="track", choices=["true", "false"], default="false",
+                      help="with --rerun: the clouds are frames of one stream, each answered from the one before "
+                           "(as predict --predictor.track true); the recording's 'tracked' scalar says which")
     for old, new in (("--cloud", "--data.cloud"), ("--topic", "--data.topic"), ("--units", "--data.units")):
         renamed(view, old, new)
     view.set_defaults(fn=run)
@@ -51,11 +54,14 @@ def run(args) -> int:
     predictor, inputs = None, []
     if args.ckpt_path or args.clouds:
         model, ckpt, joint_model = chosen_model(args)
-        predictor = Predictor(model, joint_model=joint_model)
+        predictor = Predictor(model, joint_model=joint_model, track=args.track == "true", refine_steps=8 if
+                              args.track == "true" else 0)
         gripper, inputs = model.gripper, [ckpt, *([args.joints_ckpt_path] if joint_model is not None and
                                                   args.joints_ckpt_path else [])]
     else:
         gripper = load_gripper(args.gripper or DEFAULT_GRIPPER)
+    if args.track == "true" and not args.rerun:
+        raise GripperError("--predictor.track true answers a stream for a recording: give --rerun OUT.rrd")
     if args.rerun:
         if not args.clouds:
             raise GripperError("--rerun records clouds: give a cloud file, a bag or a folder")

@@ -119,6 +119,17 @@ class PairSampler(torch.nn.Module):
             return [{"points": p, "joints": q} for p, q in zip(clouds, joints)]
         return [self._observe(p, q, f, g) for p, q, f, g in zip(clouds, joints, frames, generators)]
 
+    def clouds_at(self, joints: torch.Tensor, generator: torch.Generator | None = None,
+                  camera: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """What :meth:`sample` gives, at given configurations ``(B, J)`` radians (not filtered for
+        collisions) and, where given, cameras ``(B, 4, 4)`` (root -> camera:
+        :meth:`~gripper_cvae.data.sensor.Sensor.observe`): the frames of a sequence."""
+        frames = self.gripper.cloud_frames(joints)
+        points = self._clouds([frames], [generator])[0]
+        if not self.sensor.active:
+            return {"points": points, "joints": joints}
+        return self._observe(points, joints, frames, generator, camera)
+
     def _clouds(self, frames: list[torch.Tensor], generators: list[torch.Generator | None]) -> list[torch.Tensor]:
         """Each batch's clouds from its frames, with one layout drawn per batch when there are several."""
         if not len(self.other_layouts):
@@ -135,10 +146,10 @@ class PairSampler(torch.nn.Module):
         return clouds
 
     def _observe(self, points: torch.Tensor, joints: torch.Tensor, frames: torch.Tensor,
-                 generator: torch.Generator | None) -> dict[str, torch.Tensor]:
+                 generator: torch.Generator | None, camera: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """One batch as the sensor gives it (:meth:`Sensor.observe`), with the labels it asks for."""
         grasp = self.gripper.grasp_region(frames) if self.sensor.object != "none" else None
-        seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal)
+        seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal, camera)
         out = {"points": seen["points"], "joints": joints}
         if self.sensor.camera:
             out["pose"] = seen["pose"]

@@ -218,7 +218,7 @@ class Sensor:
 
     def observe(self, points: torch.Tensor, generator: torch.Generator | None = None,
                 grasp: tuple[torch.Tensor, torch.Tensor] | None = None,
-                palm: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                palm: torch.Tensor | None = None, camera: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """What the sensor gives of perfect root-frame hand clouds.
 
         Args:
@@ -227,6 +227,9 @@ class Sensor:
             grasp: ``(B, 3)`` centre between the fingertips (metres) and ``(B,)`` the tips' mean
                 distance from it: where the object goes (needed with ``object``).
             palm: ``(3,)`` the inward palm normal, the default of ``toward``.
+            camera: ``(B, 4, 4)`` the root frame's pose in each camera's frame (root -> camera), in place
+                of a camera drawn in ``distance_m`` and ``cone_degrees``: a camera that follows a path
+                (:mod:`gripper_cvae.evaluation.sequences`). Its optical axis is its ``+z``.
 
         Returns:
             ``points`` ``(B, N, 3)`` metres, in the camera's frame with ``camera``, else in the
@@ -241,7 +244,13 @@ class Sensor:
         # the clouds left complete and clean (drawn first: share 1 draws nothing)
         clean = torch.rand(b, generator=generator, device=points.device) >= self.share if self.share < 1 else None
         needs_direction = self.view or self.camera or self.range_noise_mm or self.table
-        direction = self._directions(b, generator, points, palm) if needs_direction else None
+        given = None
+        if camera is not None:  # the camera's position in the root frame: -R^T t
+            position = -(camera[:, :3, :3].transpose(1, 2) @ camera[:, :3, 3:])[..., 0]
+            given = (position - centre).norm(dim=-1)
+            direction = (position - centre) / given[:, None].clamp_min(1e-9)
+        else:
+            direction = self._directions(b, generator, points, palm) if needs_direction else None
         scene = [points]
         if self.object != "none":
             if grasp is None:
@@ -259,9 +268,12 @@ class Sensor:
             alone = torch.rand(b, generator=generator, device=points.device) >= self.foreign_share
             keep[:, n:] &= ~alone[:, None]
         distance = pose = None
+        if camera is not None:
+            distance, pose = given, camera
         if self.pinhole:  # the camera is placed first: the view test is its own
-            distance = self._distances(b, generator, points)
-            pose = camera_frames(centre, direction, distance, generator)
+            if pose is None:
+                distance = self._distances(b, generator, points)
+                pose = camera_frames(centre, direction, distance, generator)
             if self.view:
                 keep &= visible_from_camera(apply_pose(pose, everything), self.pixel_mm * 1e-3 / 0.5,
                                             self.depth_tolerance_mm * 1e-3, self.fov_degrees, present=keep)

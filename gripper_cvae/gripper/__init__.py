@@ -9,7 +9,16 @@
   plugin folder from a URDF (``gripper-cvae grippers new``).
 """
 
-from .gripper import Gripper, load_gripper
 from .registry import discover, find
 
 __all__ = ["Gripper", "discover", "find", "load_gripper"]
+
+
+def __getattr__(name: str):
+    # the Gripper imports torch: loaded on first use, so that the registry, the manifest and the
+    # asset cache serve the command line's parsing without it
+    if name in ("Gripper", "load_gripper"):
+        from . import gripper
+
+        return getattr(gripper, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -54,6 +54,9 @@ class Answer:
         removed: scene-preparation step (``crop``, ``voxel``, ``plane``, ``outliers``) -> ``(B,)`` points it
             removed from each cloud (:class:`~gripper_cvae.data.preparation.ScenePreparation`); empty
             where the clouds were not prepared.
+        tracked: ``(B,)`` bool for the frames of a stream (:class:`~gripper_cvae.inference.tracking.Tracker`):
+            ``True`` where the frame was answered from the frame before's answer, ``False`` where it was
+            answered in full (the first frame, or the track was lost); ``None`` for clouds answered alone.
     """
 
     joints: torch.Tensor
@@ -66,6 +69,7 @@ class Answer:
     counts: torch.Tensor
     estimated_pose: bool
     removed: dict[str, torch.Tensor] = field(default_factory=dict)
+    tracked: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.joints)
@@ -108,4 +112,5 @@ class Answer:
         return Answer(joints=joined("joints"), pose=joined("pose"), hand=joined("hand"), score=joined("score"),
                       fit_limit=first.fit_limit, clamped=sum(a.clamped for a in answers), dropped=joined("dropped"),
                       counts=joined("counts"), estimated_pose=first.estimated_pose,
-                      removed={k: torch.cat([a.removed[k] for a in answers]) for k in first.removed})
+                      removed={k: torch.cat([a.removed[k] for a in answers]) for k in first.removed},
+                      tracked=joined("tracked"))

@@ -41,6 +41,7 @@ from ..model.cvae import GripperCVAE
 from .answer import Answer
 from .fitting import HandCloud, SurfaceDistance
 from .refinement import Refiner
+from .tracking import TRACK_STEPS, Tracker
 from .viewpoint import ChamferScore, ViewScore
 from .steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PickHypothesis, PoseHypotheses, PrepareScene,
                     Read, Refine, RefinePose, Select, Step)
@@ -86,6 +87,11 @@ class Predictor:
         scene: each cloud's scene preparation before the model reads it (a camera's cloud: crop, voxel
             grid, the table's plane, outliers; :class:`~gripper_cvae.data.preparation.ScenePreparation`);
             ``None``: none. ``gripper-cvae predict`` prepares its clouds as it reads them (``--data.scene.*``).
+        track: for each predict batch, the clouds are frames of one stream in order (a bag's topic, a
+            folder, a ``(T, P, 3)`` array): the first is answered in full (``refine_steps`` refined), each
+            later one from the answer before (:class:`~gripper_cvae.inference.tracking.Tracker`), again in
+            full where the track was lost; :attr:`Answer.tracked` says which.
+        track_steps: with ``track``: the Gauss-Newton steps of a tracked frame.
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
@@ -104,7 +110,7 @@ class Predictor:
     def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
                  joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
                  viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None,
-                 refine_hypotheses: int = 1):
+                 refine_hypotheses: int = 1, track: bool = False, track_steps: int = TRACK_STEPS):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         for name, value in (("pose_hypotheses", pose_hypotheses), ("refine_hypotheses", refine_hypotheses)):
@@ -133,6 +139,8 @@ class Predictor:
         self._hand: HandCloud | None = None
         self._refiner: Refiner | None = None
         self._fit_surface: SurfaceDistance | None = None
+        self.tracker = Tracker(self, steps=track_steps, refine=refine_steps) if track else None
+        """With ``track``: the :class:`~gripper_cvae.inference.tracking.Tracker` each predict batch goes through."""
 
     @property
     def reads_any_frame(self) -> bool:
@@ -149,9 +157,7 @@ class Predictor:
             raise GripperError(f"refine needs one answer per cloud: use num_samples=1 or select=True "
                                f"(got num_samples={num_samples})")
         model = self.model
-        steps: list[Step] = [PrepareScene(self.scene, units)] if self.scene is not None else []
-        steps.append(CheckInput(model.hparams.num_points, "m" if self.scene is not None else units,
-                                self.training_range, frame=not self.reads_any_frame, device=model.device))
+        steps = self.input_steps(units)
         if self.reads_any_frame:
             steps.append(PoseHypotheses(model, self.pose_hypotheses, self.hypothesis_score(), self.refine_hypotheses))
         if not self.reads_any_frame or self.joint_model is not None:
@@ -166,6 +172,15 @@ class Predictor:
         if fit:
             steps += [FitScore(self.fit_surface()), FitCheck(self.fit_limit, self.strict)]
         return Pipeline(steps)
+
+    def input_steps(self, units: str = "m") -> list[Step]:
+        """The steps that make raw clouds in ``units`` the model's ``(B, N, 3)`` metres: the scene
+        preparation (where set), then the input checks."""
+        model = self.model
+        steps: list[Step] = [PrepareScene(self.scene, units)] if self.scene is not None else []
+        steps.append(CheckInput(model.hparams.num_points, "m" if self.scene is not None else units,
+                                self.training_range, frame=not self.reads_any_frame, device=model.device))
+        return steps
 
     @torch.no_grad()
     def predict(self, points, num_samples: int = 1, generator: torch.Generator | None = None,
@@ -192,13 +207,22 @@ class Predictor:
         """
         return self.pipeline(num_samples, generator, select, refine, units, fit)(points)
 
+    def track(self, frames, steps: int = TRACK_STEPS, refine: int = 8, lost_mm: float | None = None,
+              units: str = "m") -> Answer:
+        """The frames of one stream (``(T, P, 3)`` or a list of ``(P_i, 3)`` clouds, in order) answered by a
+        fresh :class:`~gripper_cvae.inference.tracking.Tracker` (its arguments): ``Answer.tracked`` set."""
+        return Tracker(self, steps, refine, lost_mm, units)(frames)
+
     def __call__(self, batch: dict[str, torch.Tensor], batch_idx: int) -> Answer:
         """One predict step: ``{"points": (B, N, 3) metres}`` -> the :class:`Answer` with ``select_of``
-        and ``refine_steps``; with ``strict``, a poorly fitted cloud is refused instead of flagged."""
+        and ``refine_steps``; with ``strict``, a poorly fitted cloud is refused instead of flagged; with
+        ``track``, the batch's clouds are the stream's next frames."""
         k = self.select_of
         # batch i's latent samples come from seed i: the same command gives the same joints
         generator = torch.Generator(device=self.model.device).manual_seed(batch_idx) if k > 1 else None
         try:
+            if self.tracker is not None:
+                return self.tracker(batch["points"])
             return self.predict(batch["points"], num_samples=max(k, 1), generator=generator, select=k > 1,
                                 refine=self.refine_steps)
         except GripperError as exc:

@@ -17,6 +17,8 @@ step                 what it does
 :class:`Read`        a model's reading of the clouds in the current root frame (the answered pose,
                      or the clouds as given): the features its decoder answers from, its hand mask
 :class:`Decode`      joints at the prior mean or at K prior samples, clamped onto the URDF limits
+:class:`WarmStart`   a tracked frame's pose and joints: the answer to the frame before
+:class:`HandWeights` a ``segment`` model's hand mask of the clouds, without a reading
 :class:`Select`      of K samples, the one whose hand cloud best matches the cloud (no ground truth)
 :class:`Refine`      Gauss-Newton steps on the joints through FK
 :class:`RefinePose`  Gauss-Newton steps on the pose and the joints, with a robust loss
@@ -277,6 +279,38 @@ class PoseHypotheses(Step):
         best = score.topk(min(self.keep, k), dim=1, largest=False).indices  # (B, m), the best first
         pick = (best + torch.arange(b, device=points.device)[:, None] * k).flatten()
         return features[pick], pose[pick], None if hand is None else hand[pick]
+
+
+class WarmStart(Step):
+    """A tracked frame's start: the pose and joints of the frame before (``(B, 4, 4)``, ``None`` for a
+    root-frame model, and ``(B, J)`` radians), in place of :class:`PoseHypotheses`, :class:`Read` and
+    :class:`Decode`; the refinement then moves them onto this frame's cloud
+    (:class:`~gripper_cvae.inference.tracking.Tracker`)."""
+
+    name = "warm_start"
+
+    def __init__(self, pose: torch.Tensor | None, joints: torch.Tensor):
+        self.pose, self.joints = pose, joints
+
+    def __call__(self, t: Transition) -> Transition:
+        if len(self.joints) != len(t.points):
+            raise GripperError(f"warm_start holds {len(self.joints)} answer(s) for {len(t.points)} cloud(s)")
+        pose = None if self.pose is None else self.pose.to(t.points)
+        return replace(t, pose=pose, joints=self.joints.to(t.points),
+                       clamped=torch.zeros(self.joints.shape[-1], dtype=torch.long, device=t.points.device))
+
+
+class HandWeights(Step):
+    """A ``segment`` model's hand mask of the clouds as they are (``(B, N)`` in [0, 1]), without a reading:
+    what a tracked frame's refinement weights the points by."""
+
+    name = "hand_mask"
+
+    def __init__(self, model: GripperCVAE):
+        self.model = model
+
+    def __call__(self, t: Transition) -> Transition:
+        return replace(t, hand=self.model.hand(t.points))
 
 
 class Decode(Step):

@@ -4,7 +4,9 @@ The link meshes are logged once (static) under ``hand/<link>``; every cloud then
 points under ``cloud`` (in its own frame), each link's pose in that frame (FK at the answered
 joints, moved by the answered root-frame pose: :attr:`~gripper_cvae.inference.answer.Answer.pose`)
 as a ``Transform3D`` of ``hand/<link>``, the root frame's pose as one of ``root``, and the
-joints as scalars under ``joints/<name>`` (radians), on the ``cloud`` timeline (its index) and,
+joints as scalars under ``joints/<name>`` (radians), with a tracking predictor
+(``Predictor(track=True)``: each cloud a frame of one stream) ``tracked`` (1: answered from the frame
+before, 0: in full), on the ``cloud`` timeline (its index) and,
 where the source knows it (a bag message's stamp, a file's modification time), the ``time``
 timeline (seconds since the epoch). ``rerun out.rrd``
 replays it; :func:`read_recording` reads it back.
@@ -47,7 +49,8 @@ def _record(predictor: Predictor, clouds: Iterable[Frame], path: Path) -> int:
     count = 0
     n = predictor.model.hparams.num_points
     for index, frame in enumerate(clouds):
-        answer = predictor.predict(resample(frame.points, n, seed=index)[None]).cpu()
+        points = resample(frame.points, n, seed=index)[None]
+        answer = (predictor.predict(points) if predictor.tracker is None else predictor.tracker(points)).cpu()
         rec.set_time("cloud", sequence=index)
         if frame.time is not None:
             rec.set_time("time", timestamp=frame.time)
@@ -58,6 +61,8 @@ def _record(predictor: Predictor, clouds: Iterable[Frame], path: Path) -> int:
             rec.log(f"hand/{ln}", rr.Transform3D(translation=link[:, 3], mat3x3=link[:, :3]))
         for name, value in zip(g.joint_names, answer.joints[0].tolist()):
             rec.log(f"joints/{name}", rr.Scalars(value))
+        if answer.tracked is not None:
+            rec.log("tracked", rr.Scalars(float(answer.tracked[0])))
         count += 1
     rec.flush()
     rec.disconnect()

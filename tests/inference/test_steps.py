@@ -10,9 +10,9 @@ from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.sensor import Sensor
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.fitting import chamfer
-from gripper_cvae.inference.steps import (CheckInput, Decode, FitCheck, FitScore, Pipeline, PickHypothesis,
-                                          PoseHypotheses, Read,
-                                          Refine, RefinePose, Select, Transition)
+from gripper_cvae.inference.steps import (CheckInput, Decode, FitCheck, FitScore, HandWeights, Pipeline,
+                                          PickHypothesis, PoseHypotheses, Read, Refine, RefinePose, Select,
+                                          Transition, WarmStart)
 from gripper_cvae.model.cvae import GripperCVAE
 from gripper_cvae.model.pose import perturb, rotation_error_deg
 from tests.helpers import TINY
@@ -144,6 +144,27 @@ def test_kept_hypotheses_are_each_refined_and_the_one_that_explains_the_view_bes
         Predictor(model, pose_hypotheses=4, refine_hypotheses=5)
     with pytest.raises(GripperError, match="needs a model that reads any frame"):
         Predictor(GripperCVAE(str(pincer), **TINY).eval(), refine_hypotheses=2)
+
+
+def test_a_warm_start_holds_the_last_answer_and_counts_nothing_clamped(root, batch):
+    t = checked(root, batch["points"][:2])
+    pose = torch.eye(4).repeat(2, 1, 1)
+    pose[:, :3, 3] = torch.tensor([[0.1, 0.0, 0.0], [0.0, 0.2, 0.0]])
+    started = WarmStart(pose, batch["joints"][:2])(t)
+    assert torch.equal(started.pose, pose) and torch.equal(started.joints, batch["joints"][:2])
+    assert started.clamped.tolist() == [0] * root.model.gripper.num_joints
+    assert WarmStart(None, batch["joints"][:2])(t).pose is None  # a root-frame model's
+    with pytest.raises(GripperError, match="warm_start holds 1 answer"):
+        WarmStart(None, batch["joints"][:1])(t)
+
+
+def test_hand_weights_are_the_segment_models_own_mask_of_the_cloud(pincer, batch):
+    model = GripperCVAE(str(pincer), segment=True, **TINY).eval()
+    t = Transition(batch["points"][:3])
+    with torch.no_grad():
+        hand = HandWeights(model)(t).hand
+        assert hand.shape == (3, 64) and torch.equal(hand, model.hand_mask.probabilities(batch["points"][:3]))
+    assert ((hand >= 0) & (hand <= 1)).all()
 
 
 def test_fit_score_is_small_at_the_truth_and_the_check_flags_or_refuses_beyond_the_limit(root, batch):
