@@ -183,14 +183,20 @@ def test_the_learning_checks_table_is_the_tests_own():
     """docs/grippers.md's table of learning checks prints tests/test_learning.py's measurements and bars."""
     from tests import test_learning as learning
 
-    family = "AuthenticAMD AVX2 32-true"
+    families = {"AMD EPYC": "AuthenticAMD AVX2 32-true", "Intel Xeon": "GenuineIntel AVX512 32-true"}
+    assert set(families.values()) == set(learning.MEASURED), "each measured family has its columns"
     rows = markdown_table(DOCS / "grippers.md", "check", "bar on other families")
     assert [r["check"] for r in rows] == list(learning.WIDEST)
     for r in rows:
         check = r["check"]
-        printed = {"measured there": learning.MEASURED[family][check], "bar there": learning.bar_of(check, family),
-                   "widest read anywhere": learning.WIDEST[check], "bar on other families": learning.bar_of(check, "")}
-        wrong = {k: (r[k], v) for k, v in printed.items() if not printed_equal(r[k].rstrip("%"), v)}
+        printed: dict[str, float | None] = {"widest read anywhere": learning.WIDEST[check],
+                                            "bar on other families": learning.bar_of(check, "")}
+        for machine, family in families.items():
+            measured = check in learning.MEASURED[family]
+            printed[f"{machine}: measured"] = learning.MEASURED[family][check] if measured else None
+            printed[f"{machine}: bar"] = learning.bar_of(check, family) if measured else None
+        wrong = {k: (r[k], v) for k, v in printed.items()
+                 if not (r[k] == "-" if v is None else printed_equal(r[k].rstrip("%"), v))}
         assert not wrong, f"docs/grippers.md, learning check {check!r}: printed, and the test's own: {wrong}"
 
 

@@ -6,7 +6,7 @@ Budgets are training steps with a fixed seed, and every fit runs on one intra-op
 machine trains the same model bit for bit however loaded it is: the fit is then a function of the
 kernels alone. A short fit is chaotic enough that other kernels end far apart (the Robotiq 2F-85's
 ratio after 600 steps read 0.132 on one thread of an AMD EPYC and 0.087 on two threads of the same
-machine, 0.053 on an Intel Xeon), so each bar is held per machine family (:func:`machine_family`:
+machine, 0.090 on one thread of an Intel Xeon with AVX-512), so each bar is held per machine family (:func:`machine_family`:
 the CPU's vendor, torch's SIMD dispatch level and the precision trained in) at 1.3x the ratio
 measured there (:data:`MEASURED`). On a family not measured yet, the bar is 1.3x the largest
 ratio this check has read on any machine, seed or thread count (:data:`WIDEST`), and the test says
@@ -91,6 +91,14 @@ MEASURED = {
         "handprint": 0.516, "cluster": 0.493, "dense, sensor.yaml": 0.587,
         "any frame: rotation_deg": 15.92, "any frame: converged_pct": 66.5, "any frame": 0.805,
     },
+    # seed 0, one thread, 2026-12-19, on an Intel Xeon at 2.0 GHz with AVX-512 (2 cores, no bf16 units; the
+    # model zoo training on the other core): the same command
+    "GenuineIntel AVX512 32-true": {
+        "ability": 0.221, "allegro": 0.580, "barrett": 0.147, "ezgripper": 0.234, "inspire": 0.323, "leap": 0.730,
+        "robotiq_2f85": 0.090, "robotiq_3f": 0.503, "shadow": 0.725,
+        "handprint": 0.510, "cluster": 0.505, "dense, sensor.yaml": 0.589,
+        "any frame: rotation_deg": 14.65, "any frame: converged_pct": 72.4, "any frame": 0.783,
+    },
 }
 """Family -> check -> its measured value: a ratio of errors, or for the any-frame fit its rotation error
 (degrees) and its share of clouds within 10 degrees (%)."""
@@ -99,9 +107,9 @@ WIDEST = {
     # the largest ratio each check read anywhere: seeds 0 and 1 on an Intel Xeon with AVX-512 and on
     # AMD EPYCs with AVX2, on one thread and on two (the ratios before the fits were held to one
     # thread, and the measurements above)
-    "ability": 0.266, "allegro": 0.590, "barrett": 0.132, "ezgripper": 0.263, "inspire": 0.289, "leap": 0.749,
-    "robotiq_2f85": 0.134, "robotiq_3f": 0.546, "shadow": 0.718,
-    "handprint": 0.523, "cluster": 0.493, "dense, sensor.yaml": 0.587,
+    "ability": 0.266, "allegro": 0.590, "barrett": 0.147, "ezgripper": 0.263, "inspire": 0.323, "leap": 0.749,
+    "robotiq_2f85": 0.134, "robotiq_3f": 0.546, "shadow": 0.725,
+    "handprint": 0.523, "cluster": 0.505, "dense, sensor.yaml": 0.589,
     # the any-frame fit's worst: a fit that lost the pose's first descent (seed 0 on two threads of an
     # AMD EPYC; one fit in five or six on each family measured, with or without a learning-rate warm-up)
     "any frame: rotation_deg": 55.10, "any frame: converged_pct": 26.7, "any frame": 1.022,

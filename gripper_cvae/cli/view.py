@@ -51,6 +51,8 @@ def run(args) -> int:
     from ..inference.predictor import Predictor
     from ..viewer import Viewer, read_clouds, write_recording
 
+    if args.track == "true" and not args.rerun:
+        raise GripperError("--predictor.track true answers a stream for a recording: give --rerun OUT.rrd")
     predictor, inputs = None, []
     if args.ckpt_path or args.clouds:
         model, ckpt, joint_model = chosen_model(args)
@@ -60,8 +62,6 @@ def run(args) -> int:
                                                   args.joints_ckpt_path else [])]
     else:
         gripper = load_gripper(args.gripper or DEFAULT_GRIPPER)
-    if args.track == "true" and not args.rerun:
-        raise GripperError("--predictor.track true answers a stream for a recording: give --rerun OUT.rrd")
     if args.rerun:
         if not args.clouds:
             raise GripperError("--rerun records clouds: give a cloud file, a bag or a folder")
