@@ -56,8 +56,8 @@ def run(args) -> int:
     predictor, inputs = None, []
     if args.ckpt_path or args.clouds:
         model, ckpt, joint_model = chosen_model(args)
-        predictor = Predictor(model, joint_model=joint_model, track=args.track == "true", refine_steps=8 if
-                              args.track == "true" else 0)
+        # refine_steps: a tracked stream's full answers (the first frame, a lost track)
+        predictor = Predictor(model, joint_model=joint_model, track=args.track == "true", refine_steps=8)
         gripper, inputs = model.gripper, [ckpt, *([args.joints_ckpt_path] if joint_model is not None and
                                                   args.joints_ckpt_path else [])]
     else:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import torch
-from pytorch_kinematics.transforms import axis_angle_to_quaternion, quaternion_to_matrix
+from pytorch_kinematics.transforms import so3_exp_map
 
 from ..data.datamodule import EVALUATE
 from ..data.sampling import PairSampler, seeded_generator
@@ -78,9 +78,9 @@ def moving_hand(sampler: PairSampler, frames: int = 300, fps: float = 30.0, seed
         sampler.sensor.distance_m[1] - sampler.sensor.distance_m[0])
     start = camera_frames(centre, d / d.norm(), distance, generator)  # (1, 4, 4) root -> camera
     axis = _unit(torch.randn(3, generator=generator))
-    turn = axis_angle_to_matrix(axis * torch.deg2rad(turn_deg_s * time)[:, None])  # (T, 3, 3)
+    turn = so3_exp_map(axis * torch.deg2rad(turn_deg_s * time)[:, None])  # (T, 3, 3)
     if jump_at is not None:
-        jump = axis_angle_to_matrix(_unit(torch.randn(3, generator=generator)) * (math.pi / 2))
+        jump = so3_exp_map(_unit(torch.randn(3, generator=generator))[None] * (math.pi / 2))[0]
         turn[jump_at:] = jump @ turn[jump_at:]
     about_centre = pose_matrix(turn, centre - turn @ centre[0])  # (T, 4, 4) root -> root, the centre held
     phase = 2 * math.pi * time * fps / max(frames, 1)
@@ -90,11 +90,6 @@ def moving_hand(sampler: PairSampler, frames: int = 300, fps: float = 30.0, seed
     seen = sampler.clouds_at(joints, generator, camera=pose)
     hand = seen.get("hand", torch.ones(seen["points"].shape[:2], dtype=torch.bool))
     return {"points": seen["points"], "joints": joints, "pose": pose, "hand": hand, "time": time}
-
-
-def axis_angle_to_matrix(rotation_vector: torch.Tensor) -> torch.Tensor:
-    """``(..., 3)`` axis times angle (radians) -> ``(..., 3, 3)``."""
-    return quaternion_to_matrix(axis_angle_to_quaternion(rotation_vector))
 
 
 def _unit(v: torch.Tensor) -> torch.Tensor:

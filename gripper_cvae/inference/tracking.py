@@ -118,7 +118,9 @@ class Tracker:
         if model.hparams.segment:
             steps.append(HandWeights(model))
         steps.append((RefinePose if model.reads_any_frame else Refine)(self.refiner, self.steps))
-        return Pipeline([*steps, FitScore(predictor.fit_surface()), FitCheck(self.limit)])
+        # the answer's fit limit stays the model's (``poor_fit`` means what it means elsewhere); the track's
+        # own bound, :meth:`limit`, is applied by the tracker
+        return Pipeline([*steps, FitScore(predictor.fit_surface()), FitCheck(predictor.fit_limit)])
 
     def start(self) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Where the next frame starts: the last answer's ``(1, 4, 4)`` pose (``None`` for a root-frame model)
@@ -141,14 +143,14 @@ class Tracker:
 
     def _one(self, points) -> Answer:
         if self._last is not None:
-            answer = self.pipeline()(points)
-            if float(answer.score[0]) <= self.limit():
+            answer, limit = self.pipeline()(points), self.limit()
+            if float(answer.score[0]) <= limit:
                 return self._keep(answer, tracked=True)
             self.lost.append(self.frame)
             full = self._full(points)
             kept = full if self._explains_better(points, full, answer) else answer
             log.warning("frame %d: the track was lost (%.1f mm from the tracked hand, beyond %.1f mm); answered in "
-                        "full (%.1f mm), kept the %s answer", self.frame, float(answer.score[0]), self.limit(),
+                        "full (%.1f mm), kept the %s answer", self.frame, float(answer.score[0]), limit,
                         float(full.score[0]), "full" if kept is full else "tracked")
             return self._keep(kept, tracked=kept is answer)
         return self._keep(self._full(points), tracked=False)
