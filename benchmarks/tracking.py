@@ -59,12 +59,17 @@ def main() -> None:
     parser.add_argument("--refine-steps", type=int, default=8, help="Gauss-Newton steps of a full answer")
     parser.add_argument("--k", type=int, default=16, help="pose hypotheses of a full answer")
     parser.add_argument("--viewpoint", default="origin", choices=["none", "origin"])
+    parser.add_argument("--compile", action="store_true",
+                        help="also answer every frame with the refinement compiled (Predictor(compile=True)): more rows")
     args = parser.parse_args()
     torch.set_num_threads(1)
     logging.getLogger("gripper_cvae.inference.tracking").setLevel(logging.ERROR)  # counted below instead
-    predictor = Predictor(load_model(pretrained_checkpoint("allegro", "dense", "any")),
-                          joint_model=load_model(pretrained_checkpoint("allegro", "dense")),
-                          pose_hypotheses=args.k, viewpoint=args.viewpoint)
+    models = dict(model=load_model(pretrained_checkpoint("allegro", "dense", "any")),
+                  joint_model=load_model(pretrained_checkpoint("allegro", "dense")))
+    predictors = {"": Predictor(**models, pose_hypotheses=args.k, viewpoint=args.viewpoint)}
+    if args.compile:
+        predictors[", compiled"] = Predictor(**models, pose_hypotheses=args.k, viewpoint=args.viewpoint, compile=True)
+    predictor = predictors[""]
     print(f"allegro, {args.sequences} sequence(s) of {args.frames} frames at 30 Hz, K = {args.k}, viewpoint "
           f"{args.viewpoint}, fingers through {args.waypoints} configurations; full answers refined by "
           f"{args.refine_steps} steps; one thread")
@@ -73,16 +78,24 @@ def main() -> None:
     print("| --- " * 8 + "|")
     for case, sensor in CASES.items():
         sampler = PairSampler(predictor.model.gripper, *predictor.model.cloud_spec, sensor=sensor)
-        rows: dict[str, list] = {"per frame": [], **{f"tracked, {n} steps": [] for n in args.steps}}
+        rows: dict[str, list] = {f"{how}{tag}": [] for tag in predictors
+                                 for how in ("per frame", *(f"tracked, {n} steps" for n in args.steps))}
         lost = dict.fromkeys(rows, 0)
         for seed in range(args.sequences):
             seq = moving_hand(sampler, frames=args.frames, waypoints=args.waypoints, seed=seed)
-            with torch.inference_mode():
-                runs = {"per frame": timed(lambda x: predictor.predict(x, refine=args.refine_steps), seq["points"])}
-                for n in args.steps:
-                    tracker = Tracker(predictor, steps=n, refine=args.refine_steps)
-                    runs[f"tracked, {n} steps"] = timed(tracker, seq["points"])
-                    lost[f"tracked, {n} steps"] += len(tracker.lost)
+            runs = {}
+            for tag, answerer in predictors.items():
+                with torch.inference_mode():
+                    if tag and seed == 0:  # compiled before the clock runs: every step kind, at batch 1
+                        start = time.perf_counter()
+                        timed(Tracker(answerer, steps=args.steps[0], refine=args.refine_steps), seq["points"][:3])
+                        print(f"(compiled in {time.perf_counter() - start:.0f} s)", flush=True)
+                    runs[f"per frame{tag}"] = timed(lambda x: answerer.predict(x, refine=args.refine_steps),
+                                                    seq["points"])
+                    for n in args.steps:
+                        tracker = Tracker(answerer, steps=n, refine=args.refine_steps)
+                        runs[f"tracked, {n} steps{tag}"] = timed(tracker, seq["points"])
+                        lost[f"tracked, {n} steps{tag}"] += len(tracker.lost)
             for name, (answers, ms) in runs.items():
                 pose = torch.cat([a.pose for a in answers])
                 joints = torch.cat([a.joints for a in answers])
@@ -91,7 +104,7 @@ def main() -> None:
                     translation_error_mm(pose, seq["pose"]), torch.tensor(ms)))
         for name, parts in rows.items():
             joint, rotation, translation, ms = (torch.cat(x) for x in zip(*parts))
-            share = f"{100 * lost[name] / len(ms):.1f}%" if name != "per frame" else "-"
+            share = f"{100 * lost[name] / len(ms):.1f}%" if name.startswith("tracked") else "-"
             print(f"| {case} | {name} | {joint.mean():.3f} | {rotation.mean():.2f} | {translation.mean():.1f} | "
                   f"{share} | {ms.median():.1f} | {ms.quantile(0.95):.1f} |", flush=True)
 

@@ -92,6 +92,9 @@ class Predictor:
             later one from the answer before (:class:`~gripper_cvae.inference.tracking.Tracker`), again in
             full where the track was lost; :attr:`Answer.tracked` says which.
         track_steps: with ``track``: the Gauss-Newton steps of a tracked frame.
+        compile: the refinement's steps (a full answer's and a tracked frame's) through ``torch.compile``
+            (:class:`~gripper_cvae.inference.refinement.Refiner`'s ``compile``): about three times faster
+            steps after a compilation of about a minute; for long streams.
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),
@@ -110,7 +113,8 @@ class Predictor:
     def __init__(self, model: GripperCVAE, select_of: int = 0, refine_steps: int = 0,
                  joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
                  viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None,
-                 refine_hypotheses: int = 1, track: bool = False, track_steps: int = TRACK_STEPS):
+                 refine_hypotheses: int = 1, track: bool = False, track_steps: int = TRACK_STEPS,
+                 compile: bool = False):
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         for name, value in (("pose_hypotheses", pose_hypotheses), ("refine_hypotheses", refine_hypotheses)):
@@ -133,7 +137,7 @@ class Predictor:
         self.model, self.select_of, self.refine_steps = model, select_of, refine_steps
         self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
         self.scene = scene if scene is not None and scene.active else None
-        self.viewpoint, self.refine_hypotheses = viewpoint, refine_hypotheses
+        self.viewpoint, self.refine_hypotheses, self.compile = viewpoint, refine_hypotheses, compile
         self._score: ChamferScore | ViewScore | None = None
         self._surface: SurfaceSamples | None = None  # read once for the tables below
         self._hand: HandCloud | None = None
@@ -300,7 +304,8 @@ class Predictor:
         if self._refiner is None:
             robust = dict(robust_scale=0.003, robust_start=0.05, rigid_steps=POSE_RIGID_STEPS) \
                 if self.reads_any_frame else {}
-            self._refiner = Refiner(self.model.gripper, surface=self.surface(), **robust).to(self.model.device)
+            self._refiner = Refiner(self.model.gripper, surface=self.surface(), compile=self.compile,
+                                    **robust).to(self.model.device)
         return self._refiner
 
     def fit_surface(self) -> SurfaceDistance:

@@ -34,15 +34,23 @@ The Jacobian comes from the exact frame derivatives of the FK
 
 from __future__ import annotations
 
+import os
+import shutil
+
 import numpy as np
 import torch
 from pytorch_kinematics.transforms import so3_exp_map
 
 from ..data.point_clouds import OWN_SEED, SurfaceSamples
+from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
 from ..model.pose import invert, pose_matrix
 from ..transforms import link_frames, transform_normals, transform_points
+
+
+ARGMIN_BLOCK = 32
+"""Block length of :func:`blocked_argmin` over the coarse surface points."""
 
 
 class Refiner:
@@ -67,13 +75,18 @@ class Refiner:
         robust_start: ``s`` of the first step (metres), shrinking geometrically to ``robust_scale``.
         rigid_steps: :meth:`refine_pose` only: the first steps move the pose alone, the joints
             held (a rigid ICP: a pose far off is not absorbed by bent fingers).
+        compile: run a step's three pieces (the frames and their derivatives, the matches, the
+            damped Gauss-Newton step) through ``torch.compile``, which fuses their many small
+            operations: on one CPU thread about three times faster at batch 1, after a compilation
+            of about a minute in the first process (reused from torch's on-disk cache later) and a
+            little more for each new batch size (docs/inference.md, section 2). For long streams.
     """
 
     def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
                  neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
                  limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
                  surface: SurfaceSamples | None = None, robust_scale: float | None = None,
-                 robust_start: float = 0.02, rigid_steps: int = 0):
+                 robust_start: float = 0.02, rigid_steps: int = 0, compile: bool = False):
         self.gripper, self.iterations, self.match_every = gripper, int(iterations), max(int(match_every), 1)
         self.robust_scale, self.robust_start = robust_scale, float(robust_start)
         self.rigid_steps = int(rigid_steps)
@@ -89,11 +102,18 @@ class Refiner:
         self.fine_normal, self.fine_link = normals, link
         coarse, table = _coarse_to_fine(surface, model_points, neighbours)
         self.coarse, self.table = torch.from_numpy(coarse), torch.from_numpy(table)  # (M,), (M, K)
+        self.coarse_local, self.coarse_link = points[self.coarse].contiguous(), link[self.coarse]  # (M, 3), (M,)
+        self.fine_local = points.contiguous()  # (S, 3)
         self._keypoint = torch.cat([gripper.keypoints_local, torch.ones(len(gripper.cloud_links), 1)], 1)  # (C, 4)
+        if compile:
+            _check_compiler()
+            for name in ("_frames_and_derivatives", "_match", "_step"):
+                setattr(self, name, torch.compile(getattr(self, name)))
 
     def to(self, device: torch.device | str) -> Refiner:
         """Move the surface tables to ``device`` (the gripper's kinematics moves with its model); returns self."""
-        for name in ("fine", "fine_normal", "fine_link", "coarse", "table", "_keypoint"):
+        for name in ("fine", "fine_normal", "fine_link", "fine_local", "coarse", "coarse_local", "coarse_link",
+                     "table", "_keypoint"):
             setattr(self, name, getattr(self, name).to(device))
         self.collision.to(device)
         return self
@@ -141,6 +161,8 @@ class Refiner:
             for step in range(steps):
                 p = observed if inverse is None else transform_points(inverse[:, None], observed)
                 scale = self._scale(step, steps)
+                if scale is not None:  # a tensor, so that a compiled match serves every step's scale
+                    scale = torch.tensor(scale, dtype=torch.float32, device=observed.device)
                 rigid = inverse is not None and step < self.rigid_steps
                 if not (rigid and step > 0):  # a rigid step holds the joints: the first one's frames serve
                     frames, d_frames = self._frames_and_derivatives(q)
@@ -168,26 +190,28 @@ class Refiner:
         frames, d = self.gripper.kinematics.frame_derivatives(q, self.gripper.cloud_link_index)
         return frames, d.flatten(3).transpose(2, 3)
 
-    def _match(self, p: torch.Tensor, frames: torch.Tensor, scale: float | None = None
+    def _match(self, p: torch.Tensor, frames: torch.Tensor, scale: torch.Tensor | None = None
                ) -> tuple[torch.Tensor, torch.Tensor]:
         """Surface sample index ``(B, N)`` of each observed point's match and its weight ``(B, N)``:
-        1 within ``max_distance`` (``scale``: Geman-McClure weights of scale ``scale`` within
-        ``max(max_distance, 4 scale)``), else 0."""
-        coarse_link = self.fine_link[self.coarse]
-        coarse = transform_points(frames, self.fine[self.coarse, :3], coarse_link)  # (B, M, 3)
+        1 within ``max_distance`` (``scale``, a 0-d tensor in metres: Geman-McClure weights of scale
+        ``scale`` within ``max(max_distance, 4 scale)``), else 0."""
+        coarse = transform_points(frames, self.coarse_local, self.coarse_link)  # (B, M, 3)
         # |m|^2 - 2 p.m ranks the coarse points as |p - m|^2 does, in one fused pass over (B, N, M)
         d = torch.baddbmm((coarse * coarse).sum(-1)[:, None, :], p, coarse.transpose(1, 2), alpha=-2)
-        candidates = self.table[d.argmin(-1)]  # (B, N, K) fine indices, all on one link
-        link = self.fine_link[candidates[..., 0]]  # (B, N)
-        world = transform_points(frames, self.fine[candidates, :3], link)  # (B, N, K, 3)
-        dist = (world - p[:, :, None]).square().sum(-1)
+        nearest = blocked_argmin(d)  # (B, N)
+        candidates = self.table[nearest]  # (B, N, K) fine indices, all on one link
+        pose = link_frames(frames, self.coarse_link[nearest])  # (B, N, 3, 4)
+        # the observed point moved into its candidates' link frame, R^T (p - t): one transform a point, not K
+        local = ((p - pose[..., 3])[..., None, :] @ pose[..., :3]).squeeze(-2)  # (B, N, 3)
+        near = self.fine_local.index_select(0, candidates.flatten()).view(*candidates.shape, 3)
+        dist = (near - local[:, :, None]).square().sum(-1)  # (B, N, K) squared metres
         best = dist.argmin(-1, keepdim=True)
         index = candidates.gather(-1, best).squeeze(-1)
-        dist = dist.gather(-1, best).squeeze(-1)  # (B, N) squared metres
+        dist = dist.gather(-1, best).squeeze(-1)  # (B, N)
         if scale is None:
             return index, (dist < self.max_distance ** 2).to(p.dtype)
-        weight = (scale ** 2 / (scale ** 2 + dist)).square()
-        return index, weight * (dist < max(self.max_distance, 4 * scale) ** 2)
+        weight = (scale.square() / (scale.square() + dist)).square()
+        return index, weight * (dist < (4 * scale).clamp_min(self.max_distance).square())
 
     def _step(self, q: torch.Tensor, p: torch.Tensor, match: tuple[torch.Tensor, torch.Tensor],
               frames: torch.Tensor, d_frames: torch.Tensor, with_pose: bool = False,
@@ -254,6 +278,34 @@ class Refiner:
         return w * jac.transpose(1, 2) @ jac, w * (jac * r[..., None]).sum(1)
 
 
+def blocked_argmin(d: torch.Tensor, block: int = ARGMIN_BLOCK) -> torch.Tensor:
+    """``d.argmin(-1)``, the same index (the first of equal minima), for ``(..., M)`` (``M`` not a
+    multiple of ``block``: ``argmin`` itself). The blocks' minima (``amin``, a vectorised reduction), the first block
+    holding the least, then the first least within it. On one CPU thread this is about twice as fast
+    as ``argmin`` over the last dimension, whose kernel is not vectorised (``benchmarks/refinement_ops.py``).
+
+    >>> d = torch.tensor([[3.0, 1.0, 2.0, 1.0, 5.0, 0.5, 0.5, 9.0]])
+    >>> blocked_argmin(d, block=2), d.argmin(-1)
+    (tensor([5]), tensor([5]))
+    """
+    m = d.shape[-1]
+    if m % block:
+        return d.argmin(-1)
+    blocks = d.unflatten(-1, (m // block, block))
+    first = blocks.amin(-1).argmin(-1, keepdim=True)  # (..., 1)
+    inner = blocks.gather(-2, first[..., None].expand(*first.shape, block)).squeeze(-2).argmin(-1)
+    return first.squeeze(-1) * block + inner
+
+
+def _check_compiler() -> None:
+    """``torch.compile`` on a CPU builds C++ (its inductor backend): refuse clearly where no compiler is found."""
+    names = [os.environ["CXX"]] if os.environ.get("CXX") else ["c++", "g++", "clang++"]
+    if not any(shutil.which(n) for n in names):
+        raise GripperError(f"compile=True (--predictor.compile true) builds the refinement's steps with a C++ "
+                           f"compiler, and none of {', '.join(names)} is on PATH: install one (e.g. g++) "
+                           f"or leave compile off")
+
+
 def _left_update(inverse: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
     """``exp(delta) A``: ``(B, 3, 4)`` transforms moved by ``(B, 6)`` = (rotation vector, translation),
     both in the frame ``A`` maps into."""
@@ -263,7 +315,8 @@ def _left_update(inverse: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
 
 def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int) -> tuple[np.ndarray, np.ndarray]:
     """``(M,)`` coarse surface indices spread over the links by area, and ``(M, K)`` for each the
-    indices of its ``K`` nearest surface samples on the same link (itself first)."""
+    indices of its ``K`` nearest surface samples on the same link (itself first); ``M`` padded to a
+    multiple of :data:`ARGMIN_BLOCK`."""
     share = surface.area / surface.area.sum()
     coarse, table = [], []
     for link in range(len(surface.area)):
@@ -274,4 +327,6 @@ def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int)
         near = torch.cdist(torch.from_numpy(surface.points[head]), pts).topk(min(neighbours, len(ids)), largest=False)
         table.append(np.pad(ids[near.indices.numpy()], ((0, 0), (0, neighbours - near.indices.shape[1])), mode="edge"))
         coarse.append(head)
-    return np.concatenate(coarse), np.concatenate(table)
+    coarse, table = np.concatenate(coarse), np.concatenate(table)
+    pad = -len(coarse) % ARGMIN_BLOCK  # the last entry repeated: a duplicate is never the first least
+    return np.pad(coarse, (0, pad), mode="edge"), np.pad(table, ((0, pad), (0, 0)), mode="edge")

@@ -92,7 +92,8 @@ class Tracker:
         model = predictor.model
         robust = dict(robust_scale=0.003, robust_start=TRACK_ROBUST_START, rigid_steps=0) \
             if model.reads_any_frame else {}
-        self.refiner = Refiner(model.gripper, surface=predictor.surface(), **robust).to(model.device)
+        self.refiner = Refiner(model.gripper, surface=predictor.surface(), compile=predictor.compile,
+                               **robust).to(model.device)
         self.reset()
 
     def reset(self) -> None:

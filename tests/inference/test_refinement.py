@@ -9,7 +9,7 @@ from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.inference import Predictor
-from gripper_cvae.inference.refinement import Refiner
+from gripper_cvae.inference.refinement import Refiner, blocked_argmin
 from gripper_cvae.model.cvae import GripperCVAE
 from tests.helpers import MANIFEST, TINY, write_gripper
 
@@ -124,3 +124,31 @@ def test_the_robust_loss_keeps_foreign_points_from_pulling_the_hand(pincer_gripp
     # measured: 0.75 degrees, 3.5 mm (the ball touches the fingers: its nearest points still count)
     assert degrees.mean() < 1.0 and mm.mean() < 4.5
     assert plain_degrees.mean() > 5 * degrees.mean() and plain_mm.mean() > 2.5 * mm.mean()  # measured 9.6, 13.1
+
+
+def test_the_blocked_argmin_is_the_first_least_as_argmin_finds_it():
+    gen = torch.Generator().manual_seed(3)
+    ties = torch.randint(0, 4, (5, 7, 256), generator=gen).float()  # many equal minima in every row
+    assert torch.equal(blocked_argmin(ties), ties.argmin(-1))
+    spread = torch.randn(2, 300, 1024, generator=gen)
+    assert torch.equal(blocked_argmin(spread), spread.argmin(-1))
+    odd = torch.randn(3, 100, generator=gen)  # not a multiple of the block: argmin itself
+    assert torch.equal(blocked_argmin(odd), odd.argmin(-1))
+
+
+@pytest.mark.slow
+def test_a_compiled_refiner_answers_as_the_eager_one(pincer_gripper):
+    """``compile=True`` runs the same steps through torch.compile (a minute or so to build)."""
+    g = pincer_gripper
+    cloud, joints, pose, q0, start = _posed(g, 3, 3, degrees=10, metres=0.005)
+    settings = dict(iterations=4, robust_scale=0.003, robust_start=0.02, rigid_steps=1)
+    eager, compiled = Refiner(g, **settings), Refiner(g, compile=True, **settings)
+    for a, b in zip(eager.refine_pose(cloud, q0, start), compiled.refine_pose(cloud, q0, start)):
+        assert torch.allclose(a, b, atol=1e-5)
+    assert torch.allclose(eager(cloud, q0), compiled(cloud, q0), atol=1e-5)  # the joints-only steps too
+
+
+def test_compile_without_a_cpp_compiler_is_refused_by_name(pincer_gripper, monkeypatch):
+    monkeypatch.setenv("CXX", "no-such-compiler-here")
+    with pytest.raises(GripperError, match="no-such-compiler-here"):
+        Refiner(pincer_gripper, compile=True)
