@@ -64,7 +64,7 @@ def main() -> None:
         for b in args.batches:
             compiled.refine_pose(posed[:b], q0[:b], pose[:b], iterations=2)  # built (or read from torch's cache)
             print(f"batch {b}: compiled (or read from torch's cache) in {time.perf_counter() - start:.0f} s")
-            print(f"| batch | piece | eager | compiled | eager / compiled |\n| --- | --- | --- | --- | --- |")
+            print("| batch | piece | eager | compiled | eager / compiled |\n| --- | --- | --- | --- | --- |")
             timed = {name: (median_ms(e, args.rounds), median_ms(c, args.rounds)) for (name, e), c in zip(
                 pieces(eager, points[:b], q0[:b]).items(), pieces(compiled, points[:b], q0[:b]).values())}
             d = torch.randn(b, eager.observed_points, len(eager.coarse))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..errors import GripperError
 from ..gripper import assets
-from ..gripper.manifest import load_manifest
+from ..gripper.manifest import MANIFEST_NAME, load_manifest
 from ..gripper.registry import discover
 from .options import positive
 
@@ -60,15 +60,27 @@ def list_grippers(args=None) -> int:
             rows.append((name, "?", "invalid manifest", "-", str(exc)))
             continue
         cached = assets.is_available(manifest.model.source)
-        from ..gripper.gripper import load_gripper
-
-        joints = str(load_gripper(folder, log=lambda *_: None).num_joints) if cached else "?"
+        joints = _joint_count(folder, manifest) if cached else "?"
         rows.append((name, joints, assets.describe(manifest.model.source), "yes" if cached else "no", str(folder)))
     header = ("name", "joints", "asset source", "cached", "folder")
     widths = [max(len(r[i]) for r in rows + [header]) for i in range(5)]
     for row in [header, *rows]:
         print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
     return 0
+
+
+def _joint_count(folder: Path, manifest) -> str:
+    """The gripper's actuated joints counted from its URDF and manifest (torch-free: not loaded); ``?``
+    with the reason where the URDF is missing or names do not match (``grippers check`` says more)."""
+    from ..gripper.joints import actuated_joints, urdf_file
+    from ..gripper.meshes import parse_urdf
+
+    manifest_file = folder / MANIFEST_NAME
+    try:
+        path = urdf_file(folder, manifest, manifest_file, log=lambda *_: None)
+        return str(len(actuated_joints(manifest, parse_urdf(path), path, manifest_file)))
+    except GripperError:
+        return "?"
 
 
 def _check(args) -> int:

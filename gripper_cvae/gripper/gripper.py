@@ -27,8 +27,8 @@ import trimesh
 
 from ..errors import GripperError
 from ..transforms import transform_points
-from . import assets
-from .kinematics import MOVABLE, Kinematics
+from .joints import MOVABLE, actuated_joints, urdf_file
+from .kinematics import Kinematics
 from .manifest import MANIFEST_NAME, Manifest, load_manifest
 from .meshes import link_meshes, parse_urdf
 from .registry import find, gripper_name
@@ -118,14 +118,7 @@ def load_gripper(spec: str | Path, log=print) -> Gripper:
     manifest_file = folder / MANIFEST_NAME
     manifest = load_manifest(manifest_file)
     name = manifest.name or gripper_name(folder)
-    if manifest.model.source is not None:
-        root = assets.resolve(manifest.model.source, manifest_file, log=log)
-    else:
-        root = folder
-    urdf_path = root / manifest.model.urdf
-    if not urdf_path.is_file():
-        raise GripperError(f"the URDF '{manifest.model.urdf}' does not exist (looked for {urdf_path})",
-                           file=manifest_file, field="model.urdf")
+    urdf_path = urdf_file(folder, manifest, manifest_file, log=log)
     urdf = parse_urdf(urdf_path)
     return _build(name, folder, manifest, urdf_path, urdf)
 
@@ -139,7 +132,7 @@ def _check_links(names, urdf, file, field_name):
 
 def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
     mfile = folder / MANIFEST_NAME
-    kin = Kinematics(urdf, _actuated(manifest, urdf, urdf_path, mfile), manifest.joints.fixed, urdf_path)
+    kin = Kinematics(urdf, actuated_joints(manifest, urdf, urdf_path, mfile), manifest.joints.fixed, urdf_path)
     meshes, children, cloud_links = _bodies(manifest, urdf, urdf_path, kin, mfile)
     keypoints, radius = _keypoints_and_radii(manifest, meshes, cloud_links)
     palm = manifest.palm.link or cloud_links[0]
@@ -159,21 +152,6 @@ def _build(name, folder, manifest: Manifest, urdf_path: Path, urdf) -> Gripper:
         g.palm_normal if d is None else _unit(torch.tensor(d, dtype=torch.float32), mfile, f"handprint.directions.{ln}")
         for d, ln in zip(dirs, cloud_links)])
     return g
-
-
-def _actuated(manifest: Manifest, urdf, urdf_path: Path, mfile: Path) -> list[str]:
-    """``joints.actuated``, or every movable joint without ``<mimic>`` that is not held fixed."""
-    joints = manifest.joints
-    actuated = joints.actuated
-    if actuated is None:
-        actuated = [j.name for j in urdf.robot.joints
-                    if j.type in MOVABLE and j.mimic is None and j.name not in joints.fixed]
-    for fname, names in (("joints.actuated", actuated), ("joints.fixed", list(joints.fixed))):
-        for j in names:
-            if j not in urdf.joint_map:
-                raise GripperError(f"joint '{j}' is not in the URDF {urdf_path.name}; its joints are "
-                                   f"{sorted(urdf.joint_map)}", file=mfile, field=fname)
-    return actuated
 
 
 def _bodies(manifest: Manifest, urdf, urdf_path: Path, kin: Kinematics, mfile: Path

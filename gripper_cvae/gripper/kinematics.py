@@ -22,8 +22,7 @@ import torch
 import yourdfpy
 
 from ..errors import GripperError
-
-MOVABLE = ("revolute", "continuous", "prismatic")
+from .joints import MOVABLE
 
 
 class Kinematics(torch.nn.Module):

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from gripper_cvae import GripperError
+from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.cli.main import main
 from gripper_cvae.gripper.registry import discover, find
 from tests.helpers import write_gripper
@@ -50,12 +50,18 @@ def test_missing_folder(tmp_path):
 
 
 def test_grippers_list_command():
-    out = subprocess.run([sys.executable, "-m", "gripper_cvae.cli.main", "grippers", "list"], capture_output=True,
-                         text=True, check=True).stdout
-    lines = {line.split()[0]: line.split() for line in out.splitlines()[1:]}
+    """``grippers list`` counts the joints from the URDF and manifest, without torch, as loading does."""
+    code = ("import sys\nfrom gripper_cvae.cli.main import main\nmain(['grippers', 'list'])\n"
+            "print('torch' in sys.modules, file=sys.stderr)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stderr.split()[-1] == "False"
+    lines = {line.split()[0]: line.split() for line in result.stdout.splitlines()[1:]}
     assert lines["barrett"][1] == "4" and lines["barrett"][2] == "folder"
     assert lines["allegro"][2:4] == ["wheel", "mani-skill==3.0.1"]
     assert "shadow" in lines
+    for name in ("barrett", "robotiq_3f", "allegro"):  # a folder with mimic joints, a wheel's hand
+        if lines[name][-2] == "yes":
+            assert lines[name][1] == str(load_gripper(name, log=lambda *_: None).num_joints)
 
 
 def test_grippers_check_prints_facts(pincer, capsys):
