@@ -167,7 +167,7 @@ def best_path(recipe: Recipe) -> Path:
 def fit_command(recipe: Recipe, minutes: float, steps: int = 0) -> list[str]:
     """``gripper-cvae fit`` of ``recipe`` for at most ``minutes`` (and ``steps``, 0: any), resuming its
     ``last.ckpt``."""
-    args = [sys.executable, "-m", "gripper_cvae.cli.main", "fit"]
+    args = [sys.executable, "-m", "gripper_cvae", "fit"]
     for config in recipe.configs:
         args += ["--config", str(ROOT / config)]
     args += ["--gripper", recipe.gripper, "--data.cloud", recipe.cloud, "--seed_everything", str(recipe.seed),

@@ -90,7 +90,7 @@ CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.log
 
 def run_cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_SILENT": "true", **kw.pop("env", {})}
-    return subprocess.run([sys.executable, "-m", "gripper_cvae.cli.main", *args], cwd=cwd, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "gripper_cvae", *args], cwd=cwd, capture_output=True,
                           text=True, env=env, **kw)
 
 

@@ -111,8 +111,8 @@ QUOTES: list[tuple[str, str, tuple[Cell, ...]]] = [
     ("README.md", r"The dense model refined through FK is ahead in every cell \((\S+) rad, (\S+) mm, (\S+)%",
      (table_one(JOINT, REFINED), table_one(CARTESIAN, REFINED), table_one(CARTESIAN_PCT, REFINED))),
     # every shipped model's error, quoted from the all-grippers table
-    ("grippers.md", r"\(the Barrett within (\S+) rad, the 2F-85 within (\S+) rad\), the Robotiq 3-Finger at (\S+)%, the "
-                    r"Allegro and the Shadow hand at (\S+)% and (\S+)%",
+    ("grippers.md", r"\(the Barrett within (\S+) rad, the 2F-85 within (\S+) rad\), the Robotiq 3-Finger at (\S+)% "
+                    r"\([^)]*\), the Allegro and the Shadow hand at (\S+)% and (\S+)%",
      (gripper("barrett", "joint error (rad)"), gripper("robotiq_2f85", "joint error (rad)"),
       gripper("robotiq_3f", "ratio", 100), gripper("allegro", "ratio", 100), gripper("shadow", "ratio", 100))),
     ("grippers.md", r"--grippers leap --per-joint` \(\S+\), (\S+) rad against (\S+),",
@@ -121,6 +121,8 @@ QUOTES: list[tuple[str, str, tuple[Cell, ...]]] = [
      (gripper("shadow", "joint error (rad)"), gripper("shadow", "ratio", 100))),
     ("training.md", r"leap/pretrained/dense.ckpt` \(docs/grippers.md's table: (\S+) rad, (\S+)% of the",
      (gripper("leap", "joint error (rad)"), gripper("leap", "ratio", 100))),
+    ("training.md", r"robotiq_3f/pretrained/dense.ckpt` \(docs/grippers.md's table: (\S+) rad, (\S+)% of the",
+     (gripper("robotiq_3f", "joint error (rad)"), gripper("robotiq_3f", "ratio", 100))),
 ]
 
 

@@ -219,7 +219,7 @@ def test_a_run_killed_in_its_first_epoch_resumes_with_ckpt_path_last(pincer, tmp
     args = ["fit", *tiny(pincer, "--trainer.max_epochs", "1", "--data.batches_per_epoch", "400",
                          "--save_every_n_steps", "20", *CSV)]
     assert run_cli([*args, "--ckpt_path", "last"], tmp_path, timeout=600).returncode == 2  # nothing to resume yet
-    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli.main", *args], cwd=tmp_path,
+    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     last = tmp_path / "outputs/version_0/checkpoints/last.ckpt"
     deadline = time.time() + 300

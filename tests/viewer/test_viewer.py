@@ -323,7 +323,7 @@ def test_view_serves_the_page_and_prints_its_address(tmp_path):
     import urllib.request
 
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae.cli.main", "view", "--gripper", "allegro",
+    proc = subprocess.Popen([sys.executable, "-m", "gripper_cvae", "view", "--gripper", "allegro",
                              "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         lines = []
