@@ -71,7 +71,7 @@ def list_grippers(args=None) -> int:
 
 def _joint_count(folder: Path, manifest) -> str:
     """The gripper's actuated joints counted from its URDF and manifest (torch-free: not loaded); ``?``
-    with the reason where the URDF is missing or names do not match (``grippers check`` says more)."""
+    where the URDF is missing or the manifest names joints it lacks (``grippers check`` names the problem)."""
     from ..gripper.joints import actuated_joints, urdf_file
     from ..gripper.meshes import parse_urdf
 

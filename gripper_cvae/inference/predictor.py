@@ -93,8 +93,8 @@ class Predictor:
             full where the track was lost; :attr:`Answer.tracked` says which.
         track_steps: with ``track``: the Gauss-Newton steps of a tracked frame.
         compile: the refinement's steps (a full answer's and a tracked frame's) through ``torch.compile``
-            (:class:`~gripper_cvae.inference.refinement.Refiner`'s ``compile``): about three times faster
-            steps after a compilation of about a minute; for long streams.
+            (:class:`~gripper_cvae.inference.refinement.Refiner`'s ``compile``): steps two to three times
+            faster at batch 1 after a build of up to two minutes; for long streams.
 
     >>> from gripper_cvae.model import GripperCVAE
     >>> predictor = Predictor(GripperCVAE("allegro", point_widths=(8, 16), joint_widths=(8,),

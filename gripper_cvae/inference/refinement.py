@@ -77,9 +77,9 @@ class Refiner:
             held (a rigid ICP: a pose far off is not absorbed by bent fingers).
         compile: run a step's three pieces (the frames and their derivatives, the matches, the
             damped Gauss-Newton step) through ``torch.compile``, which fuses their many small
-            operations: on one CPU thread about three times faster at batch 1, after a compilation
-            of about a minute in the first process (reused from torch's on-disk cache later) and a
-            little more for each new batch size (docs/inference.md, section 2). For long streams.
+            operations: on one CPU thread two to three times faster at batch 1, after a build of one
+            to two minutes for each batch size with an empty cache (20-45 s later, from torch's
+            on-disk cache; docs/inference.md, section 2). For long streams.
     """
 
     def __init__(self, gripper: Gripper, iterations: int = 6, match_every: int = 1, model_points: int = 1024,
