@@ -27,8 +27,7 @@ from gripper_cvae.timing import median_ms as timer
 
 def pieces(refiner: Refiner, points: torch.Tensor, q: torch.Tensor) -> dict:
     """Name -> a call of one piece of a step on ``points`` ``(B, N, 3)`` (root frame) from ``q`` ``(B, J)``."""
-    stride = max(1, -(-points.shape[1] // refiner.observed_points))
-    p = points[:, ::stride].contiguous()
+    p = refiner.observed(points).contiguous()
     frames, d_frames = refiner._frames_and_derivatives(q)
     scale = torch.tensor(0.01)
     match = refiner._match(p, frames, scale)

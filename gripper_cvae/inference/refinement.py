@@ -152,9 +152,8 @@ class Refiner:
         """The Gauss-Newton loop: joints ``(B, J)`` and, if ``inverse`` ``(B, 3, 4)`` (cloud -> root)
         is given, that transform too; ``weights`` ``(B, N)`` scale the matches."""
         k = self.gripper.kinematics
-        stride = max(1, -(-points.shape[1] // self.observed_points))
-        observed = points[:, ::stride].to(torch.float32)
-        point_weight = None if weights is None else weights[:, ::stride].to(torch.float32)
+        observed = self.observed(points)
+        point_weight = None if weights is None else self.observed(weights)
         q = init.detach().to(torch.float32).clone()
         steps = self.iterations if iterations is None else iterations
         with torch.no_grad():
@@ -175,6 +174,12 @@ class Refiner:
                 if inverse is not None:
                     inverse = _left_update(inverse, delta[:, q.shape[1]:])
         return torch.maximum(torch.minimum(q, k.upper), k.lower), inverse
+
+    def observed(self, values: torch.Tensor) -> torch.Tensor:
+        """The observed points' share of the cost: ``(B, N, ...)`` points or weights -> every
+        ``ceil(N / observed_points)``-th along ``N``, float32."""
+        stride = max(1, -(-values.shape[1] // self.observed_points))
+        return values[:, ::stride].to(torch.float32)
 
     def _scale(self, step: int, steps: int) -> float | None:
         """The Geman-McClure scale of ``step`` (metres): ``robust_start`` down to ``robust_scale``."""
