@@ -11,7 +11,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "gripper_cvae"
 
-STACK = ["gripper", "data", "model", "inference", "evaluation", "viewer", "cli"]
+STACK = ["gripper", "grasps", "data", "model", "inference", "evaluation", "viewer", "cli"]
 """The subpackages, lowest first: each may import the ones before it and the shared modules."""
 
 SHARED = {"errors", "transforms", "checkpoints", "timing", "allocator", "provenance", "outputs"}

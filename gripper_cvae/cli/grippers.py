@@ -110,10 +110,12 @@ def check_gripper(spec: str | Path, num_points: int = 512, configs: int = 10_000
     Returns:
         The problems found (empty when the gripper is ready to train on).
     """
+    import numpy as np
     import torch
 
     from ..data.point_clouds import CloudKind, CloudSampler, SurfaceSamples
     from ..data.sampling import PairSampler
+    from ..grasps.joint_map import JointMap
     from ..gripper.gripper import load_gripper
 
     try:
@@ -138,6 +140,17 @@ def check_gripper(spec: str | Path, num_points: int = 512, configs: int = 10_000
         out(f"  {ln:<28} ({kp[0] * 1e3:7.2f}, {kp[1] * 1e3:7.2f}, {kp[2] * 1e3:7.2f})  r = {r * 1e3:5.1f}")
     out("fingers: " + "; ".join(f"{f} ({len(v)} links, joints {g.finger_joints[f]})" for f, v in g.fingers.items()))
     out("finger groups: " + "; ".join(f"{grp}: {', '.join(m)}" for grp, m in g.finger_groups.items()))
+    for layout in g.manifest.aliases:  # other layouts' joint names: their stated ranges against the URDF's
+        try:
+            joint_map = JointMap.of(g, layout)
+        except GripperError as exc:
+            problems.append(str(exc))
+            continue
+        found = joint_map.range_problems(g)
+        stated = int(np.isfinite(joint_map.ranges[:, 0]).sum())
+        out(f"aliases.{layout}: {len(joint_map.names)} joints, pose of link '{joint_map.base}'; "
+            f"{stated - len(found)} of {stated} stated ranges agree with the URDF's")
+        problems.extend(found)
 
     surface = SurfaceSamples(g)
     out(f"clouds ({len(surface.points)} surface samples, seed 0):")

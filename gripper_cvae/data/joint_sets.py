@@ -1,4 +1,8 @@
-"""External joint configurations to evaluate on: MultiDex ``.pt``, ``.npy`` and ``.csv`` files.
+"""External joint configurations to evaluate on: grasp datasets' files, ``.npy`` and ``.csv`` files.
+
+* The grasp datasets' layouts (DexGraspNet and BODex ``.npy``, UniDexGrasp ``.npz``:
+  :mod:`gripper_cvae.grasps.layouts`), told by their content and read through the gripper's joint
+  map for the layout (``aliases:`` in its ``gripper.yaml``), with the hand's pose.
 
 * MultiDex, as GenDexGrasp ships it (``MultiDex/{robot}/{robot}.pt``): a dict with ``info``
   and ``metadata``; each record holds ``qpos`` = 3 translation + 6 rotation (rot6d) + the
@@ -10,7 +14,8 @@
 * ``.csv``: a header row of joint names (any order, every joint of the gripper), one
   configuration per row, radians.
 * ``.npy``: ``(M, J)`` radians in the gripper's joint order (``gripper-cvae grippers list``
-  shows it), or a structured array whose field names are the joint names.
+  shows it), or a structured array whose field names are the joint names; a ``.npy`` of pickled
+  dicts is a grasp dataset's (above), read without running code.
 
 **Joint limits rule.** Values outside the URDF limits are counted per joint (how many, and
 the largest excess in radians), reported, and then clamped onto the nearest limit; every
@@ -35,6 +40,8 @@ from ..checkpoints import read_torch_file
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
+from ..grasps.layouts import grasps_from
+from ..grasps.safe_numpy import read_numpy
 from .cloud_files import real_numbers
 
 POSE_VALUES = 9
@@ -48,14 +55,19 @@ class JointSet:
     Attributes:
         joints: ``(M, J)`` radians in the gripper's joint order, clamped into the limits.
         source: the file read.
-        objects: per configuration, the grasped object's name (MultiDex), else ``None``.
+        objects: per configuration, the grasped object's name (MultiDex, DexGraspNet), else ``None``.
         out_of_limits: per joint name with values outside its limits, ``(count, largest excess in rad)``.
+        poses: ``(M, 4, 4)`` float64, the root link's pose in the object's frame (metres) where the
+            layout has one (the grasp datasets), else ``None``.
+        layout: the grasp layout read (:data:`gripper_cvae.grasps.layouts.READERS`), else ``None``.
     """
 
     joints: torch.Tensor
     source: Path
     objects: list[str] | None = None
     out_of_limits: dict[str, tuple[int, float]] = field(default_factory=dict)
+    poses: torch.Tensor | None = None
+    layout: str | None = None
 
     def statistics(self, gripper: Gripper, delta: float | None = None) -> dict[str, float | int]:
         """What the paper reports of a dataset: the std of the normalised joints (pooled over
@@ -69,8 +81,8 @@ class JointSet:
 
 
 def load_joint_set(path: str | Path, gripper: Gripper, joint_names: list[str] | None = None,
-                   robot_name: str | None = None) -> JointSet:
-    """Read a joint file (``.pt`` MultiDex, ``.csv``, ``.npy``) for ``gripper``.
+                   robot_name: str | None = None, layout: str | None = None) -> JointSet:
+    """Read a joint file (``.pt`` MultiDex, ``.csv``, ``.npy``, a grasp dataset's ``.npy`` / ``.npz``) for ``gripper``.
 
     Args:
         path: the file.
@@ -79,6 +91,8 @@ def load_joint_set(path: str | Path, gripper: Gripper, joint_names: list[str] | 
             the URDF chain order (MultiDex) or the gripper's order (``.npy``).
         robot_name: MultiDex: keep only the records of this robot; default: the file must
             hold one robot only.
+        layout: a grasp dataset's layout (``dexgraspnet``, ``unidexgrasp``, ``bodex``); default:
+            told by the file's content.
     """
     path = Path(path)
     if not path.is_file():
@@ -86,17 +100,26 @@ def load_joint_set(path: str | Path, gripper: Gripper, joint_names: list[str] | 
                            "names, or a .npy of (M, J) radians", file=path)
     suffix = path.suffix.lower()
     objects = None
+    if suffix in (".npy", ".npz"):
+        content = read_numpy(path)  # pickled dicts through a restricted unpickler: no code runs
+        if layout is not None or not isinstance(content, np.ndarray) or content.dtype.hasobject:
+            grasps = grasps_from(content, path, gripper, layout)
+            joints = torch.tensor(grasps.joints, dtype=torch.float32)
+            # the layout names its joints (through the gripper's map): values beyond the limits are real
+            joints, report = _clamp_to_limits(joints, gripper, path, check_order=False)
+            return JointSet(joints, path, grasps.objects, report, grasps.poses, grasps.layout)
     if suffix == ".pt":
         values, objects = _read_multidex(path, gripper, robot_name)
         names, stated = joint_names or chain_joint_order(gripper), joint_names is not None
     elif suffix == ".csv":
         (values, names), stated = _read_csv(path), True
     elif suffix == ".npy":
-        values, names = _read_npy(path)
+        values, names = _read_npy(content, path)
         stated = names is not None or joint_names is not None
         names = names or joint_names or gripper.joint_names
     else:
-        raise GripperError(f"unknown joint file type '{path.suffix}'; use .pt (MultiDex), .csv or .npy", file=path)
+        raise GripperError(f"unknown joint file type '{path.suffix}'; use .pt (MultiDex), .csv, .npy or a grasp "
+                           f"dataset's .npy / .npz", file=path)
     joints = _reorder(values, names, gripper, path)
     # a file that names its columns states their order: values beyond the limits are then real
     # (calibration offsets, firmware limits wider than the URDF's) and are clamped; only an
@@ -174,11 +197,7 @@ def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:
     return values, names
 
 
-def _read_npy(path: Path) -> tuple[np.ndarray, list[str] | None]:
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise GripperError(f"is not a readable .npy array ({exc})", file=path) from None
+def _read_npy(arr: np.ndarray, path: Path) -> tuple[np.ndarray, list[str] | None]:
     if arr.dtype.names:  # structured: the field names are the joint names
         names = list(arr.dtype.names)
         for n in names:

@@ -278,7 +278,8 @@ def _external_joints(path: str | Path, gripper: Gripper, joint_names: list[str] 
                               for name, (count, excess) in external.out_of_limits.items())
         log(f"gripper-cvae: {sum(c for c, _ in external.out_of_limits.values())} joint values outside the URDF "
             f"limits, clamped onto them: {per_joint}; also in table.json")
-    return external.joints, {"name": str(path), **external.statistics(gripper),
+    layout = {} if external.layout is None else {"layout": external.layout, "poses": external.poses is not None}
+    return external.joints, {"name": str(path), **layout, **external.statistics(gripper),
                              "outside_limits": {k: {"count": c, "largest_excess_rad": e}
                                                 for k, (c, e) in external.out_of_limits.items()},
                              "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}

@@ -125,6 +125,36 @@ class CloudSpec:
 
 
 @dataclass
+class JointAlias:
+    """One joint of another layout, as this gripper's joint: ``ours = sign * theirs + offset``."""
+
+    joint: str = ""
+    """This gripper's actuated joint that the other layout's joint is."""
+    sign: float = 1.0
+    """``1`` where both turn the same way about the same axis, ``-1`` where the other model's axis is flipped."""
+    offset: float = 0.0
+    """Radians (metres for a prismatic joint) between the two zeros."""
+    range: Optional[list[float]] = None
+    """``[lower, upper]``: the other model's limits for this joint, as its own file states them;
+    ``grippers check`` tests them against ours after the sign and offset."""
+
+
+@dataclass
+class JointMapSpec:
+    """How another layout (a grasp dataset's files) names this gripper's joints and hand frame."""
+
+    description: str = ""
+    """Which model and files the map is for (e.g. the other project's MJCF and loader)."""
+    base: Optional[str] = None
+    """This gripper's link whose frame the layout's hand pose gives (default: the URDF root)."""
+    joints: dict[str, JointAlias] = field(default_factory=dict)
+    """The layout's joint name -> this gripper's joint; every actuated joint once."""
+    order: Optional[list[str]] = None
+    """The layout's joint names in the order its files list unnamed values (MultiDex, CMap);
+    default: the order of ``joints``."""
+
+
+@dataclass
 class Manifest:
     """The whole ``gripper.yaml``."""
 
@@ -144,6 +174,9 @@ class Manifest:
     """Group name -> finger names (e.g. ``generic: [index, middle, ring]``, ``thumb: [thumb]``).
     Default: each finger its own group."""
     clouds: CloudSpec = field(default_factory=CloudSpec)
+    aliases: dict[str, JointMapSpec] = field(default_factory=dict)
+    """Layout name (``dexgraspnet``, ``bodex``, ``multidex``, ``cmap``) -> how its files name this
+    gripper's joints and hand frame (:mod:`gripper_cvae.grasps.joint_map`)."""
 
 
 def load_manifest(path: Path) -> Manifest:
@@ -190,6 +223,19 @@ def load_manifest(path: Path) -> Manifest:
     for name, vec in vectors.items():
         if vec is not None and len(vec) != 3:
             raise GripperError(f"expected 3 numbers [x, y, z], got {vec}", file=path, field=name)
+    for layout, spec in manifest.aliases.items():
+        for theirs, alias in spec.joints.items():
+            where = f"aliases.{layout}.joints.{theirs}"
+            if not alias.joint:
+                raise GripperError("expected 'joint: NAME', this gripper's joint", file=path, field=where)
+            if alias.sign not in (1.0, -1.0):
+                raise GripperError(f"expected 1 or -1, got {alias.sign}", file=path, field=f"{where}.sign")
+            if alias.range is not None and (len(alias.range) != 2 or not alias.range[0] < alias.range[1]):
+                raise GripperError(f"expected [lower, upper] with lower < upper, got {alias.range}", file=path,
+                                   field=f"{where}.range")
+        if spec.order is not None and sorted(spec.order) != sorted(spec.joints):
+            raise GripperError(f"expected each name of 'joints' once, got {spec.order}", file=path,
+                               field=f"aliases.{layout}.order")
     return manifest
 
 

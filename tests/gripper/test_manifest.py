@@ -126,3 +126,23 @@ def test_an_unreadable_mesh_names_its_link_and_file(tmp_path, file, content, rea
         load_gripper(folder, log=lambda *_: None)
     msg = str(err.value)
     assert "could not read mesh of link 'palm'" in msg and file in msg and reason in msg
+
+
+def test_joint_maps_are_checked_on_load_and_against_the_urdf(tmp_path):
+    from gripper_cvae.grasps.joint_map import JointMap
+
+    aliases = ("aliases:\n  other:\n    base: palm\n    joints:\n"
+               "      L0: {joint: left_base, sign: %s, range: [-0.1, 1.5]}\n"
+               "      L1: {joint: left_tip}\n      R0: {joint: %s}\n")
+    msg = error_of(write_gripper(tmp_path / "a", manifest="model:\n  urdf: pincer.urdf\n" + aliases % (2, "right_base")))
+    assert "aliases.other.joints.L0.sign" in msg and "expected 1 or -1, got 2.0" in msg
+    g = load_gripper(write_gripper(tmp_path / "b", manifest="model:\n  urdf: pincer.urdf\n" + aliases % (1, "thumb")))
+    with pytest.raises(GripperError, match=r"aliases.other.joints.*joints this gripper does not have: "
+                                           r"\{'R0': 'thumb'\}"):
+        JointMap.of(g, "other")
+    g = load_gripper(write_gripper(tmp_path / "c", manifest="model:\n  urdf: pincer.urdf\n" + aliases % (-1, "right_base")))
+    joint_map = JointMap.of(g, "other")
+    assert joint_map.names == ["L0", "L1", "R0"] and joint_map.base == "palm"
+    lower, upper = g.kinematics.lower[0].item(), g.kinematics.upper[0].item()
+    (problem,) = joint_map.range_problems(g)  # [-0.1, 1.5] flipped covers none of the URDF's left_base range
+    assert "L0 -> left_base" in problem and f"[{lower:.4f}, {upper:.4f}]" in problem

@@ -1,0 +1,1 @@
+"""Grasp datasets' files: their layouts, joint maps and safe reading (see :mod:`.layouts`)."""

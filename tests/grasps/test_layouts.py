@@ -1,0 +1,234 @@
+"""Grasp datasets' layouts read through the Shadow's joint maps, checked by FK against the other models' own
+numbers (DexGraspNet's MJCF, BODex's URDF), and their files read without running code."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from gripper_cvae import load_gripper
+from gripper_cvae.errors import GripperError
+from gripper_cvae.grasps.joint_map import JointMap
+from gripper_cvae.grasps.layouts import read_grasps
+from gripper_cvae.grasps.safe_numpy import read_numpy
+
+
+@pytest.fixture(scope="module")
+def shadow():
+    return load_gripper("shadow", log=lambda *a: None)
+
+
+def rot(axis: str, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return {"x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+            "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
+
+
+def chain(steps: list[tuple[tuple[float, float, float], np.ndarray]], point) -> np.ndarray:
+    """A point through a chain of (body position in its parent, the joint's rotation) steps, root first."""
+    out = np.asarray(point, dtype=float)
+    for position, rotation in reversed(steps):
+        out = np.asarray(position) + rotation @ out
+    return out
+
+
+# DexGraspNet's MJCF (grasp_generation/mjcf/shadow_hand_wrist_free.xml), transcribed: each finger's
+# bodies from the palm, each joint's axis, and the fingertip site in the distal body
+def mjcf_tip(finger: str, a: dict[str, float]) -> np.ndarray:
+    """The fingertip site of ``finger`` in DexGraspNet's palm frame (metres) at its joint values ``a``."""
+    j = lambda n: a[f"robot0:{n}"]  # noqa: E731
+    if finger in ("FF", "MF", "RF"):
+        knuckle = {"FF": (0.033, 0, 0.095), "MF": (0.011, 0, 0.099), "RF": (-0.011, 0, 0.095)}[finger]
+        return chain([(knuckle, rot("y", j(f"{finger}J3"))), ((0, 0, 0), rot("x", j(f"{finger}J2"))),
+                      ((0, 0, 0.045), rot("x", j(f"{finger}J1"))), ((0, 0, 0.025), rot("x", j(f"{finger}J0")))],
+                     (0, 0, 0.026))
+    if finger == "LF":
+        axis = np.array([0.570977, 0, 0.820966])
+        axis /= np.linalg.norm(axis)
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        about = np.eye(3) + np.sin(j("LFJ4")) * k + (1 - np.cos(j("LFJ4"))) * k @ k  # Rodrigues
+        return chain([((-0.017, 0, 0.044), about), ((-0.017, 0, 0.044), rot("y", j("LFJ3"))),
+                      ((0, 0, 0), rot("x", j("LFJ2"))), ((0, 0, 0.045), rot("x", j("LFJ1"))),
+                      ((0, 0, 0.025), rot("x", j("LFJ0")))], (0, 0, 0.026))
+    return chain([((0.034, -0.009, 0.029), rot("y", np.pi / 4) @ rot("z", -j("THJ4"))),
+                  ((0, 0, 0), rot("x", j("THJ3"))), ((0, 0, 0.038), rot("x", j("THJ2"))),
+                  ((0, 0, 0), rot("y", j("THJ1"))), ((0, 0, 0.032), rot("y", j("THJ0")))], (0, 0, 0.0275))
+
+
+OUR_TIPS = {"FF": ("index_finger_distal", 0.026), "MF": ("middle_finger_distal", 0.026),
+            "RF": ("ring_finger_distal", 0.026), "LF": ("little_finger_distal", 0.026),
+            "TH": ("thumb_distal", 0.0275)}
+"""The same fingertips on this project's URDF: the distal link and the tip's height on its z axis."""
+
+TOLERANCE = {"FF": 1e-4, "MF": 1e-4, "RF": 1e-4, "LF": 3e-3, "TH": 1e-3}
+"""Metres: the two models share the first three fingers' numbers; the thumb's base differs by 0.5 mm
+and the little finger's metacarpal by 1.5 mm (a sign error moves a tip by centimetres)."""
+
+
+def our_tips(gripper, q: torch.Tensor, root_pose: torch.Tensor) -> dict[str, np.ndarray]:
+    """Each fingertip in the object's frame, by our FK at ``q`` (1, J) and the root pose (1, 4, 4)."""
+    k = gripper.kinematics
+    poses = root_pose[0].double() @ k(q.float()).double()[0]  # (L, 4, 4) links in the object's frame
+    return {f: (poses[k.link_names.index(link)] @ torch.tensor([0, 0, h, 1.0], dtype=torch.float64))[:3].numpy()
+            for f, (link, h) in OUR_TIPS.items()}
+
+
+def dexgraspnet_grasps(seed: int, count: int) -> list[dict]:
+    """DexGraspNet-style grasp dicts: joints within the MJCF's ranges, a pose in the object's frame."""
+    rng = np.random.default_rng(seed)
+    ranges = {f"robot0:{f}J3": (-0.349, 0.349) for f in ("FF", "MF", "RF")}
+    ranges.update({f"robot0:{f}J{i}": (0, 1.571) for f in ("FF", "MF", "RF", "LF") for i in (2, 1, 0)})
+    ranges.update({"robot0:LFJ4": (0, 0.785), "robot0:LFJ3": (-0.349, 0.349), "robot0:THJ4": (-1.047, 1.047),
+                   "robot0:THJ3": (0, 1.222), "robot0:THJ2": (-0.209, 0.209), "robot0:THJ1": (-0.524, 0.524),
+                   "robot0:THJ0": (-1.571, 0)})
+    grasps = []
+    for i in range(count):
+        qpos = {name: float(rng.uniform(lo, hi)) for name, (lo, hi) in ranges.items()}
+        qpos.update(WRJTx=float(rng.uniform(-0.2, 0.2)), WRJTy=float(rng.uniform(-0.2, 0.2)),
+                    WRJTz=float(rng.uniform(-0.2, 0.2)), WRJRx=float(rng.uniform(-np.pi, np.pi)),
+                    WRJRy=float(rng.uniform(-1.5, 1.5)), WRJRz=float(rng.uniform(-np.pi, np.pi)))
+        grasps.append({"qpos": qpos, "scale": 0.08, "object_code": f"core-mug-{i}"})
+    return grasps
+
+
+def dexgraspnet_palm(qpos: dict) -> tuple[np.ndarray, np.ndarray]:
+    """DexGraspNet's palm pose: transforms3d's euler2mat(x, y, z) (static axes x, then y, then z) and the translation."""
+    rotation = rot("z", qpos["WRJRz"]) @ rot("y", qpos["WRJRy"]) @ rot("x", qpos["WRJRx"])
+    return rotation, np.array([qpos["WRJTx"], qpos["WRJTy"], qpos["WRJTz"]])
+
+
+def test_dexgraspnet_joints_and_pose_agree_with_its_mjcf_by_fk(shadow, tmp_path):
+    grasps = dexgraspnet_grasps(0, 6)
+    path = tmp_path / "core-mug.npy"
+    np.save(path, np.array(grasps, dtype=object), allow_pickle=True)
+    read = read_grasps(path, shadow)
+    assert read.layout == "dexgraspnet" and read.joints.shape == (6, 22) and read.poses.shape == (6, 4, 4)
+    assert read.objects == [f"core-mug-{i}" for i in range(6)]
+    for i, grasp in enumerate(grasps):
+        rotation, translation = dexgraspnet_palm(grasp["qpos"])
+        ours = our_tips(shadow, torch.from_numpy(read.joints[i:i + 1]), read.poses[i:i + 1])
+        for finger, tip in ours.items():
+            theirs = rotation @ mjcf_tip(finger, grasp["qpos"]) + translation
+            assert np.linalg.norm(tip - theirs) < TOLERANCE[finger], (i, finger, tip, theirs)
+
+
+def test_a_flipped_sign_in_the_map_moves_the_tips_and_fails_the_range_check(shadow, tmp_path):
+    manifest = copy.deepcopy(shadow.manifest)
+    manifest.aliases["dexgraspnet"].joints["robot0:THJ0"].sign = 1.0
+    flipped = dataclasses.replace(shadow, manifest=manifest)
+    problems = JointMap.of(flipped, "dexgraspnet").range_problems(flipped)
+    assert len(problems) == 1 and "robot0:THJ0 -> thumb_joint5" in problems[0] and "covers 0%" in problems[0]
+    assert JointMap.of(shadow, "dexgraspnet").range_problems(shadow) == []
+    assert JointMap.of(shadow, "bodex").range_problems(shadow) == []
+
+
+def test_unidexgrasp_npz_is_one_dexgraspnet_grasp(shadow, tmp_path):
+    grasp = dexgraspnet_grasps(1, 1)[0]
+    np.savez(tmp_path / "00000.npz", qpos=grasp["qpos"], scale=np.float64(0.06), plane=np.array([0, 0, 1, -0.1]))
+    np.save(tmp_path / "same.npy", np.array([grasp], dtype=object), allow_pickle=True)
+    uni, dgn = read_grasps(tmp_path / "00000.npz", shadow), read_grasps(tmp_path / "same.npy", shadow)
+    assert uni.layout == "unidexgrasp" and uni.joints.shape == (1, 22)
+    np.testing.assert_array_equal(uni.joints, dgn.joints)
+    torch.testing.assert_close(uni.poses, dgn.poses)
+
+
+# BODex's right_sim.urdf names, the thumb's five first as its files list them
+BODEX_NAMES = ([f"rh_THJ{i}" for i in (5, 4, 3, 2, 1)] + [f"rh_{f}J{i}" for f in ("FF", "MF", "RF") for i in (4, 3, 2, 1)]
+               + [f"rh_LFJ{i}" for i in (5, 4, 3, 2, 1)])
+BODEX_AS_OURS = dict(zip(BODEX_NAMES, [f"thumb_joint{i}" for i in range(1, 6)]
+                         + [f"{f}_finger_joint{i}" for f in ("index", "middle", "ring") for i in range(1, 5)]
+                         + [f"little_finger_joint{i}" for i in range(1, 6)]))
+"""Which of our joints each BODex joint is: the Shadow's own numbering, J1 at the tip (its URDF's chains)."""
+
+
+def test_bodex_joints_by_name_and_its_palm_pose(shadow, tmp_path):
+    rng = np.random.default_rng(2)
+    n = 5
+    k = shadow.kinematics
+    q = k.denormalise(torch.rand(n, 22, generator=torch.Generator().manual_seed(3))).double().numpy()
+    theirs = np.stack([q[:, shadow.joint_names.index(BODEX_AS_OURS[name])] for name in BODEX_NAMES], 1)
+    quaternion = rng.normal(size=(n, 4))
+    quaternion /= np.linalg.norm(quaternion, axis=1, keepdims=True)
+    translation = rng.uniform(-0.3, 0.3, size=(n, 3))
+    stages = np.zeros((1, n, 3, 7 + 22), dtype=np.float32)
+    stages[0, :, 1] = np.concatenate([translation, quaternion, theirs], 1)  # the grasp stage
+    stages[0, :, 0, 3] = stages[0, :, 2, 3] = 1  # pregrasp and squeeze: identity quaternions, never read
+    np.save(tmp_path / "scale100_pose000_grasp.npy", {"robot_pose": stages, "joint_names": BODEX_NAMES},
+            allow_pickle=True)
+    read = read_grasps(tmp_path / "scale100_pose000_grasp.npy", shadow)
+    assert read.layout == "bodex"
+    np.testing.assert_allclose(read.joints, q, atol=1e-6)
+    palm = read.poses @ k(torch.from_numpy(read.joints).float()).double()[:, k.link_names.index("palm")]
+    for i in range(n):
+        w, x, y, z = quaternion[i]
+        rotation = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                             [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        np.testing.assert_allclose(palm[i, :3, :3].numpy(), rotation, atol=1e-5)
+        np.testing.assert_allclose(palm[i, :3, 3].numpy(), translation[i], atol=1e-5)
+
+
+def test_layout_problems_are_named(shadow, tmp_path):
+    grasps = dexgraspnet_grasps(4, 2)
+    del grasps[1]["qpos"]["robot0:LFJ4"]
+    grasps[1]["qpos"]["robot0:LFJ5"] = 0.1
+    np.save(tmp_path / "renamed.npy", np.array(grasps, dtype=object), allow_pickle=True)
+    with pytest.raises(GripperError, match=r"renamed.npy: its joint names do not match aliases.dexgraspnet.*"
+                                           r"missing \['robot0:LFJ4'\], unknown \['robot0:LFJ5'\]"):
+        read_grasps(tmp_path / "renamed.npy", shadow)
+    grasps = dexgraspnet_grasps(4, 1)
+    del grasps[0]["qpos"]["WRJRz"]
+    np.save(tmp_path / "no_pose.npy", np.array(grasps, dtype=object), allow_pickle=True)
+    with pytest.raises(GripperError, match=r"field '\[0\].qpos': has no hand pose entries \['WRJRz'\]"):
+        read_grasps(tmp_path / "no_pose.npy", shadow)
+    np.save(tmp_path / "bodex.npy", {"robot_pose": np.zeros((1, 2, 3, 29))}, allow_pickle=True)
+    with pytest.raises(GripperError, match="has no 'joint_names'"):
+        read_grasps(tmp_path / "bodex.npy", shadow)
+    np.save(tmp_path / "other.npy", {"poses": np.zeros(3)}, allow_pickle=True)
+    with pytest.raises(GripperError, match=r"a dict with keys \['poses'\], in none of the grasp layouts"):
+        read_grasps(tmp_path / "other.npy", shadow)
+
+
+class _RunsCode:
+    def __reduce__(self):
+        return os.system, ("touch ran",)
+
+
+def test_pickled_files_are_read_without_running_code(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    np.save("grasps.npy", np.array([{"qpos": {"a": np.float32(0.5), "b": [1, 2]}, "arr": np.eye(2)}], dtype=object),
+            allow_pickle=True)
+    (record,) = read_numpy("grasps.npy")
+    assert record["qpos"] == {"a": 0.5, "b": [1, 2]} and np.array_equal(record["arr"], np.eye(2))
+    np.save("evil.npy", np.array([_RunsCode()], dtype=object), allow_pickle=True)
+    with pytest.raises(GripperError, match=r"evil.npy: holds a pickle that names posix.system.*nothing in it was run"):
+        read_numpy("evil.npy")
+    assert not (tmp_path / "ran").exists()
+    np.save("plain.npy", np.arange(6.0).reshape(2, 3))
+    np.testing.assert_array_equal(read_numpy("plain.npy"), np.arange(6.0).reshape(2, 3))
+    (tmp_path / "short.npy").write_bytes(b"\x93NUMPY")
+    with pytest.raises(GripperError, match="short.npy: is not a readable .npy array"):
+        read_numpy("short.npy")
+
+
+def test_evaluate_scores_a_dexgraspnet_file_of_shadow_grasps(shadow, tmp_path, capsys):
+    from gripper_cvae.cli.main import main
+    from gripper_cvae.model.pretrained import pretrained_checkpoint
+
+    np.save(tmp_path / "core-mug.npy", np.array(dexgraspnet_grasps(5, 20), dtype=object), allow_pickle=True)
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--ckpt_path", str(pretrained_checkpoint("shadow", "dense")), "--joints",
+               str(tmp_path / "core-mug.npy"), "--baseline-clouds", "0", "--predictor.refine_steps", "0",
+               "--best-of", "2", "-o", str(out)])
+    assert rc == 0 and "| Mean joint error (rad) |" in capsys.readouterr().out
+    table = json.loads((out / "table.json").read_text())
+    assert table["dataset"]["layout"] == "dexgraspnet" and table["dataset"]["poses"] is True
+    assert table["dataset"]["configurations"] == 20 and table["gripper"] == "shadow"
+    assert 0 < table["columns"]["dense"]["joint/rad"] < 0.15  # 0.100 rad measured: a 2x worse model fails
