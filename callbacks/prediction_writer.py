@@ -12,6 +12,8 @@ from pytorch_kinematics.transforms import matrix_to_quaternion
 
 from gripper_cvae.data.cloud_files import files_in
 from gripper_cvae.data.preparation import STEPS
+from gripper_cvae.errors import GripperError
+from gripper_cvae.grasps.layouts import WRITERS, write_grasps
 from gripper_cvae.inference.answer import Answer
 from gripper_cvae.outputs import check_outputs, staged
 
@@ -34,14 +36,22 @@ class PredictionWriter(BasePredictionWriter):
             rotation as a unit quaternion). With ``--predictor.track true`` also the column ``track``:
             ``tracked`` (answered from the frame before), ``first`` or ``reinitialised`` (answered in
             full: the stream's first frame, or the track was lost).
+        layout: also write the answers in a grasp dataset's layout (``dexgraspnet``: ``clouds.dexgraspnet.npy``;
+            ``multidex``, ``cmap``: ``clouds.multidex.pt``, ``clouds.cmap.pt``;
+            :func:`~gripper_cvae.grasps.layouts.write_grasps`), the gripper's joint map turning joints and
+            pose into that layout's, each cloud's name as the object's.
     """
 
     COLUMNS = ["cloud", "time", "points", "nan_dropped", "fit_mm", "fit"]
     POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 
-    def __init__(self, output: str | None = None):
+    def __init__(self, output: str | None = None, layout: str | None = None):
         super().__init__(write_interval="epoch")
+        if layout is not None and layout not in WRITERS:
+            raise GripperError(f"answers are written in the layouts {sorted(WRITERS)}, not '{layout}'",
+                               field="predictions.layout")
         self.output = output
+        self.layout = layout
         self.inputs: list[Path] = []
         """Files this run reads besides the clouds and ``--ckpt_path`` (a joint model's checkpoint):
         an output never replaces one of them."""
@@ -54,6 +64,8 @@ class PredictionWriter(BasePredictionWriter):
         files = [stem.with_name(stem.name + ".npy"), stem.with_name(stem.name + ".csv")]
         if pose:
             files.append(stem.with_name(stem.name.removesuffix(".joints") + ".poses.npy"))
+        if self.layout:
+            files.append(stem.with_name(f"{stem.name.removesuffix('.joints')}.{self.layout}{WRITERS[self.layout]}"))
         return files
 
     def read(self, trainer) -> list[Path]:
@@ -85,6 +97,9 @@ class PredictionWriter(BasePredictionWriter):
             if poses is not None:
                 with partial[2].open("wb") as fh:
                     np.save(fh, poses.numpy().astype(np.float32))
+            if self.layout:
+                write_grasps(partial[-1], self.layout, pl_module.gripper, answer.joints, answer.pose,
+                             [frame.label for frame in frames])
             with partial[1].open("w", newline="", encoding="utf-8") as fh:
                 writer = csv.writer(fh)
                 writer.writerow(self.COLUMNS + (["track"] if track else []) + list(pl_module.gripper.joint_names)
@@ -96,7 +111,8 @@ class PredictionWriter(BasePredictionWriter):
         self.written = files
         npy, csv_path = files[:2]
         print(f"gripper-cvae: wrote {len(joints)} joint configurations (radians) to {npy} and {csv_path}"
-              + (f", and their poses to {files[2]}" if poses is not None else ""))
+              + (f", and their poses to {files[2]}" if poses is not None else "")
+              + (f", and in the {self.layout} layout to {files[-1]}" if self.layout else ""))
         print(f"gripper-cvae: {input_report(frames, pl_module.hparams.num_points)}")
         print(f"gripper-cvae: {clamping_report(clamped, pl_module.gripper.joint_names)}")
         if track:

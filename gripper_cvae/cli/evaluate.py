@@ -21,11 +21,15 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
                         parents=[common])
     add_model_options(ev, several=True, cloud=False)
     ev.add_argument("--joints", metavar="FILE",
-                    help="evaluate on these configurations (MultiDex .pt, .csv, .npy) instead of held-out ones")
-    ev.add_argument("--robot-name", help="MultiDex files with several robots: the records to keep")
+                    help="evaluate on these configurations instead of held-out ones: a grasp dataset's file "
+                         "(DexGraspNet or BODex .npy, UniDexGrasp .npz, MultiDex or CMap .pt; docs/evaluation.md), "
+                         "a .csv with a header of joint names or a .npy of (M, J) radians")
+    ev.add_argument("--robot-name", help="MultiDex and CMap files with several robots: the records to keep "
+                                         "(default: the gripper's own)")
     ev.add_argument("--joint-names", type=_names, metavar="NAME,NAME,...",
-                    help="the order of an unnamed joint file's columns (MultiDex .pt, plain .npy); default: the "
-                         "URDF chain order (MultiDex) or the gripper's own order (.npy)")
+                    help="the order of an unnamed joint file's columns (MultiDex or CMap .pt, plain .npy); default: "
+                         "the gripper's map for the layout, else the URDF chain order (.pt) or the gripper's own "
+                         "order (.npy)")
     ev.add_argument("--num-samples", type=positive, default=5000, help="held-out configurations (default 5000)")
     ev.add_argument("--best-of", type=positive, default=16,
                     help="K latent samples for the best-of-K rows, with and without ground truth (default 16)")

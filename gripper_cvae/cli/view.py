@@ -31,7 +31,8 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
                                                          "has several)")
     view.add_argument("--data.units", dest="units", choices=["m", "mm"], default="m",
                       help="unit of the clouds (default m)")
-    view.add_argument("--joints", metavar="FILE", help="true joints, one row per cloud (.npy, .csv, MultiDex .pt)")
+    view.add_argument("--joints", metavar="FILE",
+                      help="true joints, one row per cloud (.npy, .csv, a grasp dataset's file: docs/evaluation.md)")
     view.add_argument("--host", default="127.0.0.1", help="interface to serve on (default localhost only)")
     view.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     view.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording of the clouds instead of serving")

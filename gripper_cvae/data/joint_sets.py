@@ -1,16 +1,12 @@
 """External joint configurations to evaluate on: grasp datasets' files, ``.npy`` and ``.csv`` files.
 
-* The grasp datasets' layouts (DexGraspNet and BODex ``.npy``, UniDexGrasp ``.npz``:
-  :mod:`gripper_cvae.grasps.layouts`), told by their content and read through the gripper's joint
-  map for the layout (``aliases:`` in its ``gripper.yaml``), with the hand's pose.
-
-* MultiDex, as GenDexGrasp ships it (``MultiDex/{robot}/{robot}.pt``): a dict with ``info``
-  and ``metadata``; each record holds ``qpos`` = 3 translation + 6 rotation (rot6d) + the
-  joint values, the object name and the robot name. The hand's pose (the first 9 values)
-  is dropped: clouds are made in the gripper's root frame, the canonical frame the paper
-  evaluates in. The joint values are in the order of the URDF's kinematic chain as
-  pytorch-kinematics lists it (``chain.get_joint_parameter_names()``, GenDexGrasp's hand
-  model); pass ``joint_names`` when a file uses another order.
+* The grasp datasets' layouts (:mod:`gripper_cvae.grasps.layouts`): DexGraspNet and BODex ``.npy``,
+  UniDexGrasp ``.npz``, MultiDex (as GenDexGrasp ships it, ``MultiDex/{robot}/{robot}.pt``) and
+  DRO-Grasp's CMap ``.pt``; told by their content, read through the gripper's joint map for the
+  layout (``aliases:`` in its ``gripper.yaml``), with the hand's pose in the object's frame
+  (:attr:`JointSet.poses`). A ``.pt`` file's values follow the URDF's kinematic chain as
+  pytorch-kinematics lists it (the order those projects' hand models use) unless the map or
+  ``joint_names`` says otherwise.
 * ``.csv``: a header row of joint names (any order, every joint of the gripper), one
   configuration per row, radians.
 * ``.npy``: ``(M, J)`` radians in the gripper's joint order (``gripper-cvae grippers list``
@@ -19,8 +15,8 @@
 
 **Joint limits rule.** Values outside the URDF limits are counted per joint (how many, and
 the largest excess in radians), reported, and then clamped onto the nearest limit; every
-configuration is kept, colliding ones included. Where the order is only assumed (MultiDex
-and plain ``.npy`` without ``joint_names``), a joint with most of its values out of range
+configuration is kept, colliding ones included. Where the order is only assumed (a ``.pt``
+without a joint map and plain ``.npy`` without ``joint_names``), a joint with most of its values out of range
 (in a file of at least 10 configurations) is an error: the file's order almost certainly
 differs from the assumed one. A file that names its columns (a ``.csv`` header, a
 structured ``.npy``, or ``joint_names``) is taken at its word: real logs carry calibration
@@ -40,12 +36,9 @@ from ..checkpoints import read_torch_file
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
-from ..grasps.layouts import grasps_from
+from ..grasps.layouts import ReadOptions, grasps_from
 from ..grasps.safe_numpy import read_numpy
 from .cloud_files import real_numbers
-
-POSE_VALUES = 9
-"""MultiDex ``qpos`` starts with 3 translation and 6 rot6d values before the joints."""
 
 
 @dataclass
@@ -87,92 +80,42 @@ def load_joint_set(path: str | Path, gripper: Gripper, joint_names: list[str] | 
     Args:
         path: the file.
         gripper: the gripper the configurations belong to.
-        joint_names: the file's joint order (MultiDex and plain ``.npy`` only); default:
-            the URDF chain order (MultiDex) or the gripper's order (``.npy``).
-        robot_name: MultiDex: keep only the records of this robot; default: the file must
-            hold one robot only.
-        layout: a grasp dataset's layout (``dexgraspnet``, ``unidexgrasp``, ``bodex``); default:
-            told by the file's content.
+        joint_names: the file's joint order (``.pt`` and plain ``.npy`` only); default:
+            the URDF chain order (``.pt``) or the gripper's order (``.npy``).
+        robot_name: MultiDex and CMap: keep only the records of this robot; default: all where the
+            file holds one robot, else those of the map's robot name (the gripper's name).
+        layout: a grasp dataset's layout (``dexgraspnet``, ``unidexgrasp``, ``bodex``, ``multidex``,
+            ``cmap``); default: told by the file's content.
     """
     path = Path(path)
     if not path.is_file():
         raise GripperError("joint file not found; expected a MultiDex .pt, a .csv with a header of joint "
                            "names, or a .npy of (M, J) radians", file=path)
     suffix = path.suffix.lower()
-    objects = None
-    if suffix in (".npy", ".npz"):
-        content = read_numpy(path)  # pickled dicts through a restricted unpickler: no code runs
-        if layout is not None or not isinstance(content, np.ndarray) or content.dtype.hasobject:
-            grasps = grasps_from(content, path, gripper, layout)
+    if suffix in (".pt", ".npy", ".npz"):
+        # .pt by torch.load(weights_only=True); pickled .npy / .npz through a restricted unpickler: no code runs
+        content = read_torch_file(path, "MultiDex or CMap .pt") if suffix == ".pt" else read_numpy(path)
+        if suffix != ".npy" or layout is not None or not isinstance(content, np.ndarray) or content.dtype.hasobject:
+            grasps = grasps_from(content, path, gripper, layout, ReadOptions(robot_name, joint_names))
             joints = torch.tensor(grasps.joints, dtype=torch.float32)
-            # the layout names its joints (through the gripper's map): values beyond the limits are real
-            joints, report = _clamp_to_limits(joints, gripper, path, check_order=False)
+            # values whose joints are stated are real beyond the limits; an assumed order is checked
+            joints, report = _clamp_to_limits(joints, gripper, path, check_order=not grasps.named)
             return JointSet(joints, path, grasps.objects, report, grasps.poses, grasps.layout)
-    if suffix == ".pt":
-        values, objects = _read_multidex(path, gripper, robot_name)
-        names, stated = joint_names or chain_joint_order(gripper), joint_names is not None
-    elif suffix == ".csv":
+    if suffix == ".csv":
         (values, names), stated = _read_csv(path), True
     elif suffix == ".npy":
         values, names = _read_npy(content, path)
         stated = names is not None or joint_names is not None
         names = names or joint_names or gripper.joint_names
     else:
-        raise GripperError(f"unknown joint file type '{path.suffix}'; use .pt (MultiDex), .csv, .npy or a grasp "
-                           f"dataset's .npy / .npz", file=path)
+        raise GripperError(f"unknown joint file type '{path.suffix}'; use .pt (MultiDex, CMap), .csv, .npy or a "
+                           f"grasp dataset's .npy / .npz", file=path)
     joints = _reorder(values, names, gripper, path)
     # a file that names its columns states their order: values beyond the limits are then real
     # (calibration offsets, firmware limits wider than the URDF's) and are clamped; only an
     # assumed order is checked against the limits
     joints, report = _clamp_to_limits(joints, gripper, path, check_order=not stated)
-    return JointSet(joints, path, objects, report)
-
-
-def chain_joint_order(gripper: Gripper) -> list[str]:
-    """The gripper's joints in the order pytorch-kinematics' chain lists them (GenDexGrasp's order)."""
-    import pytorch_kinematics as pk
-
-    chain = pk.build_chain_from_urdf(gripper.urdf_path.read_bytes())
-    actuated = set(gripper.joint_names)
-    return [n for n in chain.get_joint_parameter_names() if n in actuated]
-
-
-def _read_multidex(path: Path, gripper: Gripper, robot_name: str | None) -> tuple[np.ndarray, list[str]]:
-    data = read_torch_file(path, "MultiDex .pt file")  # tensors, dicts, lists and strings only: no code runs
-    if not isinstance(data, dict) or "metadata" not in data:
-        raise GripperError("expected a MultiDex dict with 'info' and 'metadata' (records of qpos, object name, "
-                           f"robot name), got {type(data).__name__}"
-                           f"{' with keys ' + str(sorted(data)) if isinstance(data, dict) else ''}", file=path)
-    qpos, objects, robots = [], [], []
-    for i, record in enumerate(data["metadata"]):
-        if isinstance(record, dict):
-            record = (record.get("qpos"), record.get("object_name"), record.get("robot_name"))
-        if not isinstance(record, (tuple, list)) or len(record) < 3 or record[0] is None:
-            raise GripperError("each record must be (qpos, object_name, robot_name)", file=path,
-                               field=f"metadata[{i}]")
-        try:
-            qpos.append(np.asarray(torch.as_tensor(record[0], dtype=torch.float64)).reshape(-1))
-        except (TypeError, ValueError, RuntimeError):
-            raise GripperError(f"qpos must be numbers (a tensor or a list of floats), got "
-                               f"{type(record[0]).__name__} {str(record[0])[:60]!r}", file=path,
-                               field=f"metadata[{i}].qpos") from None
-        objects.append(str(record[1]))
-        robots.append(str(record[2]))
-    if not qpos:
-        raise GripperError("holds no records", file=path, field="metadata")
-    found = sorted(set(robots))
-    if robot_name is None and len(found) > 1:
-        raise GripperError(f"holds records of several robots {found}; choose one with robot_name", file=path)
-    keep = [i for i, r in enumerate(robots) if robot_name is None or r == robot_name]
-    if not keep:
-        raise GripperError(f"has no records of robot '{robot_name}'; it holds {found}", file=path)
-    lengths = sorted({len(qpos[i]) for i in keep})
-    expected = POSE_VALUES + gripper.num_joints
-    if lengths != [expected]:
-        raise GripperError(f"qpos has {lengths} values; gripper '{gripper.name}' needs {POSE_VALUES} pose values "
-                           f"+ {gripper.num_joints} joints = {expected}", file=path, field="metadata[*].qpos")
-    values = np.stack([qpos[i][POSE_VALUES:] for i in keep])
-    return values, [objects[i] for i in keep]
+    return JointSet(joints, path, None, report)
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, list[str]]:

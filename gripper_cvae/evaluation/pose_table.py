@@ -6,7 +6,10 @@ complete clean cloud in a random frame (the rotation uniform over SO(3)), one vi
 one view with 1 mm noise, a grasped object and a table. Each case has a column for the model
 alone and one for its answers refined by ``refine_steps`` Gauss-Newton steps over pose and
 joints (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`). The clouds come from
-the training sampler on the evaluation stream (configurations training never draws).
+the training sampler on the evaluation stream (configurations training never draws). With a
+grasp dataset's file (``evaluate --joints``) whose layout has the hand's pose, the one case is
+the file's grasps instead (:data:`FILE_CASE`): complete clouds at its joints, placed at its
+poses in the object's frame (:func:`file_clouds`).
 
 Rows (:data:`POSE_ROWS`): rotation error (degrees), translation error of the root frame (mm),
 the moving keypoints' error in the cloud's frame (mm), the mean joint error (rad), the share
@@ -24,6 +27,7 @@ from typing import Callable
 import torch
 
 from ..data.datamodule import EVALUATE
+from ..data.held_out import held_out_clouds
 from ..data.sampling import PairSampler, seeded_generator
 from ..data.sensor import Sensor
 from ..errors import GripperError
@@ -39,6 +43,9 @@ CASES = {
     "one view, 1 mm noise, object, table": Sensor(camera=True, view=True, noise_mm=1.0, object="any", table=True),
 }
 """Column name -> the sensor that makes its clouds (all in a camera's frame around the hand)."""
+
+FILE_CASE = "the file's grasps, complete, in the object's frame"
+"""The case of a grasp dataset's file: its joints and poses."""
 
 POSE_ROWS = [
     ("Rotation error (degrees)", "pose", "rotation_deg"),
@@ -68,6 +75,17 @@ def posed_clouds(predictor: Predictor, sensor: Sensor, n: int, seed: int = 0) ->
     return clouds
 
 
+def file_clouds(predictor: Predictor, joints: torch.Tensor, poses: torch.Tensor, seed: int = 0
+                ) -> dict[str, torch.Tensor]:
+    """Complete clouds of the model's kind at a file's ``joints`` ``(M, J)``, placed at its ``poses``
+    ``(M, 4, 4)`` (the root link in the object's frame, metres): the keys of :func:`posed_clouds`."""
+    model = predictor.model
+    root = held_out_clouds(model.gripper, joints, *model.cloud_spec, seed)  # (M, N, 3) in the root frame
+    pose = poses.to(torch.float32)
+    points = root @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+    return {"points": points, "joints": joints, "pose": pose, "hand": torch.ones(points.shape[:2], dtype=torch.bool)}
+
+
 def score_poses(run: Callable[[torch.Tensor], Answer], predictor: Predictor, clouds: dict[str, torch.Tensor],
                 batch_size: int = 500) -> dict[str, float]:
     """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``, and
@@ -94,11 +112,14 @@ def score_poses(run: Callable[[torch.Tensor], Answer], predictor: Predictor, clo
 
 
 def pose_columns(name: str, predictor: Predictor, n: int, refine_steps: int, refine_clouds: int, seed: int = 0,
-                 log=print) -> dict[str, dict[str, float]]:
-    """The any-frame table's columns of one model: each of :data:`CASES` alone and refined."""
+                 log=print, external: dict[str, torch.Tensor] | None = None) -> dict[str, dict[str, float]]:
+    """The any-frame table's columns of one model: each of :data:`CASES` alone and refined, or with
+    ``external`` (:func:`file_clouds`) the file's grasps alone and refined."""
     columns = {}
-    for case, sensor in CASES.items():
-        clouds = posed_clouds(predictor, sensor, n, seed)
+    cases = {FILE_CASE: lambda: external} if external is not None else \
+        {case: (lambda sensor=sensor: posed_clouds(predictor, sensor, n, seed)) for case, sensor in CASES.items()}
+    for case, make in cases.items():
+        clouds = make()
         methods = {f"{name}, {case}": lambda x: predictor.predict(x, fit=False)}
         if refine_steps and refine_clouds:
             methods[f"{name}, {case} + refinement ({refine_steps} steps)"] = \

@@ -43,7 +43,7 @@ from ..model.cvae import GripperCVAE, load_model
 from ..model.metrics import PAPER_BATCH
 from ..outputs import output_folder, staged
 from ..timing import median_ms, threads
-from .pose_table import CASES, POSE_ROWS, pose_columns
+from .pose_table import CASES, FILE_CASE, POSE_ROWS, file_clouds, pose_columns
 
 ROWS = [
     ("Mean joint error (rad)", "joint", "rad"),
@@ -190,20 +190,25 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
              *([joints_checkpoint] if joints_checkpoint not in (None, "none") else [])]
     folder = output_folder(output, inputs=reads)
     models = _load_models(checkpoints, pose_hypotheses, gripper, joints_checkpoint)
-    external = None
+    external = external_poses = None
     if joints_file is not None:  # read now: a missing or bad file is named before anything is computed
-        external = _external_joints(joints_file, next(iter(models.values())).model.gripper, joint_names,
-                                    robot_name, log)
+        *external, external_poses = _external_joints(joints_file, next(iter(models.values())).model.gripper,
+                                                     joint_names, robot_name, log)
     paths = {name: str(path) for name, path in zip(models, checkpoints)}  # before any-frame models leave ``models``
     posed = {name: p for name, p in models.items() if p.reads_any_frame}
     if posed:
         pose_table = Table(best_of=1, time_batch=1, layout=list(POSE_ROWS))
+        if external is not None and external_poses is None:
+            log(f"gripper-cvae: {joints_file} gives no hand poses: the any-frame models are scored on held-out "
+                f"clouds in random frames")
         for name, predictor in posed.items():
+            placed = None if external_poses is None else file_clouds(predictor, external[0], external_poses, seed)
             pose_table.columns.update(pose_columns(name, predictor, num_samples, refine_steps, refine_clouds, seed,
-                                                   log))
+                                                   log, external=placed))
         for f in pose_table.write(folder, {"checkpoints": {n: paths[n] for n in posed}, "num_samples": num_samples,
                                                  "pose_hypotheses": pose_hypotheses,
-                                                 "cases": {c: s.to_dict() for c, s in CASES.items()}},
+                                                 "cases": {FILE_CASE: str(joints_file)} if external_poses is not None
+                                                 else {c: s.to_dict() for c, s in CASES.items()}},
                                   stem="any_frame"):
             log(f"gripper-cvae: wrote {f}")
         models = {name: p for name, p in models.items() if name not in posed}
@@ -270,8 +275,9 @@ def _load_models(checkpoints: list[str | Path], pose_hypotheses: int = 16, gripp
 
 
 def _external_joints(path: str | Path, gripper: Gripper, joint_names: list[str] | None, robot_name: str | None,
-                     log) -> tuple[torch.Tensor, dict]:
-    """A joint file's ``(M, J)`` radians, clamped, and its statistics for ``table.json``."""
+                     log) -> tuple[torch.Tensor, dict, torch.Tensor | None]:
+    """A joint file's ``(M, J)`` radians, clamped, its statistics for ``table.json`` and its hand poses
+    ``(M, 4, 4)`` where its layout has them."""
     external = load_joint_set(path, gripper, joint_names=joint_names, robot_name=robot_name)
     if external.out_of_limits:
         per_joint = "; ".join(f"{name}: {count} (up to {excess:.4f} rad)"
@@ -282,7 +288,8 @@ def _external_joints(path: str | Path, gripper: Gripper, joint_names: list[str] 
     return external.joints, {"name": str(path), **layout, **external.statistics(gripper),
                              "outside_limits": {k: {"count": c, "largest_excess_rad": e}
                                                 for k, (c, e) in external.out_of_limits.items()},
-                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}
+                             "limit_rule": "values outside the URDF limits are clamped onto the nearest limit"}, \
+        external.poses
 
 
 def _model_columns(table: Table, name: str, predictor: Predictor, joints: torch.Tensor, sensors: Sequence[Sensor],

@@ -48,6 +48,7 @@ class JointMap:
         base: our link whose frame the layout's hand pose gives.
         ranges: ``(J, 2)`` the layout's stated limits of each of our joints, NaN where not stated.
         source: the gripper's manifest, for messages.
+        robot: the robot's name in the layout's files (``aliases.<layout>.robot``, else the gripper's name).
         aliased: whether the map comes from ``aliases.<layout>`` (else the identity).
     """
 
@@ -59,18 +60,21 @@ class JointMap:
     base: str
     ranges: np.ndarray
     source: Path
+    robot: str
     aliased: bool = True
 
     @classmethod
-    def of(cls, gripper: Gripper, layout: str) -> JointMap:
-        """The map ``aliases.<layout>`` of ``gripper``'s manifest, or the identity (our names, our root)."""
+    def of(cls, gripper: Gripper, layout: str, default_order: list[str] | None = None) -> JointMap:
+        """The map ``aliases.<layout>`` of ``gripper``'s manifest, or the identity: our names (in
+        ``default_order`` if given: a permutation of them), our root link."""
         ours = gripper.joint_names
         spec = gripper.manifest.aliases.get(layout)
         file = gripper.manifest_file
         if spec is None:
+            names = list(default_order or ours)
             j = len(ours)
-            return cls(layout, list(ours), np.arange(j), np.ones(j), np.zeros(j),
-                       gripper.kinematics.link_names[0], np.full((j, 2), np.nan), file, aliased=False)
+            return cls(layout, names, np.array([names.index(o) for o in ours]), np.ones(j), np.zeros(j),
+                       gripper.kinematics.link_names[0], np.full((j, 2), np.nan), file, gripper.name, aliased=False)
         where = f"aliases.{layout}"
         targets = {theirs: alias.joint for theirs, alias in spec.joints.items()}
         unknown = {t: o for t, o in targets.items() if o not in ours}
@@ -93,7 +97,7 @@ class JointMap:
         return cls(layout, names, np.array([names.index(t) for t, _ in rows]),
                    np.array([a.sign for _, a in rows]), np.array([a.offset for _, a in rows]), base,
                    np.array([a.range if a.range is not None else [np.nan, np.nan] for _, a in rows], dtype=float),
-                   file)
+                   file, spec.robot or gripper.name)
 
     def ours(self, values: np.ndarray) -> np.ndarray:
         """``(M, N)`` the layout's values in its order -> ``(M, J)`` ours (radians or metres)."""
@@ -143,3 +147,13 @@ class JointMap:
                                 f"which covers {max(overlap[j], 0) / (upper[j] - lower[j]):.0%} of the URDF's "
                                 f"[{lower[j]:.4f}, {upper[j]:.4f}]: check its sign, offset and joint")
         return problems
+
+
+def chain_joint_order(gripper: Gripper) -> list[str]:
+    """The gripper's joints in the order pytorch-kinematics' chain lists them: the order GenDexGrasp's
+    and DRO-Grasp's hand models give a file's joint values in (``chain.get_joint_parameter_names()``)."""
+    import pytorch_kinematics as pk  # loaded on first use: it builds a chain from the URDF
+
+    chain = pk.build_chain_from_urdf(gripper.urdf_path.read_bytes())
+    actuated = set(gripper.joint_names)
+    return [n for n in chain.get_joint_parameter_names() if n in actuated]

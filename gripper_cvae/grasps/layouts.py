@@ -12,7 +12,19 @@ layout          file    content (the project's own loader, read to get it right)
 ``bodex``       ``.npy`` a dict; ``robot_pose`` ``(1, N, stages, 7 + J)``: translation, a w-x-y-z
                         quaternion, the joints in the order of ``joint_names``; stage 1 is the grasp
                         (JYChen18/DexGraspBench ``src/task/convert_format.py``, ``BODex``)
+``multidex``    ``.pt`` ``info`` and ``metadata``: records ``(qpos, object, robot)``, ``qpos`` = translation
+                        (3), the rotation's first two columns (6, "rot6d") and the joints in the
+                        order of the URDF's chain (tengyu-liu/GenDexGrasp
+                        ``utils_model/HandModel.py``, ``update_kinematics``)
+``cmap``        ``.pt`` ``metadata``: records ``(q, object, robot)``, ``q`` = 6 virtual joints (translation,
+                        then intrinsic x-y-z Euler angles) and the joints in chain order
+                        (zhenyuwei2003/DRO-Grasp ``data_utils/CMapDataset.py``, ``utils/rotation.py``)
 ==============  ======  ====================================================================
+
+The ``.pt`` layouts are read by ``torch.load(weights_only=True)``. Their joint values follow the
+order of the other project's URDF chain, which for a gripper without ``aliases.multidex`` /
+``aliases.cmap`` is taken to be this gripper's URDF chain (pytorch-kinematics' order, as those
+projects list it) and its root link.
 
 UniDexGrasp writes DexGraspNet's ``qpos`` dict for the same MJCF Shadow, so both use the
 ``dexgraspnet`` joint map. Every pickled file is read by :func:`~.safe_numpy.read_numpy`: no code
@@ -30,9 +42,10 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
+from ..checkpoints import read_torch_file
 from ..errors import GripperError
 from ..gripper.gripper import Gripper
-from .joint_map import JointMap
+from .joint_map import JointMap, chain_joint_order
 from .safe_numpy import read_numpy
 
 POSE_NAMES = ("WRJTx", "WRJTy", "WRJTz", "WRJRx", "WRJRy", "WRJRz")
@@ -40,6 +53,23 @@ POSE_NAMES = ("WRJTx", "WRJTy", "WRJTz", "WRJRx", "WRJRy", "WRJRz")
 
 BODEX_GRASP_STAGE = 1
 """BODex's stages per grasp: pregrasp, grasp, squeeze; the grasp is the one a dataset's users evaluate."""
+
+POSE_VALUES = {"multidex": 9, "cmap": 6}
+"""Values before the joints in a MultiDex ``qpos`` (translation, rot6d) and a CMap ``q`` (translation, Euler)."""
+
+
+@dataclass(frozen=True)
+class ReadOptions:
+    """What a user may say about a file beyond its layout.
+
+    Attributes:
+        robot_name: MultiDex and CMap files with several robots: the records to keep (default: the
+            joint map's robot name where the file holds several).
+        joint_names: the order of a ``.pt`` file's joint values, where it is not the map's.
+    """
+
+    robot_name: str | None = None
+    joint_names: list[str] | None = None
 
 
 @dataclass
@@ -52,32 +82,51 @@ class Grasps:
             ``x`` is at ``R x + t``, metres), or ``None`` for a layout without a pose.
         objects: per grasp, the object's name where the layout has one.
         layout: the layout read.
+        named: whether each value's joint is stated (by the file's names, the gripper's joint map or the
+            user's order) rather than assumed (a ``.pt`` file's chain order).
     """
 
     joints: np.ndarray
     poses: torch.Tensor | None
     objects: list[str] | None
     layout: str
+    named: bool = True
 
 
-def read_grasps(path: str | Path, gripper: Gripper, layout: str | None = None) -> Grasps:
+def read_grasps(path: str | Path, gripper: Gripper, layout: str | None = None,
+                options: ReadOptions = ReadOptions()) -> Grasps:
     """Read ``path`` in ``layout`` (default: told by its content) for ``gripper``."""
     path = Path(path)
     if not path.is_file():
         raise GripperError(f"grasp file not found; expected one of the layouts {sorted(READERS)}", file=path)
-    return grasps_from(read_numpy(path), path, gripper, layout)
+    content = read_torch_file(path, "MultiDex or CMap .pt") if path.suffix.lower() == ".pt" else read_numpy(path)
+    return grasps_from(content, path, gripper, layout, options)
 
 
-def grasps_from(content: Any, path: Path, gripper: Gripper, layout: str | None = None) -> Grasps:
-    """The grasps of a file's content (:func:`~.safe_numpy.read_numpy`) in ``layout`` (default: told by it)."""
+def grasps_from(content: Any, path: Path, gripper: Gripper, layout: str | None = None,
+                options: ReadOptions = ReadOptions()) -> Grasps:
+    """The grasps of a file's content (:func:`~.safe_numpy.read_numpy`, or ``torch.load(weights_only=True)``
+    for ``.pt``) in ``layout`` (default: told by it)."""
     if layout is not None and layout not in READERS:
         raise GripperError(f"unknown layout '{layout}'; expected one of {sorted(READERS)}", file=path)
-    return READERS[layout or detect_layout(content, path)](content, path, gripper)
+    return READERS[layout or detect_layout(content, path, gripper)](content, path, gripper, options)
 
 
-def detect_layout(content: Any, path: Path) -> str:
+def detect_layout(content: Any, path: Path, gripper: Gripper) -> str:
     """The layout a file's content is in: a dict with ``robot_pose`` is BODex's, a dict with ``qpos`` and
-    ``plane`` UniDexGrasp's, a list of dicts with ``qpos`` DexGraspNet's."""
+    ``plane`` UniDexGrasp's, a list of dicts with ``qpos`` DexGraspNet's; a dict with ``metadata``
+    records is MultiDex's where its values are 9 + J a record, CMap's where they are 6 + J."""
+    if isinstance(content, dict) and "metadata" in content:
+        counts = {len(_flat(r[0] if isinstance(r, (tuple, list)) and r else
+                            r.get("qpos") if isinstance(r, dict) else None)) for r in content["metadata"]}
+        j = gripper.num_joints
+        for layout, before in POSE_VALUES.items():
+            if counts == {before + j}:
+                return layout
+        raise GripperError(f"holds records of {sorted(counts)} values, where gripper '{gripper.name}' has {j} "
+                           f"joints: MultiDex records hold {POSE_VALUES['multidex']} + {j} (translation, rot6d, "
+                           f"joints), CMap records {POSE_VALUES['cmap']} + {j} (translation, Euler angles, joints)",
+                           file=path, field="metadata")
     if isinstance(content, dict) and "robot_pose" in content:
         return "bodex"
     if isinstance(content, dict) and "qpos" in content:
@@ -85,11 +134,20 @@ def detect_layout(content: Any, path: Path) -> str:
     records = _records(content)
     if records and all(isinstance(r, dict) and "qpos" in r for r in records):
         return "dexgraspnet"
-    kind = f"a dict with keys {sorted(map(str, content))}" if isinstance(content, dict) else \
-        f"an array of shape {getattr(content, 'shape', '?')} and dtype {getattr(content, 'dtype', '?')}"
+    kind = (f"a dict with keys {sorted(map(str, content))}" if isinstance(content, dict) else
+            f"an array of shape {content.shape} and dtype {content.dtype}" if isinstance(content, np.ndarray) else
+            f"a {type(content).__name__}")
     raise GripperError(f"holds {kind}, in none of the grasp layouts: a list of dicts with 'qpos' (DexGraspNet), "
-                       f"a dict with 'qpos' and 'plane' (UniDexGrasp) or a dict with 'robot_pose' and "
-                       f"'joint_names' (BODex)", file=path)
+                       f"a dict with 'qpos' and 'plane' (UniDexGrasp), a dict with 'robot_pose' and "
+                       f"'joint_names' (BODex) or a dict with 'metadata' records (MultiDex, CMap)", file=path)
+
+
+def _flat(value: Any) -> np.ndarray:
+    """A record's values as float64 ``(V,)``; empty where they are not numbers."""
+    try:
+        return np.asarray(torch.as_tensor(value, dtype=torch.float64)).reshape(-1)
+    except (TypeError, ValueError, RuntimeError):
+        return np.zeros(0)
 
 
 def _records(content: Any) -> list:
@@ -135,7 +193,7 @@ def _qpos_grasps(qpos: list[dict], path: Path, gripper: Gripper, layout: str, wh
     return joints, joint_map.root_pose(gripper, base, torch.from_numpy(joints))
 
 
-def _read_dexgraspnet(content: Any, path: Path, gripper: Gripper) -> Grasps:
+def _read_dexgraspnet(content: Any, path: Path, gripper: Gripper, options: ReadOptions) -> Grasps:
     records = _records(content)
     if not records:
         raise GripperError("expected a list of grasp dicts with 'qpos' (DexGraspNet), got none", file=path)
@@ -148,14 +206,14 @@ def _read_dexgraspnet(content: Any, path: Path, gripper: Gripper) -> Grasps:
     return Grasps(joints, poses, objects, "dexgraspnet")
 
 
-def _read_unidexgrasp(content: Any, path: Path, gripper: Gripper) -> Grasps:
+def _read_unidexgrasp(content: Any, path: Path, gripper: Gripper, options: ReadOptions) -> Grasps:
     if not isinstance(content, dict) or "qpos" not in content:
         raise GripperError("expected an .npz with 'qpos' (UniDexGrasp)", file=path)
     joints, poses = _qpos_grasps([content["qpos"]], path, gripper, "UniDexGrasp", lambda i: "qpos")
     return Grasps(joints, poses, None, "unidexgrasp")
 
 
-def _read_bodex(content: Any, path: Path, gripper: Gripper) -> Grasps:
+def _read_bodex(content: Any, path: Path, gripper: Gripper, options: ReadOptions) -> Grasps:
     if not isinstance(content, dict) or "robot_pose" not in content:
         raise GripperError("expected a dict with 'robot_pose' (BODex)", file=path)
     pose = np.asarray(content["robot_pose"])
@@ -189,6 +247,68 @@ def _read_bodex(content: Any, path: Path, gripper: Gripper) -> Grasps:
     return Grasps(joints, poses, None, "bodex")
 
 
+def _read_records(content: Any, path: Path, gripper: Gripper, options: ReadOptions, layout: str) -> Grasps:
+    """MultiDex's and CMap's ``metadata`` records ``(values, object, robot)``: the pose values, then the joints."""
+    if not isinstance(content, dict) or "metadata" not in content:
+        raise GripperError(f"expected a dict with 'metadata' records ({layout}), got {type(content).__name__}",
+                           file=path)
+    joint_map = JointMap.of(gripper, layout, default_order=chain_joint_order(gripper))
+    values, objects, robots = [], [], []
+    for i, record in enumerate(content["metadata"]):
+        if isinstance(record, dict):
+            record = (record.get("qpos", record.get("q")), record.get("object_name"), record.get("robot_name"))
+        if not isinstance(record, (tuple, list)) or len(record) < 3 or record[0] is None:
+            raise GripperError("each record must be (values, object_name, robot_name)", file=path,
+                               field=f"metadata[{i}]")
+        flat = _flat(record[0])
+        if not flat.size:
+            raise GripperError(f"expected numbers (a tensor or a list of floats), got {type(record[0]).__name__} "
+                               f"{str(record[0])[:60]!r}", file=path, field=f"metadata[{i}]")
+        values.append(flat)
+        objects.append(str(record[1]))
+        robots.append(str(record[2]))
+    if not values:
+        raise GripperError("holds no records", file=path, field="metadata")
+    found = sorted(set(robots))
+    robot = options.robot_name or (joint_map.robot if len(found) > 1 else None)
+    keep = [i for i, r in enumerate(robots) if robot is None or r == robot]
+    if not keep:
+        raise GripperError(f"has no records of robot '{robot}'; it holds {found} (choose one with --robot-name)",
+                           file=path)
+    before, j = POSE_VALUES[layout], gripper.num_joints
+    lengths = sorted({len(values[i]) for i in keep})
+    if lengths != [before + j]:
+        raise GripperError(f"records of robot {robot or found[0]!r} hold {lengths} values; gripper '{gripper.name}' "
+                           f"needs {before} pose values + {j} joints = {before + j}", file=path,
+                           field="metadata[*]")
+    rows = np.stack([values[i] for i in keep])
+    if not np.isfinite(rows).all():
+        bad = int(np.flatnonzero(~np.isfinite(rows).all(1))[0])
+        raise GripperError(f"record {keep[bad]} holds NaN or infinite values", file=path, field="metadata")
+    theirs = rows[:, before:]
+    if options.joint_names is not None:  # the user's order for the file's values
+        theirs = theirs[:, joint_map.columns(options.joint_names, path)]
+    joints = joint_map.ours(theirs)
+    rotation = (rot6d_matrix(rows[:, 3:9]) if layout == "multidex"
+                else Rotation.from_euler("XYZ", rows[:, 3:6]).as_matrix())  # upper-case XYZ: intrinsic axes
+    poses = joint_map.root_pose(gripper, _pose(rows[:, :3], rotation), torch.from_numpy(joints))
+    return Grasps(joints, poses, [objects[i] for i in keep], layout,
+                  named=joint_map.aliased or options.joint_names is not None)
+
+
+def rot6d_matrix(values: np.ndarray) -> np.ndarray:
+    """``(M, 6)`` -> ``(M, 3, 3)``: the rotation whose first two columns the six numbers are, made
+    orthonormal symmetrically in the two, as GenDexGrasp and DRO-Grasp do
+    (``robust_compute_rotation_matrix_from_ortho6d``)."""
+    def unit(v):
+        return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-8)
+
+    x, y = unit(values[:, :3]), unit(values[:, 3:6])
+    middle, across = unit(x + y), unit(x - y)
+    x, y = unit(middle + across), unit(middle - across)
+    return np.stack([x, y, unit(np.cross(x, y))], axis=-1)
+
+
 def _pose(translation: np.ndarray, rotation: np.ndarray) -> torch.Tensor:
     """``(M, 3)`` metres and ``(M, 3, 3)`` -> ``(M, 4, 4)`` float64."""
     pose = np.tile(np.eye(4), (len(translation), 1, 1))
@@ -196,6 +316,47 @@ def _pose(translation: np.ndarray, rotation: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(pose)
 
 
-READERS: dict[str, Callable[[Any, Path, Gripper], Grasps]] = {
-    "dexgraspnet": _read_dexgraspnet, "unidexgrasp": _read_unidexgrasp, "bodex": _read_bodex}
+def write_grasps(path: str | Path, layout: str, gripper: Gripper, joints: torch.Tensor, poses: torch.Tensor,
+                 objects: list[str]) -> None:
+    """Write answers in ``layout`` (one of :data:`WRITERS`) to ``path``, through the gripper's joint map.
+
+    Args:
+        path: the file to write (the caller stages it: :func:`gripper_cvae.outputs.staged`).
+        layout: ``dexgraspnet`` (``.npy``), ``multidex`` or ``cmap`` (``.pt``).
+        joints: ``(M, J)`` radians in the gripper's order.
+        poses: ``(M, 4, 4)`` the root link's pose in each cloud's (the object's) frame, metres.
+        objects: per answer, the object's (or cloud's) name.
+    """
+    if layout not in WRITERS:
+        raise GripperError(f"answers are written in the layouts {sorted(WRITERS)}, not '{layout}'")
+    default = chain_joint_order(gripper) if layout in POSE_VALUES else None
+    joint_map = JointMap.of(gripper, "dexgraspnet" if layout == "dexgraspnet" else layout, default_order=default)
+    q = joints.detach().double().cpu()
+    base = joint_map.base_pose(gripper, poses.detach().double().cpu(), q).numpy()
+    theirs = joint_map.theirs(q.numpy())
+    translation, rotation = base[:, :3, 3], base[:, :3, :3]
+    if layout == "dexgraspnet":
+        euler = Rotation.from_matrix(rotation).as_euler("xyz")  # static axes: transforms3d's sxyz
+        records = [{"qpos": {**dict(zip(POSE_NAMES, map(float, [*t, *e]))),
+                             **dict(zip(joint_map.names, map(float, v)))}, "object_code": name}
+                   for t, e, v, name in zip(translation, euler, theirs, objects)]
+        np.save(path, np.array(records, dtype=object), allow_pickle=True)
+        return
+    pose = (np.concatenate([rotation[:, :, 0], rotation[:, :, 1]], 1) if layout == "multidex"
+            else Rotation.from_matrix(rotation).as_euler("XYZ"))  # rot6d columns; intrinsic Euler
+    values = torch.from_numpy(np.concatenate([translation, pose, theirs], 1)).float()
+    metadata = [(v, name, joint_map.robot) for v, name in zip(values, objects)]
+    data = {"metadata": metadata}
+    if layout == "multidex":
+        data = {"info": {joint_map.robot: {"num_total": len(metadata)}}, **data}
+    torch.save(data, path)
+
+
+WRITERS = {"dexgraspnet": ".npy", "multidex": ".pt", "cmap": ".pt"}
+"""The layouts answers are written in (a grasp pipeline reads them back), and their files' suffix."""
+
+READERS: dict[str, Callable[[Any, Path, Gripper, ReadOptions], Grasps]] = {
+    "dexgraspnet": _read_dexgraspnet, "unidexgrasp": _read_unidexgrasp, "bodex": _read_bodex,
+    "multidex": lambda content, path, gripper, options: _read_records(content, path, gripper, options, "multidex"),
+    "cmap": lambda content, path, gripper, options: _read_records(content, path, gripper, options, "cmap")}
 """Layout name -> its reader of a file's content."""

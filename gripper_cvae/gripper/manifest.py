@@ -152,6 +152,9 @@ class JointMapSpec:
     order: Optional[list[str]] = None
     """The layout's joint names in the order its files list unnamed values (MultiDex, CMap);
     default: the order of ``joints``."""
+    robot: Optional[str] = None
+    """The robot's name in the layout's files where they hold several (MultiDex's ``shadowhand``);
+    default: the gripper's name."""
 
 
 @dataclass

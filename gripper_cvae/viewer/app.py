@@ -348,7 +348,7 @@ def read_clouds(path: str | Path, units: str = "m", joints: str | Path | None = 
                 gripper: Gripper | None = None, topic: str | None = None) -> Clouds:
     """Clouds to browse from a file, a folder or a ROS bag
     (:func:`~gripper_cvae.data.cloud_files.read_clouds`), grouped by the file they come from;
-    ``joints``: a joint file (``.npy``, ``.csv``, MultiDex ``.pt``) with one configuration per
+    ``joints``: a joint file (``.npy``, ``.csv``, a grasp dataset's) with one configuration per
     cloud of the first file."""
     from ..data import cloud_files
     from ..data.joint_sets import load_joint_set

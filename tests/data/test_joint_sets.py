@@ -7,7 +7,9 @@ import pytest
 import torch
 
 from gripper_cvae import load_gripper
-from gripper_cvae.data.joint_sets import POSE_VALUES, chain_joint_order, load_joint_set
+from gripper_cvae.data.joint_sets import load_joint_set
+from gripper_cvae.grasps.joint_map import chain_joint_order
+from gripper_cvae.grasps.layouts import POSE_VALUES
 from gripper_cvae.errors import GripperError
 from gripper_cvae.gripper.collision import SelfCollision
 
@@ -52,16 +54,17 @@ def test_multidex_in_another_joint_order_is_reordered(gripper, tmp_path):
 def test_multidex_record_problems_are_named(gripper, tmp_path):
     q = uniform(gripper, 4)
     mixed = write_multidex(tmp_path / "mixed.pt", q, robots=["pincer", "pincer", "shadowhand", "pincer"])
-    with pytest.raises(GripperError, match=r"several robots \['pincer', 'shadowhand'\]"):
-        load_joint_set(mixed, gripper)
-    assert len(load_joint_set(mixed, gripper, robot_name="pincer").joints) == 3
-    with pytest.raises(GripperError, match="no records of robot 'allegro'"):
+    # several robots: the gripper's own records by default (its name, or its map's robot name)
+    assert torch.allclose(load_joint_set(mixed, gripper).joints, q[[0, 1, 3]], atol=1e-6)
+    assert len(load_joint_set(mixed, gripper, robot_name="shadowhand").joints) == 1
+    with pytest.raises(GripperError, match=r"no records of robot 'allegro'; it holds \['pincer', 'shadowhand'\]"):
         load_joint_set(mixed, gripper, robot_name="allegro")
-    torch.save({"info": {}, "metadata": [(torch.zeros(POSE_VALUES + 5), "cup", "pincer")]}, tmp_path / "long.pt")
-    with pytest.raises(GripperError, match=r"qpos has \[14\] values.*9 pose values \+ 3 joints = 12"):
+    torch.save({"info": {}, "metadata": [(torch.zeros(POSE_VALUES["multidex"] + 5), "cup", "pincer")]}, tmp_path / "long.pt")
+    with pytest.raises(GripperError, match=r"holds records of \[14\] values, where gripper 'pincer' has 3 joints: "
+                                           r"MultiDex records hold 9 \+ 3.*CMap records 6 \+ 3"):
         load_joint_set(tmp_path / "long.pt", gripper)
     torch.save([1, 2], tmp_path / "list.pt")
-    with pytest.raises(GripperError, match="list.pt: expected a MultiDex dict"):
+    with pytest.raises(GripperError, match="list.pt: holds a list, in none of the grasp layouts"):
         load_joint_set(tmp_path / "list.pt", gripper)
 
 

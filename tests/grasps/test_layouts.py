@@ -99,7 +99,7 @@ def dexgraspnet_grasps(seed: int, count: int) -> list[dict]:
 
 
 def dexgraspnet_palm(qpos: dict) -> tuple[np.ndarray, np.ndarray]:
-    """DexGraspNet's palm pose: transforms3d's euler2mat(x, y, z) (static axes x, then y, then z) and the translation."""
+    """DexGraspNet's palm pose: transforms3d's euler2mat(x, y, z) (static axes x, then y, then z), the translation."""
     rotation = rot("z", qpos["WRJRz"]) @ rot("y", qpos["WRJRy"]) @ rot("x", qpos["WRJRx"])
     return rotation, np.array([qpos["WRJTx"], qpos["WRJTy"], qpos["WRJTz"]])
 
@@ -140,7 +140,8 @@ def test_unidexgrasp_npz_is_one_dexgraspnet_grasp(shadow, tmp_path):
 
 
 # BODex's right_sim.urdf names, the thumb's five first as its files list them
-BODEX_NAMES = ([f"rh_THJ{i}" for i in (5, 4, 3, 2, 1)] + [f"rh_{f}J{i}" for f in ("FF", "MF", "RF") for i in (4, 3, 2, 1)]
+BODEX_NAMES = ([f"rh_THJ{i}" for i in (5, 4, 3, 2, 1)]
+               + [f"rh_{f}J{i}" for f in ("FF", "MF", "RF") for i in (4, 3, 2, 1)]
                + [f"rh_LFJ{i}" for i in (5, 4, 3, 2, 1)])
 BODEX_AS_OURS = dict(zip(BODEX_NAMES, [f"thumb_joint{i}" for i in range(1, 6)]
                          + [f"{f}_finger_joint{i}" for f in ("index", "middle", "ring") for i in range(1, 5)]
@@ -232,3 +233,90 @@ def test_evaluate_scores_a_dexgraspnet_file_of_shadow_grasps(shadow, tmp_path, c
     assert table["dataset"]["layout"] == "dexgraspnet" and table["dataset"]["poses"] is True
     assert table["dataset"]["configurations"] == 20 and table["gripper"] == "shadow"
     assert 0 < table["columns"]["dense"]["joint/rad"] < 0.15  # 0.100 rad measured: a 2x worse model fails
+
+
+def test_multidex_and_cmap_records_give_their_poses(pincer, tmp_path):
+    g = load_gripper(pincer, log=lambda *a: None)
+    rng = np.random.default_rng(6)
+    n = 6
+    q = g.kinematics.denormalise(torch.rand(n, 3, generator=torch.Generator().manual_seed(6)))
+    translation = rng.uniform(-0.2, 0.2, size=(n, 3))
+    angles = rng.uniform(-1.5, 1.5, size=(n, 3))
+    # DRO-Grasp's virtual joints turn about x, then the turned y, then the twice-turned z (intrinsic)
+    rotation = np.stack([rot("x", a) @ rot("y", b) @ rot("z", c) for a, b, c in angles])
+    columns = np.concatenate([rotation[:, :, 0], rotation[:, :, 1]], 1)  # MultiDex's rot6d: the first two columns
+    torch.save({"info": {}, "metadata": [(torch.tensor(np.r_[t, c, j]), "mug", "pincer")
+                                         for t, c, j in zip(translation, columns, q.double().numpy())]},
+               tmp_path / "pincer.pt")
+    torch.save({"metadata": [(torch.tensor(np.r_[t, a, j]), "mug", "pincer")
+                             for t, a, j in zip(translation, angles, q.double().numpy())]}, tmp_path / "cmap.pt")
+    for file, layout in (("pincer.pt", "multidex"), ("cmap.pt", "cmap")):
+        grasps = read_grasps(tmp_path / file, g)
+        assert grasps.layout == layout and grasps.objects == ["mug"] * n
+        np.testing.assert_allclose(grasps.joints, q.double().numpy(), atol=1e-6)
+        np.testing.assert_allclose(grasps.poses[:, :3, :3].numpy(), rotation, atol=1e-9)
+        np.testing.assert_allclose(grasps.poses[:, :3, 3].numpy(), translation, atol=1e-9)
+
+
+@pytest.mark.parametrize("layout", ["dexgraspnet", "multidex", "cmap"])
+def test_answers_written_in_a_layout_read_back(shadow, tmp_path, layout):
+    from gripper_cvae.grasps.layouts import WRITERS, write_grasps
+
+    q = shadow.kinematics.denormalise(torch.rand(4, 22, generator=torch.Generator().manual_seed(7)))
+    poses = read_grasps(_dexgraspnet_file(tmp_path), shadow).poses
+    path = tmp_path / f"answers{WRITERS[layout]}"
+    write_grasps(path, layout, shadow, q, poses, [f"cloud[{i}]" for i in range(4)])
+    back = read_grasps(path, shadow)
+    assert back.layout == layout and back.objects == [f"cloud[{i}]" for i in range(4)]
+    np.testing.assert_allclose(back.joints, q.double().numpy(), atol=1e-5)
+    torch.testing.assert_close(back.poses, poses, atol=1e-5, rtol=0)
+    if layout == "dexgraspnet":  # DexGraspNet's own names and its palm's pose, by the MJCF's numbers
+        (record,) = read_numpy(path)[:1]
+        rotation, translation = dexgraspnet_palm(record["qpos"])
+        ours = our_tips(shadow, q[:1], poses[:1])
+        np.testing.assert_allclose(rotation @ mjcf_tip("FF", record["qpos"]) + translation, ours["FF"], atol=1e-4)
+
+
+def _dexgraspnet_file(folder):
+    path = folder / "four.npy"
+    np.save(path, np.array(dexgraspnet_grasps(8, 4), dtype=object), allow_pickle=True)
+    return path
+
+
+def test_predict_writes_its_answers_in_dexgraspnets_layout(shadow, tmp_path, monkeypatch, capsys):
+    from gripper_cvae.cli.main import main
+    from gripper_cvae.data.held_out import held_out_clouds
+    from tests.helpers import CSV
+
+    monkeypatch.chdir(tmp_path)
+    q = shadow.kinematics.denormalise(torch.rand(3, 22, generator=torch.Generator().manual_seed(9)))
+    np.save("clouds.npy", held_out_clouds(shadow, q, "dense", 512).numpy())
+    assert main(["predict", "--gripper", "shadow", "--data.path", "clouds.npy", "--predictions.layout", "dexgraspnet",
+                 *CSV]) == 0
+    assert "and in the dexgraspnet layout to clouds.dexgraspnet.npy" in capsys.readouterr().out
+    back = read_grasps(tmp_path / "clouds.dexgraspnet.npy", shadow)
+    np.testing.assert_allclose(back.joints, np.load("clouds.joints.npy"), atol=1e-5)
+    assert back.objects == ["clouds.npy[0]", "clouds.npy[1]", "clouds.npy[2]"]
+    torch.testing.assert_close(back.poses, torch.eye(4, dtype=torch.float64).expand(3, 4, 4), atol=1e-6, rtol=0)
+    assert main(["predict", "--gripper", "shadow", "--data.path", "clouds.npy", "--predictions.layout", "bodex",
+                 *CSV]) == 2
+    assert "predictions.layout" in capsys.readouterr().err
+
+
+def test_evaluate_scores_an_any_frame_model_on_the_files_poses(shadow, tmp_path, capsys):
+    from gripper_cvae.cli.main import main
+    from gripper_cvae.model.pretrained import pretrained_checkpoint
+
+    np.save(tmp_path / "core-mug.npy", np.array(dexgraspnet_grasps(10, 24), dtype=object), allow_pickle=True)
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--ckpt_path", str(pretrained_checkpoint("shadow", "dense")), "--ckpt_path",
+               str(pretrained_checkpoint("shadow", "dense", frame="any")), "--joints", str(tmp_path / "core-mug.npy"),
+               "--baseline-clouds", "0", "--predictor.refine_steps", "4", "--refine-clouds", "24", "--best-of", "2",
+               "-o", str(out)])
+    assert rc == 0
+    table = json.loads((out / "any_frame.json").read_text())
+    assert list(table["cases"]) == ["the file's grasps, complete, in the object's frame"]
+    (alone, refined) = table["columns"].values()
+    # measured: 5.81 and 3.11 degrees, 27.1 and 12.8 mm (the shipped any-frame Shadow, 16 hypotheses, 4 steps)
+    assert alone["pose/rotation_deg"] < 7.5 and refined["pose/rotation_deg"] < 4.1
+    assert refined["pose/translation_mm"] < 16.6 and refined["pose/converged_pct"] > 90
