@@ -320,3 +320,12 @@ def test_evaluate_scores_an_any_frame_model_on_the_files_poses(shadow, tmp_path,
     # measured: 5.81 and 3.11 degrees, 27.1 and 12.8 mm (the shipped any-frame Shadow, 16 hypotheses, 4 steps)
     assert alone["pose/rotation_deg"] < 7.5 and refined["pose/rotation_deg"] < 4.1
     assert refined["pose/translation_mm"] < 16.6 and refined["pose/converged_pct"] > 90
+
+
+def test_grippers_check_prints_each_map_and_its_range_problems(shadow, tmp_path):
+    from gripper_cvae.cli.grippers import check_gripper
+
+    lines = []
+    assert check_gripper("shadow", configs=200, out=lines.append) == []
+    assert "aliases.dexgraspnet: 22 joints, pose of link 'palm'; 22 of 22 stated ranges agree with the URDF's" in lines
+    assert "aliases.bodex: 22 joints, pose of link 'palm'; 22 of 22 stated ranges agree with the URDF's" in lines
