@@ -1,7 +1,7 @@
 """Training throughput of the real loop beside the model alone, in one run.
 
 Usage: python benchmarks/fit_throughput.py [--config configs/default.yaml] [--steps 3000]
-       [--alone-steps 600] [--rounds 3] [--threads 2] [FIT OPTION ...]
+       [--alone-steps 600] [--rounds 3] [--threads 2] [--busy 0] [FIT OPTION ...]
 
 Options it does not know go to the fit command (e.g. ``--trainer.logger false``).
 
@@ -14,7 +14,9 @@ Options it does not know go to the fit command (e.g. ``--trainer.logger false``)
    step, every validation, every checkpoint.
 3. The model alone again, so that a change of the machine's load during the run shows.
 
-Steps 2 and 3 repeat ``--rounds`` times. It prints samples/s of each run, each fit's share of
+Steps 2 and 3 repeat ``--rounds`` times. ``--busy N`` runs all of it beside N other busy processes
+(each a Python loop keeping one core busy, started first and stopped at the end): what a fit costs
+on a machine shared with another job. It prints samples/s of each run, each fit's share of
 the mean of the two model-alone runs around it, and the medians: on a shared VM, separate runs
 of the same fit differ by 15% or more, so one round says little.
 """
@@ -24,6 +26,8 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -40,9 +44,10 @@ from gripper_cvae.data.sampling import PairSampler, seeded_generator
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def model_alone(config: Path, steps: int) -> float:
-    """Samples/s of the config's model trained on fixed batches (made beforehand) at its batch size."""
-    cli = configured(["--config", str(config)])
+def model_alone(config: Path, steps: int, extra: list[str]) -> tuple[float, str]:
+    """Samples/s of the config's model (with the fit's options ``extra``) trained on fixed batches
+    (made beforehand) at its batch size, and its precision."""
+    cli = configured(["--config", str(config), *extra])
     model, batch_size = cli.model.train(), cli.config.data.batch_size
     bf16 = "bf16" in str(cli.config.trainer.precision)
     sampler = PairSampler(model.gripper, cli.config.data.cloud, cli.config.data.num_points)
@@ -54,7 +59,7 @@ def model_alone(config: Path, steps: int) -> float:
     start = time.perf_counter()
     for i in range(steps):
         train_step(model, optimiser, batches[i % len(batches)], bf16)
-    return steps * batch_size / (time.perf_counter() - start)
+    return steps * batch_size / (time.perf_counter() - start), str(cli.config.trainer.precision)
 
 
 def cli_fit(config: Path, steps: int, extra: list[str]) -> tuple[float, int]:
@@ -76,20 +81,29 @@ def main() -> None:
     parser.add_argument("--alone-steps", type=int, default=600, help="model-alone steps, before and after each fit")
     parser.add_argument("--rounds", type=int, default=3, help="fits, each between two model-alone runs")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--busy", type=int, default=0, help="other busy processes beside every run")
     args, extra = parser.parse_known_args()
     config = Path(args.config) if Path(args.config).exists() else ROOT / args.config
     os.environ.setdefault("WANDB_SILENT", "true")
     torch.set_num_threads(args.threads)
     keep_freed_memory()  # as the CLI does
-    alone = [model_alone(config, args.alone_steps)]
-    fits = []
-    for _ in range(args.rounds):
-        fit, batch_size = cli_fit(config, args.steps, extra)
-        torch.set_num_threads(args.threads)
-        fits.append(fit)
-        alone.append(model_alone(config, args.alone_steps))
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.busy)]
+    try:
+        rate, precision = model_alone(config, args.alone_steps, extra)
+        alone = [rate]
+        fits = []
+        for _ in range(args.rounds):
+            fit, batch_size = cli_fit(config, args.steps, extra)
+            torch.set_num_threads(args.threads)
+            fits.append(fit)
+            alone.append(model_alone(config, args.alone_steps, extra)[0])
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
     shares = [fit / ((a + b) / 2) for fit, a, b in zip(fits, alone, alone[1:])]
-    print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads, {args.rounds} rounds")
+    print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads, {args.rounds} rounds, "
+          f"{args.busy} other busy processes, precision {precision}")
     print("model alone (samples/s): " + ", ".join(f"{a:.0f}" for a in alone))
     print(f"gripper-cvae fit, {args.steps} steps, validation included (samples/s): "
           + ", ".join(f"{f:.0f}" for f in fits))
