@@ -14,7 +14,8 @@ Options it does not know go to the fit command (e.g. ``--trainer.logger false``)
    step, every validation, every checkpoint.
 3. The model alone again, so that a change of the machine's load during the run shows.
 
-Steps 2 and 3 repeat ``--rounds`` times. ``--busy N`` runs all of it beside N other busy processes
+The OpenMP spin count is the command's (:func:`gripper_cvae.cli.main.thread_defaults`, set
+before torch loads unless the environment sets it or ``OMP_WAIT_POLICY``). Steps 2 and 3 repeat ``--rounds`` times. ``--busy N`` runs all of it beside N other busy processes
 (each a Python loop keeping one core busy, started first and stopped at the end): what a fit costs
 on a machine shared with another job. It prints samples/s of each run, each fit's share of
 the mean of the two model-alone runs around it, and the medians: on a shared VM, separate runs
@@ -32,14 +33,18 @@ import tempfile
 import time
 from pathlib import Path
 
-import torch
-from lightning.pytorch.callbacks import Timer
+from gripper_cvae.cli.main import thread_defaults  # torch-free
 
-from common import optimiser_of, train_step
+thread_defaults()  # the OpenMP spin count the command sets, before torch loads
 
-from gripper_cvae.allocator import keep_freed_memory
-from gripper_cvae.cli.lightning import configured, run_lightning_cli
-from gripper_cvae.data.sampling import PairSampler, seeded_generator
+import torch  # noqa: E402
+from lightning.pytorch.callbacks import Timer  # noqa: E402
+
+from common import optimiser_of, train_step  # noqa: E402
+
+from gripper_cvae.allocator import keep_freed_memory  # noqa: E402
+from gripper_cvae.cli.lightning import configured, run_lightning_cli  # noqa: E402
+from gripper_cvae.data.sampling import PairSampler, seeded_generator  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -103,7 +108,8 @@ def main() -> None:
             process.wait()
     shares = [fit / ((a + b) / 2) for fit, a, b in zip(fits, alone, alone[1:])]
     print(f"{config.name} {' '.join(extra)}, batch {batch_size}, {args.threads} threads, {args.rounds} rounds, "
-          f"{args.busy} other busy processes, precision {precision}")
+          f"{args.busy} other busy processes, precision {precision}, OMP_WAIT_POLICY "
+          f"{os.environ.get('OMP_WAIT_POLICY', 'unset')}, GOMP_SPINCOUNT {os.environ.get('GOMP_SPINCOUNT', 'unset')}")
     print("model alone (samples/s): " + ", ".join(f"{a:.0f}" for a in alone))
     print(f"gripper-cvae fit, {args.steps} steps, validation included (samples/s): "
           + ", ".join(f"{f:.0f}" for f in fits))

@@ -17,6 +17,14 @@ One module per verb: :mod:`.lightning` (the Lightning four), :mod:`.grippers`, :
 
 A :class:`~gripper_cvae.errors.GripperError` (a user mistake) is printed without a
 traceback and exits with status 2.
+
+Before any verb loads torch, the command sets ``GOMP_SPINCOUNT=10000`` unless the environment sets
+it or ``OMP_WAIT_POLICY`` (:func:`thread_defaults`): torch's OpenMP threads then spin about 0.1 ms
+at a barrier before they sleep, where libgomp's default is about 3 ms. Beside another busy process
+on the same cores the spinning threads fought it for every core: on the project's 2-core Xeon the
+default fit ran 7.2x slower than on a quiet machine, 1.8x with the shorter spin, at 6.5% of its
+quiet speed (1.5x and 22% with ``OMP_WAIT_POLICY=PASSIVE``; docs/training.md, "Threads and
+workers"). The spin count changes no result: each thread still computes what it did.
 """
 
 from __future__ import annotations
@@ -35,6 +43,15 @@ LIGHTNING_VERBS = {
     "predict": "joints for clouds in files, folders or ROS bags (--data.path clouds.npy)",
 }
 """Verbs run by :func:`~gripper_cvae.cli.lightning.run_lightning_cli`; the rest are argparse verbs."""
+
+SPIN_COUNT = "10000"
+"""libgomp's busy-wait spins at a barrier before a thread sleeps (about 0.1 ms): see the module docstring."""
+
+
+def thread_defaults(environ=os.environ) -> None:
+    """Set ``GOMP_SPINCOUNT`` in ``environ`` before torch loads, unless the user chose a wait policy or a count."""
+    if "GOMP_SPINCOUNT" not in environ and "OMP_WAIT_POLICY" not in environ:
+        environ["GOMP_SPINCOUNT"] = SPIN_COUNT
 
 
 def _common_options(parser: argparse.ArgumentParser, default=None) -> None:
@@ -61,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    thread_defaults()  # read by OpenMP when torch loads, which no verb has done yet
     parser = build_parser()
     args, rest = parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))
     if args.command not in LIGHTNING_VERBS and rest:

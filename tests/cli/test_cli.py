@@ -360,3 +360,16 @@ def test_frame_any_picks_the_shipped_any_frame_model_in_view_export_and_evaluate
     columns = json.loads((tmp_path / "eval/any_frame.json").read_text())["columns"]
     assert columns and all(c.startswith("dense-any-frame (joints: dense)") for c in columns)
     assert not (tmp_path / "eval/table.json").exists()  # no root-frame table: --frame any
+
+
+def test_the_command_shortens_openmp_spinning_unless_the_environment_says_otherwise(tmp_path):
+    # the default fit ran 7.2x slower beside one busy process with libgomp's ~3 ms spin at each barrier,
+    # 1.8x with ~0.1 ms (docs/training.md, "Threads and workers"); set before torch loads, never over the user's
+    probe = ("import os, sys; from gripper_cvae.cli.main import main; main(['grippers', 'list']); "
+             "print(os.environ.get('GOMP_SPINCOUNT'), 'torch' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
+    for extra, expected in (({}, "10000"), ({"GOMP_SPINCOUNT": "300000"}, "300000"),
+                            ({"OMP_WAIT_POLICY": "PASSIVE"}, "None")):
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path,
+                             env={**env, **extra})
+        assert out.stdout.split()[-2:] == [expected, "False"], (extra, out.stderr)
