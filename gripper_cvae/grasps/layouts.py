@@ -113,10 +113,13 @@ def grasps_from(content: Any, path: Path, gripper: Gripper, layout: str | None =
 
 
 def detect_layout(content: Any, path: Path, gripper: Gripper) -> str:
-    """The layout a file's content is in: a dict with ``robot_pose`` is BODex's, a dict with ``qpos`` and
-    ``plane`` UniDexGrasp's, a list of dicts with ``qpos`` DexGraspNet's; a dict with ``metadata``
+    """The layout a file's content is in: a dict with ``robot_pose`` is BODex's, a dict with ``qpos``
+    UniDexGrasp's (an ``.npz``), a list of dicts with ``qpos`` DexGraspNet's; a dict with ``metadata``
     records is MultiDex's where its values are 9 + J a record, CMap's where they are 6 + J."""
     if isinstance(content, dict) and "metadata" in content:
+        if not isinstance(content["metadata"], (list, tuple)):
+            raise GripperError(f"expected a list of records (values, object_name, robot_name), got "
+                               f"{type(content['metadata']).__name__}", file=path, field="metadata")
         counts = {len(_flat(r[0] if isinstance(r, (tuple, list)) and r else
                             r.get("qpos") if isinstance(r, dict) else None)) for r in content["metadata"]}
         j = gripper.num_joints

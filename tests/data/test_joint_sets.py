@@ -155,3 +155,9 @@ def test_statistics_are_the_papers(gripper, tmp_path):
     free = SelfCollision(gripper, 0.06).free(gripper.keypoints_of(q)).float().mean().item()
     assert stats["collision_free_share"] == pytest.approx(free) and 0 < free < 1
     assert stats["configurations"] == 4000
+
+
+def test_a_pt_whose_metadata_is_not_records_is_named(gripper, tmp_path):
+    torch.save({"info": {}, "metadata": 3}, tmp_path / "odd.pt")
+    with pytest.raises(GripperError, match=r"odd.pt, field 'metadata': expected a list of records"):
+        load_joint_set(tmp_path / "odd.pt", gripper)
