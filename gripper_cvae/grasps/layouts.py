@@ -120,8 +120,7 @@ def detect_layout(content: Any, path: Path, gripper: Gripper) -> str:
         if not isinstance(content["metadata"], (list, tuple)):
             raise GripperError(f"expected a list of records (values, object_name, robot_name), got "
                                f"{type(content['metadata']).__name__}", file=path, field="metadata")
-        counts = {len(_flat(r[0] if isinstance(r, (tuple, list)) and r else
-                            r.get("qpos") if isinstance(r, dict) else None)) for r in content["metadata"]}
+        counts = {len(_record_values(r, i, path)) for i, r in enumerate(content["metadata"])}
         j = gripper.num_joints
         for layout, before in POSE_VALUES.items():
             if counts == {before + j}:
@@ -143,6 +142,20 @@ def detect_layout(content: Any, path: Path, gripper: Gripper) -> str:
     raise GripperError(f"holds {kind}, in none of the grasp layouts: a list of dicts with 'qpos' (DexGraspNet), "
                        f"a dict with 'qpos' and 'plane' (UniDexGrasp), a dict with 'robot_pose' and "
                        f"'joint_names' (BODex) or a dict with 'metadata' records (MultiDex, CMap)", file=path)
+
+
+def _record_values(record: Any, i: int, path: Path) -> np.ndarray:
+    """A ``metadata`` record's values ``(V,)`` float64 (a tuple ``(values, object, robot)`` or a dict with
+    ``qpos`` / ``q``); a record that is neither, or whose values are not numbers, is named."""
+    if isinstance(record, dict):
+        record = (record.get("qpos", record.get("q")), record.get("object_name"), record.get("robot_name"))
+    if not isinstance(record, (tuple, list)) or len(record) < 3 or record[0] is None:
+        raise GripperError("each record must be (values, object_name, robot_name)", file=path, field=f"metadata[{i}]")
+    flat = _flat(record[0])
+    if not flat.size:
+        raise GripperError(f"qpos must be numbers (a tensor or a list of floats), got {type(record[0]).__name__} "
+                           f"{str(record[0])[:60]!r}", file=path, field=f"metadata[{i}].qpos")
+    return flat
 
 
 def _flat(value: Any) -> np.ndarray:
@@ -258,16 +271,9 @@ def _read_records(content: Any, path: Path, gripper: Gripper, options: ReadOptio
     joint_map = JointMap.of(gripper, layout, default_order=chain_joint_order(gripper))
     values, objects, robots = [], [], []
     for i, record in enumerate(content["metadata"]):
+        values.append(_record_values(record, i, path))
         if isinstance(record, dict):
-            record = (record.get("qpos", record.get("q")), record.get("object_name"), record.get("robot_name"))
-        if not isinstance(record, (tuple, list)) or len(record) < 3 or record[0] is None:
-            raise GripperError("each record must be (values, object_name, robot_name)", file=path,
-                               field=f"metadata[{i}]")
-        flat = _flat(record[0])
-        if not flat.size:
-            raise GripperError(f"expected numbers (a tensor or a list of floats), got {type(record[0]).__name__} "
-                               f"{str(record[0])[:60]!r}", file=path, field=f"metadata[{i}]")
-        values.append(flat)
+            record = (None, record.get("object_name"), record.get("robot_name"))
         objects.append(str(record[1]))
         robots.append(str(record[2]))
     if not values:
