@@ -36,6 +36,7 @@ from ..inference.predictor import Predictor
 from ..model.hand_mask import hand_metrics
 from ..model.metrics import CONVERGED_DEG, JointError, PoseError
 from ..timing import median_ms, threads
+from ..transforms import apply_pose
 
 CASES = {
     "complete, random frame": Sensor(camera=True),
@@ -82,7 +83,7 @@ def file_clouds(predictor: Predictor, joints: torch.Tensor, poses: torch.Tensor,
     model = predictor.model
     root = held_out_clouds(model.gripper, joints, *model.cloud_spec, seed)  # (M, N, 3) in the root frame
     pose = poses.to(torch.float32)
-    points = root @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+    points = apply_pose(pose, root)
     return {"points": points, "joints": joints, "pose": pose, "hand": torch.ones(points.shape[:2], dtype=torch.bool)}
 
 

@@ -46,7 +46,7 @@ from ..checkpoints import read_torch_file
 from ..errors import GripperError
 from ..gripper.gripper import Gripper
 from .joint_map import JointMap, chain_joint_order
-from .safe_numpy import read_numpy
+from .safe_numpy import read_numpy, save_numpy
 
 POSE_NAMES = ("WRJTx", "WRJTy", "WRJTz", "WRJRx", "WRJRy", "WRJRz")
 """DexGraspNet's and UniDexGrasp's hand pose entries of ``qpos``: translation (m), then static x-y-z Euler angles."""
@@ -339,7 +339,7 @@ def write_grasps(path: str | Path, layout: str, gripper: Gripper, joints: torch.
     if layout not in WRITERS:
         raise GripperError(f"answers are written in the layouts {sorted(WRITERS)}, not '{layout}'")
     default = chain_joint_order(gripper) if layout in POSE_VALUES else None
-    joint_map = JointMap.of(gripper, "dexgraspnet" if layout == "dexgraspnet" else layout, default_order=default)
+    joint_map = JointMap.of(gripper, layout, default_order=default)
     q = joints.detach().double().cpu()
     base = joint_map.base_pose(gripper, poses.detach().double().cpu(), q).numpy()
     theirs = joint_map.theirs(q.numpy())
@@ -349,7 +349,7 @@ def write_grasps(path: str | Path, layout: str, gripper: Gripper, joints: torch.
         records = [{"qpos": {**dict(zip(POSE_NAMES, map(float, [*t, *e]))),
                              **dict(zip(joint_map.names, map(float, v)))}, "object_code": name}
                    for t, e, v, name in zip(translation, euler, theirs, objects)]
-        np.save(path, np.array(records, dtype=object), allow_pickle=True)
+        save_numpy(path, records)
         return
     pose = (np.concatenate([rotation[:, :, 0], rotation[:, :, 1]], 1) if layout == "multidex"
             else Rotation.from_matrix(rotation).as_euler("XYZ"))  # rot6d columns; intrinsic Euler

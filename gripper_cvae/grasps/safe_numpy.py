@@ -1,6 +1,6 @@
 """``.npy`` and ``.npz`` files holding pickled dicts (DexGraspNet, UniDexGrasp, BODex), read without running code.
 
-``np.load(allow_pickle=True)`` unpickles whatever the file says, and a pickle can run any code. The
+numpy's own loader, asked to unpickle, runs whatever the file's pickle says, which can be any code. The
 grasp datasets' files hold only dicts, lists, strings, numbers and numeric arrays, so they are read
 by the standard library's :class:`pickle.Unpickler` with ``find_class`` restricted to numpy's own
 array, dtype and scalar reconstruction: dicts, lists, tuples, strings and numbers are pickle
@@ -80,3 +80,12 @@ def _unwrap(value: Any) -> Any:
     if isinstance(value, np.ndarray) and value.dtype.hasobject and value.shape == ():
         return value.item()
     return value
+
+
+def save_numpy(path: str | Path, records: list) -> None:
+    """Write ``records`` (plain dicts of strings and numbers: answers this project made) as the object array
+    DexGraspNet's layout is, read back by :func:`read_numpy`. The one place this package writes a pickle;
+    it never loads one except through :class:`_Restricted`."""
+    array = np.empty(len(records), dtype=object)
+    array[:] = records
+    np.save(path, array, allow_pickle=True)  # a write of our own dicts: numpy needs the flag to pickle them

@@ -19,6 +19,16 @@ from gripper_cvae.grasps.layouts import read_grasps
 from gripper_cvae.grasps.safe_numpy import read_numpy
 
 
+def save_pickled(path, value) -> None:
+    """Write a grasp file as its dataset's own code does, numpy saving Python objects: a pickle that the
+    reader under test must read without running code. A write only; no test loads a pickle this way."""
+    if isinstance(value, list):
+        array = np.empty(len(value), dtype=object)
+        array[:] = value
+        value = array
+    np.save(path, value, allow_pickle=True)
+
+
 @pytest.fixture(scope="module")
 def shadow():
     return load_gripper("shadow", log=lambda *a: None)
@@ -107,7 +117,7 @@ def dexgraspnet_palm(qpos: dict) -> tuple[np.ndarray, np.ndarray]:
 def test_dexgraspnet_joints_and_pose_agree_with_its_mjcf_by_fk(shadow, tmp_path):
     grasps = dexgraspnet_grasps(0, 6)
     path = tmp_path / "core-mug.npy"
-    np.save(path, np.array(grasps, dtype=object), allow_pickle=True)
+    save_pickled(path, grasps)
     read = read_grasps(path, shadow)
     assert read.layout == "dexgraspnet" and read.joints.shape == (6, 22) and read.poses.shape == (6, 4, 4)
     assert read.objects == [f"core-mug-{i}" for i in range(6)]
@@ -132,7 +142,7 @@ def test_a_flipped_sign_in_the_map_moves_the_tips_and_fails_the_range_check(shad
 def test_unidexgrasp_npz_is_one_dexgraspnet_grasp(shadow, tmp_path):
     grasp = dexgraspnet_grasps(1, 1)[0]
     np.savez(tmp_path / "00000.npz", qpos=grasp["qpos"], scale=np.float64(0.06), plane=np.array([0, 0, 1, -0.1]))
-    np.save(tmp_path / "same.npy", np.array([grasp], dtype=object), allow_pickle=True)
+    save_pickled(tmp_path / "same.npy", [grasp])
     uni, dgn = read_grasps(tmp_path / "00000.npz", shadow), read_grasps(tmp_path / "same.npy", shadow)
     assert uni.layout == "unidexgrasp" and uni.joints.shape == (1, 22)
     np.testing.assert_array_equal(uni.joints, dgn.joints)
@@ -161,8 +171,7 @@ def test_bodex_joints_by_name_and_its_palm_pose(shadow, tmp_path):
     stages = np.zeros((1, n, 3, 7 + 22), dtype=np.float32)
     stages[0, :, 1] = np.concatenate([translation, quaternion, theirs], 1)  # the grasp stage
     stages[0, :, 0, 3] = stages[0, :, 2, 3] = 1  # pregrasp and squeeze: identity quaternions, never read
-    np.save(tmp_path / "scale100_pose000_grasp.npy", {"robot_pose": stages, "joint_names": BODEX_NAMES},
-            allow_pickle=True)
+    save_pickled(tmp_path / "scale100_pose000_grasp.npy", {"robot_pose": stages, "joint_names": BODEX_NAMES})
     read = read_grasps(tmp_path / "scale100_pose000_grasp.npy", shadow)
     assert read.layout == "bodex"
     np.testing.assert_allclose(read.joints, q, atol=1e-6)
@@ -180,19 +189,19 @@ def test_layout_problems_are_named(shadow, tmp_path):
     grasps = dexgraspnet_grasps(4, 2)
     del grasps[1]["qpos"]["robot0:LFJ4"]
     grasps[1]["qpos"]["robot0:LFJ5"] = 0.1
-    np.save(tmp_path / "renamed.npy", np.array(grasps, dtype=object), allow_pickle=True)
+    save_pickled(tmp_path / "renamed.npy", grasps)
     with pytest.raises(GripperError, match=r"renamed.npy: its joint names do not match aliases.dexgraspnet.*"
                                            r"missing \['robot0:LFJ4'\], unknown \['robot0:LFJ5'\]"):
         read_grasps(tmp_path / "renamed.npy", shadow)
     grasps = dexgraspnet_grasps(4, 1)
     del grasps[0]["qpos"]["WRJRz"]
-    np.save(tmp_path / "no_pose.npy", np.array(grasps, dtype=object), allow_pickle=True)
+    save_pickled(tmp_path / "no_pose.npy", grasps)
     with pytest.raises(GripperError, match=r"field '\[0\].qpos': has no hand pose entries \['WRJRz'\]"):
         read_grasps(tmp_path / "no_pose.npy", shadow)
-    np.save(tmp_path / "bodex.npy", {"robot_pose": np.zeros((1, 2, 3, 29))}, allow_pickle=True)
+    save_pickled(tmp_path / "bodex.npy", {"robot_pose": np.zeros((1, 2, 3, 29))})
     with pytest.raises(GripperError, match="has no 'joint_names'"):
         read_grasps(tmp_path / "bodex.npy", shadow)
-    np.save(tmp_path / "other.npy", {"poses": np.zeros(3)}, allow_pickle=True)
+    save_pickled(tmp_path / "other.npy", {"poses": np.zeros(3)})
     with pytest.raises(GripperError, match=r"a dict with keys \['poses'\], in none of the grasp layouts"):
         read_grasps(tmp_path / "other.npy", shadow)
 
@@ -204,11 +213,10 @@ class _RunsCode:
 
 def test_pickled_files_are_read_without_running_code(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    np.save("grasps.npy", np.array([{"qpos": {"a": np.float32(0.5), "b": [1, 2]}, "arr": np.eye(2)}], dtype=object),
-            allow_pickle=True)
+    save_pickled("grasps.npy", [{"qpos": {"a": np.float32(0.5), "b": [1, 2]}, "arr": np.eye(2)}])
     (record,) = read_numpy("grasps.npy")
     assert record["qpos"] == {"a": 0.5, "b": [1, 2]} and np.array_equal(record["arr"], np.eye(2))
-    np.save("evil.npy", np.array([_RunsCode()], dtype=object), allow_pickle=True)
+    save_pickled("evil.npy", [_RunsCode()])
     with pytest.raises(GripperError, match=r"evil.npy: holds a pickle that names posix.system.*nothing in it was run"):
         read_numpy("evil.npy")
     assert not (tmp_path / "ran").exists()
@@ -223,7 +231,7 @@ def test_evaluate_scores_a_dexgraspnet_file_of_shadow_grasps(shadow, tmp_path, c
     from gripper_cvae.cli.main import main
     from gripper_cvae.model.pretrained import pretrained_checkpoint
 
-    np.save(tmp_path / "core-mug.npy", np.array(dexgraspnet_grasps(5, 20), dtype=object), allow_pickle=True)
+    save_pickled(tmp_path / "core-mug.npy", dexgraspnet_grasps(5, 20))
     out = tmp_path / "eval"
     rc = main(["evaluate", "--ckpt_path", str(pretrained_checkpoint("shadow", "dense")), "--joints",
                str(tmp_path / "core-mug.npy"), "--baseline-clouds", "0", "--predictor.refine_steps", "0",
@@ -279,7 +287,7 @@ def test_answers_written_in_a_layout_read_back(shadow, tmp_path, layout):
 
 def _dexgraspnet_file(folder):
     path = folder / "four.npy"
-    np.save(path, np.array(dexgraspnet_grasps(8, 4), dtype=object), allow_pickle=True)
+    save_pickled(path, dexgraspnet_grasps(8, 4))
     return path
 
 
@@ -307,7 +315,7 @@ def test_evaluate_scores_an_any_frame_model_on_the_files_poses(shadow, tmp_path,
     from gripper_cvae.cli.main import main
     from gripper_cvae.model.pretrained import pretrained_checkpoint
 
-    np.save(tmp_path / "core-mug.npy", np.array(dexgraspnet_grasps(10, 24), dtype=object), allow_pickle=True)
+    save_pickled(tmp_path / "core-mug.npy", dexgraspnet_grasps(10, 24))
     out = tmp_path / "eval"
     rc = main(["evaluate", "--ckpt_path", str(pretrained_checkpoint("shadow", "dense")), "--ckpt_path",
                str(pretrained_checkpoint("shadow", "dense", frame="any")), "--joints", str(tmp_path / "core-mug.npy"),
