@@ -148,7 +148,8 @@ def check_gripper(spec: str | Path, num_points: int = 512, configs: int = 10_000
             continue
         found = joint_map.range_problems(g)
         stated = int(np.isfinite(joint_map.ranges[:, 0]).sum())
-        out(f"aliases.{layout}: {len(joint_map.names)} joints, pose of link '{joint_map.base}'; "
+        shift = "" if np.allclose(joint_map.origin, np.eye(4)) else " and its origin"
+        out(f"aliases.{layout}: {len(joint_map.names)} joints, pose of link '{joint_map.base}'{shift}; "
             f"{stated - len(found)} of {stated} stated ranges agree with the URDF's")
         problems.extend(found)
 

@@ -16,17 +16,20 @@ base link. A gripper folder says how such a layout maps onto its URDF::
 
 so that ``ours = sign * theirs + offset`` for each joint, and the hand's root pose is the layout's
 base pose times the inverse of the base link's pose in our root frame (by FK at the configuration).
+Where their hand frame is no link of ours (the LEAP's ``palm_lower`` against ghand's export),
+``origin: {xyz, rpy}`` places it in ``base``'s frame as a URDF ``<origin>`` would.
 A layout without a map uses this gripper's own joint names and root link. ``grippers check``
 tests each map's stated ranges against the URDF's limits (:meth:`JointMap.range_problems`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 
 from ..errors import GripperError
 from ..gripper.gripper import Gripper
@@ -49,6 +52,7 @@ class JointMap:
         ranges: ``(J, 2)`` the layout's stated limits of each of our joints, NaN where not stated.
         source: the gripper's manifest, for messages.
         robot: the robot's name in the layout's files (``aliases.<layout>.robot``, else the gripper's name).
+        origin: ``(4, 4)`` the layout's hand frame in ``base``'s frame (``aliases.<layout>.origin``; identity).
         aliased: whether the map comes from ``aliases.<layout>`` (else the identity).
     """
 
@@ -61,6 +65,7 @@ class JointMap:
     ranges: np.ndarray
     source: Path
     robot: str
+    origin: np.ndarray = field(default_factory=lambda: np.eye(4))
     aliased: bool = True
 
     @classmethod
@@ -94,10 +99,14 @@ class JointMap:
         names = list(spec.order or spec.joints)
         by_ours = {alias.joint: (theirs, alias) for theirs, alias in spec.joints.items()}
         rows = [by_ours[o] for o in ours]
+        origin = np.eye(4)
+        if spec.origin is not None:  # URDF's rpy: fixed axes x, then y, then z (scipy's lower-case "xyz")
+            origin[:3, :3] = Rotation.from_euler("xyz", spec.origin.rpy).as_matrix()
+            origin[:3, 3] = spec.origin.xyz
         return cls(layout, names, np.array([names.index(t) for t, _ in rows]),
                    np.array([a.sign for _, a in rows]), np.array([a.offset for _, a in rows]), base,
                    np.array([a.range if a.range is not None else [np.nan, np.nan] for _, a in rows], dtype=float),
-                   file, spec.robot or gripper.name)
+                   file, spec.robot or gripper.name, origin)
 
     def ours(self, values: np.ndarray) -> np.ndarray:
         """``(M, N)`` the layout's values in its order -> ``(M, J)`` ours (radians or metres)."""
@@ -129,8 +138,10 @@ class JointMap:
         return root_pose @ self._base_in_root(gripper, q)
 
     def _base_in_root(self, gripper: Gripper, q: torch.Tensor) -> torch.Tensor:
+        """``(M, 4, 4)`` the layout's hand frame in our root frame at ``q``: the base link's pose, then the origin."""
         k = gripper.kinematics
-        return k(q.to(torch.float32))[:, k.link_names.index(self.base)].to(torch.float64)
+        link = k(q.to(torch.float32))[:, k.link_names.index(self.base)].to(torch.float64)
+        return link @ torch.from_numpy(self.origin)
 
     def range_problems(self, gripper: Gripper) -> list[str]:
         """Joints whose stated range, mapped by sign and offset, covers less than :data:`RANGE_OVERLAP`

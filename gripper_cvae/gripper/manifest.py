@@ -140,6 +140,16 @@ class JointAlias:
 
 
 @dataclass
+class OriginSpec:
+    """A fixed frame in a link's frame, as a URDF ``<origin>`` gives one."""
+
+    xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Metres."""
+    rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Radians: roll, pitch, yaw about the fixed x, y, z axes (URDF's convention)."""
+
+
+@dataclass
 class JointMapSpec:
     """How another layout (a grasp dataset's files) names this gripper's joints and hand frame."""
 
@@ -147,6 +157,8 @@ class JointMapSpec:
     """Which model and files the map is for (e.g. the other project's MJCF and loader)."""
     base: Optional[str] = None
     """This gripper's link whose frame the layout's hand pose gives (default: the URDF root)."""
+    origin: Optional[OriginSpec] = None
+    """Where the layout's hand frame is no link of ours: that frame in ``base``'s frame."""
     joints: dict[str, JointAlias] = field(default_factory=dict)
     """The layout's joint name -> this gripper's joint; every actuated joint once."""
     order: Optional[list[str]] = None
@@ -223,6 +235,9 @@ def load_manifest(path: Path) -> Manifest:
     vectors = {"palm.normal": manifest.palm.normal}
     vectors.update({f"handprint.directions.{k}": v for k, v in manifest.handprint.directions.items()})
     vectors.update({f"links.keypoints.{k}": v for k, v in manifest.links.keypoints.items()})
+    for layout, spec in manifest.aliases.items():
+        if spec.origin is not None:
+            vectors.update({f"aliases.{layout}.origin.{k}": getattr(spec.origin, k) for k in ("xyz", "rpy")})
     for name, vec in vectors.items():
         if vec is not None and len(vec) != 3:
             raise GripperError(f"expected 3 numbers [x, y, z], got {vec}", file=path, field=name)

@@ -337,3 +337,82 @@ def test_grippers_check_prints_each_map_and_its_range_problems(shadow, tmp_path)
     assert check_gripper("shadow", configs=200, out=lines.append) == []
     assert "aliases.dexgraspnet: 22 joints, pose of link 'palm'; 22 of 22 stated ranges agree with the URDF's" in lines
     assert "aliases.bodex: 22 joints, pose of link 'palm'; 22 of 22 stated ranges agree with the URDF's" in lines
+
+
+def urdf_joint(xyz, rpy, angle: float, axis: str = "z", sign: float = 1.0) -> tuple[tuple, np.ndarray]:
+    """One URDF joint as a :func:`chain` step: its origin (fixed-axis roll, pitch, yaw), then its turn."""
+    roll, pitch, yaw = rpy
+    return xyz, rot("z", yaw) @ rot("y", pitch) @ rot("x", roll) @ rot(axis, sign * angle)
+
+
+HALF = np.pi / 2
+# The LEAP's own URDF (leap-hand/LEAP_Hand_Sim assets/leap_hand/robot.urdf, DRO-Grasp's leaphand), transcribed:
+# the index finger's and the thumb's joints from palm_lower (every axis -z), and the far end of each
+# fingertip mesh in its last link's frame
+LEAP_CHAINS = {
+    "index": ([("1", (-0.0070952, 0.0230578, -0.0187224), (HALF, HALF, 0)), ("0", (-0.0122, 0.0381, 0.0145), (-HALF, 0, HALF)),
+               ("2", (0.015, 0.0143, -0.013), (HALF, -HALF, 0)), ("3", (0, -0.0361, 0.0002), (0, 0, 0))],
+              (-0.00943, -0.04846, 0.02088)),
+    "thumb": ([("12", (-0.0693952, -0.0012422, -0.0216224), (0, HALF, 0)), ("13", (0, 0.0143, -0.013), (HALF, -HALF, 0)),
+               ("14", (0, 0.0145, -0.017), (-HALF, 0, 0)), ("15", (0, 0.0466, 0.0002), (0, 0, np.pi))],
+              (-0.00943, -0.06185, -0.01838)),
+}
+LEAP_TIPS = {"index": ("tip_soft_2", (0.01536, 0.03136, 0.00684)), "thumb": ("xc330_t288_t_3", (-0.00952, -0.06177, -0.015))}
+"""The same two points on ghand's LEAP: the link and the point in its frame (metres)."""
+
+
+def test_cmap_leap_grasps_agree_with_the_leaps_own_urdf_by_fk(tmp_path):
+    leap = load_gripper("leap", log=lambda *a: None)
+    joint_map = JointMap.of(leap, "cmap")
+    names = joint_map.names  # DRO-Grasp's order: pytorch-kinematics' chain of the LEAP's URDF
+    assert names == ["1", "0", "2", "3", "5", "4", "6", "7", "9", "8", "10", "11", "12", "13", "14", "15"]
+    assert JointMap.of(leap, "multidex").names == names and joint_map.robot == "leaphand"
+    limits = {**{str(4 * f + i): r for f in range(3) for i, r in enumerate(
+        [(-1.047, 1.047), (-0.314, 2.23), (-0.506, 1.885), (-0.366, 2.042)])},
+        "12": (-0.349, 2.094), "13": (-0.47, 2.443), "14": (-1.2, 1.9), "15": (-1.34, 1.88)}
+    rng = np.random.default_rng(11)
+    records, truth = [], []
+    for i in range(6):
+        values = {n: rng.uniform(*limits[n]) for n in names}
+        xyz, angles = rng.uniform(-0.2, 0.2, 3), rng.uniform(-1.5, 1.5, 3)
+        palm = rot("x", angles[0]) @ rot("y", angles[1]) @ rot("z", angles[2])  # the virtual joints, in turn
+        records.append((torch.tensor(np.r_[xyz, angles, [values[n] for n in names]]), f"ball-{i}", "leaphand"))
+        truth.append((values, palm, xyz))
+    torch.save({"info": {}, "metadata": records}, tmp_path / "leap.pt")
+    grasps = read_grasps(tmp_path / "leap.pt", leap)
+    assert grasps.layout == "cmap" and grasps.joints.shape == (6, 16)
+    k = leap.kinematics
+    for i, (values, palm, xyz) in enumerate(truth):
+        poses = grasps.poses[i].double() @ k(torch.from_numpy(grasps.joints[i:i + 1]).float()).double()[0]
+        for finger, (steps, tip) in LEAP_CHAINS.items():
+            theirs = palm @ chain([urdf_joint(o, r, values[n], sign=-1) for n, o, r in steps], tip) + xyz
+            link, point = LEAP_TIPS[finger]
+            ours = (poses[k.link_names.index(link)] @ torch.tensor([*point, 1.0], dtype=torch.float64))[:3].numpy()
+            # measured within 0.4 mm (the KAIZEN export's parts differ that much); a flipped sign or a
+            # swapped finger moves a tip by centimetres
+            assert np.linalg.norm(ours - theirs) < 6e-4, (i, finger, ours, theirs)
+
+
+def test_multidex_allegro_is_this_urdf_joint_for_joint(tmp_path):
+    allegro = load_gripper("allegro", log=lambda *a: None)
+    joint_map = JointMap.of(allegro, "multidex")
+    assert joint_map.names == [f"joint_{i}.0" for i in range(16)] and joint_map.base == "base_link"
+    assert joint_map.range_problems(allegro) == [] and np.isfinite(joint_map.ranges).all()
+    q = allegro.kinematics.denormalise(torch.rand(3, 16, generator=torch.Generator().manual_seed(12))).double()
+    translation = np.array([[0.1, -0.05, 0.2], [0.0, 0.1, -0.1], [-0.2, 0.0, 0.05]])
+    rotation = np.stack([rot("x", 0.3) @ rot("y", -1.0) @ rot("z", 2.0), np.eye(3), rot("z", -0.7)])
+    columns = np.concatenate([rotation[:, :, 0], rotation[:, :, 1]], 1)
+    torch.save({"info": {"allegro": {}}, "metadata": [(torch.tensor(np.r_[t, c, j]), "mug", "allegro")
+                                                      for t, c, j in zip(translation, columns, q.numpy())]},
+               tmp_path / "allegro.pt")
+    grasps = read_grasps(tmp_path / "allegro.pt", allegro)
+    k = allegro.kinematics
+    for i, a in enumerate(q.numpy()):
+        # GenDexGrasp's allegro_hand_description_right.urdf, transcribed: the index finger from base_link
+        theirs = rotation[i] @ chain([urdf_joint((0, 0.0435, -0.001542), (-0.0872665, 0, 0), a[0]),
+                                      urdf_joint((0, 0, 0.0164), (0, 0, 0), a[1], "y"),
+                                      urdf_joint((0, 0, 0.054), (0, 0, 0), a[2], "y"),
+                                      urdf_joint((0, 0, 0.0384), (0, 0, 0), a[3], "y")], (0, 0, 0.0267)) + translation[i]
+        poses = grasps.poses[i].double() @ k(torch.from_numpy(grasps.joints[i:i + 1]).float()).double()[0]
+        ours = poses[k.link_names.index("link_3.0_tip"), :3, 3].numpy()
+        np.testing.assert_allclose(ours, theirs, atol=2e-6)

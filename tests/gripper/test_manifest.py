@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import torch
 
 from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.cli.main import main
@@ -146,3 +147,22 @@ def test_joint_maps_are_checked_on_load_and_against_the_urdf(tmp_path):
     lower, upper = g.kinematics.lower[0].item(), g.kinematics.upper[0].item()
     (problem,) = joint_map.range_problems(g)  # [-0.1, 1.5] flipped covers none of the URDF's left_base range
     assert "L0 -> left_base" in problem and f"[{lower:.4f}, {upper:.4f}]" in problem
+
+
+def test_a_joint_maps_origin_places_their_hand_frame_in_the_base_links(tmp_path):
+    from gripper_cvae.grasps.joint_map import JointMap
+
+    aliases = ("aliases:\n  other:\n    base: palm\n    origin: {xyz: %s, rpy: [0, 0, 1.5707963267948966]}\n"
+               "    joints:\n      L0: {joint: left_base}\n      L1: {joint: left_tip}\n      R0: {joint: right_base}\n")
+    msg = error_of(write_gripper(tmp_path / "a", manifest="model:\n  urdf: pincer.urdf\n" + aliases % "[0.01, 0]"))
+    assert "aliases.other.origin.xyz" in msg and "expected 3 numbers" in msg
+    g = load_gripper(write_gripper(tmp_path / "b", manifest="model:\n  urdf: pincer.urdf\n" + aliases % "[0.01, 0, 0]"))
+    joint_map = JointMap.of(g, "other")
+    q = torch.zeros(1, 3)
+    assert torch.allclose(g.kinematics(q)[0, g.kinematics.link_names.index("palm")], torch.eye(4))
+    # their frame is ours moved 10 mm along x and turned a quarter about z: seen from it, our root sits
+    # 10 mm along its +y, turned a quarter back
+    root = joint_map.root_pose(g, torch.eye(4, dtype=torch.float64)[None], q)[0]
+    expected = torch.tensor([[0, 1, 0, 0], [-1, 0, 0, 0.01], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=torch.float64)
+    torch.testing.assert_close(root, expected, atol=1e-9, rtol=0)
+    torch.testing.assert_close(joint_map.base_pose(g, root[None], q)[0], torch.eye(4, dtype=torch.float64), atol=1e-9, rtol=0)
