@@ -84,8 +84,21 @@ def _unwrap(value: Any) -> Any:
 
 def save_numpy(path: str | Path, records: list) -> None:
     """Write ``records`` (plain dicts of strings and numbers: answers this project made) as the object array
-    DexGraspNet's layout is, read back by :func:`read_numpy`. The one place this package writes a pickle;
-    it never loads one except through :class:`_Restricted`."""
+    DexGraspNet's layout is, read back by :func:`read_numpy`. The one place this package writes a pickle,
+    and only of plain data: a record holding any other object is refused before anything is written, so
+    a file written here names no global at all; nothing here loads a pickle."""
+    other = [i for i, record in enumerate(records) if not _plain(record)]
+    if other:
+        raise TypeError(f"save_numpy writes dicts, lists, strings and numbers only; records {other[:5]} hold other objects")
     array = np.empty(len(records), dtype=object)
     array[:] = records
-    np.save(path, array, allow_pickle=True)  # a write of our own dicts: numpy needs the flag to pickle them
+    np.save(path, array, allow_pickle=True)  # a write of plain data (checked above): numpy needs the flag to pickle it
+
+
+def _plain(value: Any) -> bool:
+    """Whether ``value`` is dicts (string keys), lists, tuples, strings, numbers and None all the way down."""
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _plain(v) for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    return value is None or isinstance(value, (str, int, float))

@@ -227,6 +227,16 @@ def test_pickled_files_are_read_without_running_code(tmp_path, monkeypatch):
         read_numpy("short.npy")
 
 
+def test_the_package_pickles_plain_data_only(tmp_path):
+    from gripper_cvae.grasps.safe_numpy import save_numpy
+
+    with pytest.raises(TypeError, match=r"records \[1\] hold other objects"):
+        save_numpy(tmp_path / "answers.npy", [{"qpos": {"a": 0.5}}, {"qpos": _RunsCode()}])
+    assert not (tmp_path / "answers.npy").exists()
+    save_numpy(tmp_path / "answers.npy", [{"qpos": {"a": 0.5, "b": [1, 2]}, "object_code": "mug"}])
+    assert read_numpy(tmp_path / "answers.npy")[0] == {"qpos": {"a": 0.5, "b": [1, 2]}, "object_code": "mug"}
+
+
 def test_evaluate_scores_a_dexgraspnet_file_of_shadow_grasps(shadow, tmp_path, capsys):
     from gripper_cvae.cli.main import main
     from gripper_cvae.model.pretrained import pretrained_checkpoint
