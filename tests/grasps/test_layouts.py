@@ -82,12 +82,17 @@ TOLERANCE = {"FF": 1e-4, "MF": 1e-4, "RF": 1e-4, "LF": 3e-3, "TH": 1e-3}
 and the little finger's metacarpal by 1.5 mm (a sign error moves a tip by centimetres)."""
 
 
+def link_point(gripper, q: torch.Tensor, root_pose: torch.Tensor, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """``(3,)`` a point fixed in ``link`` (metres in its frame) in the object's frame, by our FK at ``q``
+    ``(1, J)`` and the root pose ``(1, 4, 4)``."""
+    k = gripper.kinematics
+    pose = root_pose[0].double() @ k(q.float()).double()[0, k.link_names.index(link)]
+    return (pose @ torch.tensor([*point, 1.0], dtype=torch.float64))[:3].numpy()
+
+
 def our_tips(gripper, q: torch.Tensor, root_pose: torch.Tensor) -> dict[str, np.ndarray]:
     """Each fingertip in the object's frame, by our FK at ``q`` (1, J) and the root pose (1, 4, 4)."""
-    k = gripper.kinematics
-    poses = root_pose[0].double() @ k(q.float()).double()[0]  # (L, 4, 4) links in the object's frame
-    return {f: (poses[k.link_names.index(link)] @ torch.tensor([0, 0, h, 1.0], dtype=torch.float64))[:3].numpy()
-            for f, (link, h) in OUR_TIPS.items()}
+    return {f: link_point(gripper, q, root_pose, link, (0, 0, h)) for f, (link, h) in OUR_TIPS.items()}
 
 
 def dexgraspnet_grasps(seed: int, count: int) -> list[dict]:
@@ -391,13 +396,10 @@ def test_cmap_leap_grasps_agree_with_the_leaps_own_urdf_by_fk(tmp_path):
     torch.save({"info": {}, "metadata": records}, tmp_path / "leap.pt")
     grasps = read_grasps(tmp_path / "leap.pt", leap)
     assert grasps.layout == "cmap" and grasps.joints.shape == (6, 16)
-    k = leap.kinematics
     for i, (values, palm, xyz) in enumerate(truth):
-        poses = grasps.poses[i].double() @ k(torch.from_numpy(grasps.joints[i:i + 1]).float()).double()[0]
         for finger, (steps, tip) in LEAP_CHAINS.items():
             theirs = palm @ chain([urdf_joint(o, r, values[n], sign=-1) for n, o, r in steps], tip) + xyz
-            link, point = LEAP_TIPS[finger]
-            ours = (poses[k.link_names.index(link)] @ torch.tensor([*point, 1.0], dtype=torch.float64))[:3].numpy()
+            ours = link_point(leap, torch.from_numpy(grasps.joints[i:i + 1]), grasps.poses[i:i + 1], *LEAP_TIPS[finger])
             # measured within 0.4 mm (the KAIZEN export's parts differ that much); a flipped sign or a
             # swapped finger moves a tip by centimetres
             assert np.linalg.norm(ours - theirs) < 6e-4, (i, finger, ours, theirs)
@@ -416,13 +418,11 @@ def test_multidex_allegro_is_this_urdf_joint_for_joint(tmp_path):
                                                       for t, c, j in zip(translation, columns, q.numpy())]},
                tmp_path / "allegro.pt")
     grasps = read_grasps(tmp_path / "allegro.pt", allegro)
-    k = allegro.kinematics
     for i, a in enumerate(q.numpy()):
         # GenDexGrasp's allegro_hand_description_right.urdf, transcribed: the index finger from base_link
         theirs = rotation[i] @ chain([urdf_joint((0, 0.0435, -0.001542), (-0.0872665, 0, 0), a[0]),
                                       urdf_joint((0, 0, 0.0164), (0, 0, 0), a[1], "y"),
                                       urdf_joint((0, 0, 0.054), (0, 0, 0), a[2], "y"),
                                       urdf_joint((0, 0, 0.0384), (0, 0, 0), a[3], "y")], (0, 0, 0.0267)) + translation[i]
-        poses = grasps.poses[i].double() @ k(torch.from_numpy(grasps.joints[i:i + 1]).float()).double()[0]
-        ours = poses[k.link_names.index("link_3.0_tip"), :3, 3].numpy()
+        ours = link_point(allegro, torch.from_numpy(grasps.joints[i:i + 1]), grasps.poses[i:i + 1], "link_3.0_tip")
         np.testing.assert_allclose(ours, theirs, atol=2e-6)
