@@ -321,9 +321,13 @@ class GripperCVAE(L.LightningModule):
 
     def _evaluate(self, batch, metrics: nn.ModuleDict, stage: str):
         bs = len(batch["joints"])
-        out = self.losses(batch)  # an any-frame model's read the perturbed truth; the metrics, the model's own answer
-        self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         estimate = self.estimate(batch["points"])
+        # the losses read the cloud as it comes, so a shared PointNet's features of it serve them too
+        # (half a validation's point work); an any-frame model's losses read the perturbed truth
+        # instead and ignore them, the metrics score the model's own answer
+        shared = (estimate.features, estimate.features) if self.hparams.shared_pointnet else None
+        out = self.losses(batch, features=shared)
+        self.log_dict({f"{stage}/{k}": v for k, v in out.items()}, batch_size=bs, sync_dist=True)
         pred = self.decode_joints(estimate.features)
         self.pose_head.update(metrics, pred, estimate.pose, batch)
         self.hand_mask.update(metrics, estimate.hand, batch)

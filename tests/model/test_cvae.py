@@ -281,3 +281,20 @@ def test_budget_fraction_uses_the_time_budget_and_needs_one(pincer, tmp_path):
         budget_fraction(endless)
     with pytest.raises(GripperError, match="lr_schedule must be constant, plateau or cosine"):
         GripperCVAE(str(pincer), lr_schedule="linear", **TINY)
+
+
+def test_a_validation_step_reads_a_shared_pointnet_once_and_logs_the_losses_unchanged(pincer):
+    model = GripperCVAE(str(pincer), shared_pointnet=True, **TINY).eval()
+    batch = clouds(model)
+    calls, logged = [], {}
+    model.decoder_points.register_forward_hook(lambda *_: calls.append(1))
+    model.log_dict = lambda values, **_: logged.update(values)  # Lightning's logging needs a trainer
+    with torch.no_grad():
+        torch.manual_seed(3)
+        model._evaluate(batch, model.val_metrics, "val")
+        assert len(calls) == 1  # the features of the estimate serve the losses too
+        torch.manual_seed(3)
+        expected = model.losses(batch)
+    assert set(logged) == {f"val/{k}" for k in expected}
+    for key, value in expected.items():
+        assert logged[f"val/{key}"].item() == value.item()
