@@ -8,6 +8,8 @@
 # gripper-cvae fit --config configs/default.yaml --config configs/any-frame.yaml --config configs/view.yaml
 model:
   segment: true
+  # the shipped any-frame model; the zoo's first view run started from the one shipped before
+  # this run's successor replaced it (commit 2ed0873's file; docs/pretrained.md, stage 1)
   init_from: grippers/allegro/pretrained/dense-any-frame.ckpt
   lr: 1.0e-3                   # half the first run's: the weights start trained
 data:

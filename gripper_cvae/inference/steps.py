@@ -213,7 +213,8 @@ class CheckInput(Step):
 
 class Read(Step):
     """``model``'s reading of the clouds in the current root frame: the features its decoder answers
-    from (``model`` becomes the decoder), and its hand mask if it has one (else the one read before)."""
+    from (``model`` becomes the decoder), and its hand mask if it has one: the one read before if
+    there is one (the same points in another frame), else its own."""
 
     name = "read"
 
@@ -221,7 +222,7 @@ class Read(Step):
         self.model = model
 
     def __call__(self, t: Transition) -> Transition:
-        estimate = self.model.estimate(t.root_points())
+        estimate = self.model.estimate(t.root_points(), t.hand)
         return replace(t, features=estimate.features, decoder=self.model,
                        hand=estimate.hand if estimate.hand is not None else t.hand)
 
@@ -268,7 +269,10 @@ class PoseHypotheses(Step):
         model, (b, n) = self.model, points.shape[:2]
         turn = turns(self.k).to(points)  # (K, 3, 3), the identity first
         k = turn.shape[0]
-        features, pose, hand = model.estimate((points[:, None] @ turn.transpose(1, 2)).reshape(b * k, n, 3))
+        # a point is the hand's or not however the cloud is turned: one mask serves all K readings
+        hand = model.hand(points)
+        hand = None if hand is None else hand.repeat_interleave(k, 0)
+        features, pose, hand = model.estimate((points[:, None] @ turn.transpose(1, 2)).reshape(b * k, n, 3), hand)
         back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)  # (B K, 4, 4)
         pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
         if k == 1:

@@ -251,11 +251,12 @@ class GripperCVAE(L.LightningModule):
         within the URDF limits. No input checks: :class:`~gripper_cvae.inference.Predictor` has them."""
         return self.decode_joints(self.estimate(points).features, z=z)
 
-    def estimate(self, points: torch.Tensor) -> Estimate:
+    def estimate(self, points: torch.Tensor, hand: torch.Tensor | None = None) -> Estimate:
         """What the model reads from ``(B, N, 3)`` clouds: the decoder's features, for an
         any-frame model the root frame's pose (:meth:`PoseHead.read <gripper_cvae.model.pose.PoseHead.read>`),
-        for a ``segment`` model the hand's points."""
-        hand = self.hand(points)
+        for a ``segment`` model the hand's points (``hand`` ``(B, N)``: its :meth:`hand` of these
+        points read before, e.g. of the same cloud in another frame; default: read here)."""
+        hand = self.hand(points) if hand is None else hand
         features, pose = self.pose_head.read(points, hand, self.read)
         return Estimate(features, pose, hand)
 

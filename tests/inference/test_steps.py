@@ -158,6 +158,20 @@ def test_a_warm_start_holds_the_last_answer_and_counts_nothing_clamped(root, bat
         WarmStart(None, batch["joints"][:1])(t)
 
 
+def test_pose_hypotheses_read_the_hand_mask_once_per_cloud_for_all_turns(pincer):
+    model = GripperCVAE(str(pincer), pose=True, segment=True, **TINY).eval()
+    predictor = Predictor(model)
+    cam = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True)).sample(5, seeded_generator(0, 7))
+    rows = []
+    model.hand_mask.register_forward_hook(lambda module, args, out: rows.append(len(args[0])))
+    with torch.no_grad():
+        t = PoseHypotheses(model, 6, predictor.hypothesis_score(), keep=2)(Transition(cam["points"]))
+        mask = model.hand(cam["points"])
+    assert rows[0] == 5 and len(rows) == 2  # one reading of the 5 clouds (and the line above's), not 5 x 6
+    # each kept hypothesis carries its cloud's own mask, however the reading was turned
+    assert t.candidates == 2 and torch.equal(t.hand, mask.repeat_interleave(2, 0))
+
+
 def test_hand_weights_are_the_segment_models_own_mask_of_the_cloud(pincer, batch):
     model = GripperCVAE(str(pincer), segment=True, **TINY).eval()
     t = Transition(batch["points"][:3])

@@ -68,7 +68,9 @@ def test_a_tracked_frame_starts_at_the_last_answer(pair, jump):
         answer = tracker(jump["points"][:2])
     pose, joints = tracker.start()
     assert torch.equal(pose, answer.pose[1:]) and torch.equal(joints, answer.joints[1:])
-    assert tracker.pipeline().names == ["check_input", "warm_start", "refine_pose", "fit_score", "fit_check"]
+    # the shipped pair has a hand mask: it weights the tracked frame's refinement too
+    assert tracker.pipeline().names == ["check_input", "warm_start", "hand_mask", "refine_pose", "fit_score",
+                                        "fit_check"]
     tracker.reset()
     with pytest.raises(GripperError, match="answered no frame yet"):
         tracker.start()

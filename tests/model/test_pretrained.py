@@ -94,9 +94,10 @@ def test_shipped_any_frame_models_score_their_figures(name):
 
 @pytest.mark.parametrize("name", ANY)
 def test_pose_hypotheses_and_a_root_frame_model_mend_the_any_frame_answers(name):
-    """Measured on these 500 clouds: the any-frame model alone, one pose: 92.6% within 10 degrees,
-    4.97 degrees, 0.170 rad; with 16 pose hypotheses and the dense model's joints: 98.8%, 2.06
-    degrees, 0.090 rad (docs/inference.md, section 5, has the same on `evaluate`'s clouds)."""
+    """Measured on these 500 clouds (the model shipped since 2026-12-22): the any-frame model alone,
+    one pose: 91.4% within 10 degrees, 6.59 degrees, 0.172 rad; with 16 pose hypotheses and the dense
+    model's joints: 98.8%, 2.02 degrees, 0.095 rad (docs/inference.md, section 5, has the same on
+    `evaluate`'s clouds for the model shipped before)."""
     predictor = any_frame_predictor(name)
     clouds = posed_clouds(predictor, CASES["complete, random frame"], 500)
     alone = Predictor(predictor.model, pose_hypotheses=1)
