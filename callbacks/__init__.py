@@ -11,9 +11,10 @@ from .fit_limit import FitLimit
 from .last_checkpoint import LastCheckpoint
 from .prediction_writer import PredictionWriter
 from .progress_lines import ProgressLines
+from .run_summary import RunSummary
 from .session_limit import SessionLimit
 from .throughput import Throughput
 from .validation_plots import ValidationPlots
 
 __all__ = ["AtomicCheckpointIO", "BetaSchedule", "FitLimit", "LastCheckpoint", "PredictionWriter", "ProgressLines",
-           "SessionLimit", "Throughput", "ValidationPlots"]
+           "RunSummary", "SessionLimit", "Throughput", "ValidationPlots"]

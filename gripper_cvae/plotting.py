@@ -20,20 +20,48 @@ def pyplot():
     return plt
 
 
-def keypoint_figure(gripper: Gripper, points: torch.Tensor, true: torch.Tensor, pred: torch.Tensor, clouds: int = 2):
-    """Clouds ``(B, N, 3)`` metres with true and predicted keypoints (FK of ``(B, J)`` radians)."""
+def keypoint_figure(gripper: Gripper, points: torch.Tensor, true_kp: torch.Tensor, pred_kp: torch.Tensor,
+                    clouds: int = 2):
+    """Clouds ``(B, N, 3)`` with their true and predicted keypoints ``(B, C, 3)`` (metres, the
+    clouds' frame), each hand's skeleton drawn as lines parent keypoint to child."""
     plt = pyplot()
-    kp_true, kp_pred = gripper.keypoints_of(true).cpu() * 1e3, gripper.keypoints_of(pred).cpu() * 1e3
+    kp_true, kp_pred = true_kp.detach().cpu() * 1e3, pred_kp.detach().cpu() * 1e3
     clouds = min(clouds, len(points))
     fig = plt.figure(figsize=(5 * clouds, 5))
     for i in range(clouds):
         ax = fig.add_subplot(1, clouds, i + 1, projection="3d")
-        p = points[i].cpu() * 1e3
+        p = points[i].detach().cpu() * 1e3
         ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=1, c="lightgray")
-        ax.scatter(*kp_true[i].T, s=14, c="tab:green", label="true keypoints")
-        ax.scatter(*kp_pred[i].T, s=14, c="tab:red", marker="x", label="predicted")
+        for kp, colour, marker, label in ((kp_true[i], "tab:green", "o", "true"), (kp_pred[i], "tab:red", "x", "predicted")):
+            ax.scatter(*kp.T, s=14, c=colour, marker=marker, label=f"{label} keypoints")
+            for a, b in gripper.skeleton:
+                ax.plot(*torch.stack([kp[a], kp[b]]).T, c=colour, lw=1)
         ax.set(xlabel="x mm", ylabel="y mm", zlabel="z mm")
     fig.axes[0].legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def panel_figure(panel: dict, title: str = ""):
+    """A W&B 3D panel as logged (a point-cloud dict: ``points`` rows ``[x, y, z, r, g, b]``,
+    ``vectors`` with ``start`` and ``end``; :func:`gripper_cvae.dashboard.panel_data`), drawn with
+    matplotlib from two sides: what the dashboard's turning panel shows."""
+    plt = pyplot()
+    import numpy as np
+
+    points = np.asarray(panel["points"], dtype=float)
+    colours = points[:, 3:6] / 255 if points.shape[1] >= 6 else "tab:gray"
+    sizes = np.where((points[:, 3:6] == (150, 150, 150)).all(1), 1, 14) if points.shape[1] >= 6 else 1
+    fig = plt.figure(figsize=(10, 5))
+    for i, (elevation, azimuth) in enumerate(((20, -60), (20, 120))):
+        ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+        ax.scatter(points[:, 0], points[:, 1], points[:, 2], s=sizes, c=colours)
+        for vector in panel.get("vectors", []):
+            ax.plot(*np.stack([vector["start"], vector["end"]]).T, c="black", lw=0.8)
+        ax.view_init(elevation, azimuth)
+        ax.set(xlabel="x mm", ylabel="y mm", zlabel="z mm")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
     return fig
 
 

@@ -89,7 +89,9 @@ CSV = ["--trainer.logger", "lightning.pytorch.loggers.CSVLogger", "--trainer.log
 
 
 def run_cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_SILENT": "true", **kw.pop("env", {})}
+    # not the W&B service of a run this process started (wandb.init sets WANDB_SERVICE): the command's own
+    inherited = {k: v for k, v in os.environ.items() if k != "WANDB_SERVICE"}
+    env = {**inherited, "WANDB_SILENT": "true", **kw.pop("env", {})}
     return subprocess.run([sys.executable, "-m", "gripper_cvae", *args], cwd=cwd, capture_output=True,
                           text=True, env=env, **kw)
 
@@ -193,3 +195,36 @@ def wait_until_blocked(proc: subprocess.Popen, lock_file: Path, timeout: float =
         elif proc.poll() is not None:
             break
     raise AssertionError(f"the child never waited on {lock_file} (exit {proc.poll()}); it said: {said[-2000:]}")
+
+
+# ---- W&B -------------------------------------------------------------------------------
+WANDB_BLOCK, WANDB_HEADER = 32768, 7
+"""The ``.wandb`` file's framing (LevelDB's log format): 32 KiB blocks of records, each with a
+7-byte header (CRC, length, type: 1 whole, 2 first, 3 middle, 4 last part); the file opens with a
+7-byte ``:W&B`` header."""
+
+
+def wandb_records(path: Path) -> list:
+    """The records of an offline run's ``.wandb`` file, parsed with W&B's own protobuf schema
+    (``wandb.proto.wandb_internal_pb2.Record``): wandb 0.32 ships no Python reader of the file."""
+    from wandb.proto.wandb_internal_pb2 import Record
+
+    data = Path(path).read_bytes()
+    assert data[:4] == b":W&B", f"{path} is not a W&B run file"
+    records, parts, offset = [], b"", WANDB_HEADER
+    while offset + WANDB_HEADER <= len(data):
+        left = WANDB_BLOCK - offset % WANDB_BLOCK
+        if left < WANDB_HEADER:  # a block's tail too short for a header is padding
+            offset += left
+            continue
+        length, kind = int.from_bytes(data[offset + 4:offset + 6], "little"), data[offset + 6]
+        if length == 0 and kind == 0:
+            break
+        parts += data[offset + WANDB_HEADER:offset + WANDB_HEADER + length]
+        offset += WANDB_HEADER + length
+        if kind in (1, 4):  # a whole record, or a record's last part
+            record = Record()
+            record.ParseFromString(parts)
+            records.append(record)
+            parts = b""
+    return records

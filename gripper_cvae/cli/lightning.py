@@ -43,7 +43,7 @@ from lightning.pytorch.loggers import WandbLogger
 
 from ..allocator import keep_freed_memory
 from ..callbacks import (AtomicCheckpointIO, BetaSchedule, FitLimit, LastCheckpoint, PredictionWriter, ProgressLines,
-                         SessionLimit, Throughput, ValidationPlots)
+                         RunSummary, SessionLimit, Throughput, ValidationPlots)
 from ..checkpoints import read_checkpoint
 from ..data.datamodule import GripperDataModule
 from ..errors import GripperError
@@ -99,6 +99,7 @@ class GripperCLI(LightningCLI):
         parser.add_lightning_class_args(Throughput, "throughput")
         parser.add_lightning_class_args(PredictionWriter, "predictions")
         parser.add_lightning_class_args(ValidationPlots, "plots")
+        parser.add_lightning_class_args(RunSummary, "summary")
         parser.add_lightning_class_args(FitLimit, "fit_limit")
         parser.add_lightning_class_args(SessionLimit, "session")  # --session.minutes: stop this session, not the run
         # after the monitored checkpoint, so that trainer.checkpoint_callback stays the monitored one

@@ -30,6 +30,7 @@ import torch
 
 from .. import plotting
 from ..checkpoints import read_checkpoint
+from ..dashboard import worst_clouds_table
 from ..data.datamodule import EVALUATE
 from ..data.held_out import held_out_clouds, held_out_joints, held_out_sampler
 from ..data.joint_sets import load_joint_set
@@ -237,7 +238,12 @@ def evaluate(checkpoints: list[str | Path], joints_file: str | Path | None = Non
     files = table.write(folder, extra)
     figures = _figures(models[base], clouds[base], extra["checkpoints"], training,
                        joints if joints_file else None, folder)
-    _log_wandb(table, extra, figures, folder)
+    worst = {}
+    for name, predictor in models.items():  # the clouds each model answers worst, for the dashboard
+        with torch.inference_mode():
+            pred = predictor.predict(clouds[name], fit=False).joints
+        worst[f"worst_clouds/{name}"] = (gripper, clouds[name], joints, pred)
+    _log_wandb(table, extra, figures, folder, worst)
     for f in files + figures:
         log(f"gripper-cvae: wrote {f}")
     return table
@@ -361,7 +367,8 @@ def _figures(predictor: Predictor, points: torch.Tensor, paths: dict[str, str], 
         pred = predictor.predict(points[:3], fit=False).joints
     figures = {"joint_distribution": plotting.joint_distribution_figure(gripper, sets),
                "workspace": plotting.workspace_figure(gripper, sets),
-               "keypoints": plotting.keypoint_figure(gripper, points[:3], joints[:3], pred, clouds=3)}
+               "keypoints": plotting.keypoint_figure(gripper, points[:3], gripper.keypoints_of(joints[:3]),
+                                                     gripper.keypoints_of(pred), clouds=3)}
     for name, path in paths.items():
         schedule = beta_over_training(path)
         if schedule:
@@ -383,13 +390,16 @@ def beta_over_training(checkpoint: str | Path) -> tuple[list[float], str] | None
     return [schedule.value(x) for x in range(length + 1)], schedule.unit
 
 
-def _log_wandb(table: Table, extra: dict, figures: list[Path], folder: Path) -> None:
-    """The table, its numbers and the figures in a W&B run under ``folder`` (offline unless WANDB_MODE says)."""
+def _log_wandb(table: Table, extra: dict, figures: list[Path], folder: Path, worst: dict) -> None:
+    """The table, its numbers and the figures in a W&B run under ``folder`` (offline unless WANDB_MODE
+    says), with each model's worst clouds (``worst``: key -> :func:`~gripper_cvae.dashboard.worst_clouds_table`'s
+    gripper, clouds, true and predicted joints) as tables of 3D panels."""
     import wandb
 
     run = wandb.init(project="gripper-cvae", job_type="evaluate", dir=str(folder), config=extra,
                      mode=os.environ.get("WANDB_MODE", "offline"))
     run.log({"table_1": wandb.Table(columns=["metric", *table.columns], data=table.rows()),
+             **{key: worst_clouds_table(*answers) for key, answers in worst.items()},
              **{f"{column}/{key}": value for column, numbers in table.columns.items()
                 for key, value in numbers.items()},
              **{f"figures/{path.stem}": wandb.Image(str(path)) for path in figures}})

@@ -101,6 +101,23 @@ class Gripper:
         """``(B, J)`` radians -> ``(B, C, 3)`` keypoints in metres."""
         return self.keypoints(self.cloud_frames(q))
 
+    @property
+    def skeleton(self) -> list[tuple[int, int]]:
+        """The kinematic tree on the keypoints: ``(parent, child)`` keypoint indices, each cloud link
+        joined to its nearest ancestor that is a cloud link (links without geometry skipped), for
+        drawing a hand as bones; ``C - 1`` pairs when the root-most cloud link is an ancestor of all."""
+        k = self.kinematics
+        parents, position = k.parents, {name: i for i, name in enumerate(self.cloud_links)}
+        bones = []
+        for child, name in enumerate(self.cloud_links):
+            link = k.link_names.index(name)
+            while link != 0:
+                link = parents[link]
+                if k.link_names[link] in position:
+                    bones.append((position[k.link_names[link]], child))
+                    break
+        return bones
+
     def grasp_region(self, cloud_frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Where a grasped object sits: ``(B, C, 3, 4)`` cloud-link frames -> ``(B, 3)`` the centre
         of the fingertip keypoints (the last cloud link of each finger) and ``(B,)`` their mean

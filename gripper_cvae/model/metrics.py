@@ -93,15 +93,18 @@ class _GroupedError(Metric):
     """Per-sample errors averaged over all items and over each group, with spread and relative
     value; optionally the paper's mean over consecutive batches of ``batch`` samples of each
     batch's lowest error (``batchmin_*``: the lowest error and, separately, the lowest relative
-    error; a last, shorter batch counts as one)."""
+    error; a last, shorter batch counts as one); with ``names`` (one per item), each item's own
+    mean too (``<unit>/<name>``: a logged curve per joint, at most a gripper's joint count)."""
 
     full_state_update = False
 
     def __init__(self, groups: dict[str, list[int]], scale: torch.Tensor, unit: str, factor: float,
-                 batch: int | None = None):
+                 batch: int | None = None, names: list[str] | None = None):
         super().__init__()
         self.groups = {"": None, **groups}
-        self.unit, self.factor, self.batch = unit, factor, batch
+        self.unit, self.factor, self.batch, self.names = unit, factor, batch, names
+        if names is not None:
+            self.add_state("item_total", torch.zeros(len(names)), dist_reduce_fx="sum")
         # divides each item's error for the relative value; derived from the gripper, so not checkpointed
         self.register_buffer("_scale", scale, persistent=False)
         n = len(self.groups)
@@ -131,6 +134,8 @@ class _GroupedError(Metric):
         self.total_sq += (mean ** 2).sum(1)
         self.relative += rel.sum(1)
         self.count += per_item.shape[0]
+        if self.names is not None:
+            self.item_total += per_item.sum(0)
         if self.batch:
             self._batch_minima(torch.stack([mean, rel]))
 
@@ -171,6 +176,8 @@ class _GroupedError(Metric):
                 out[f"{prefix}batchmin_{self.unit}"] = lowest[0] * self.factor
                 out[f"{prefix}batchmin_{self.unit}_std"] = spread * self.factor
                 out[f"{prefix}batchmin_pct"] = 100 * lowest[1]
+        for name, total in zip(self.names or (), self.item_total if self.names is not None else ()):
+            out[f"{self.unit}/{name}"] = total / self.count * self.factor
         return out
 
 
@@ -182,11 +189,12 @@ class JointError(_GroupedError):
         groups: group name -> joint indices, reported as ``<group>_rad`` etc.
         batch: also report the paper's mean of the lowest error per batch of ``batch`` samples
             (``batchmin_rad``, ``batchmin_rad_std``, ``batchmin_pct``); ``None``: not.
+        names: the joints' names: also report each joint's mean error (``rad/<name>``); ``None``: not.
     """
 
     def __init__(self, lower: torch.Tensor, upper: torch.Tensor, groups: dict[str, list[int]] | None = None,
-                 batch: int | None = None):
-        super().__init__(groups or {}, (upper - lower).float(), unit="rad", factor=1.0, batch=batch)
+                 batch: int | None = None, names: list[str] | None = None):
+        super().__init__(groups or {}, (upper - lower).float(), unit="rad", factor=1.0, batch=batch, names=names)
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
         """``pred``: ``(B, J)`` or ``(B, K, J)`` radians; ``target``: ``(B, J)`` radians."""
@@ -292,7 +300,8 @@ def configuration_errors(gripper, reach: torch.Tensor | None = None, answer: str
     """:class:`JointError` and :class:`CartesianError` of one kind of answer, by finger group:
     one ``update(pred, target)`` feeds both; names ``joint{suffix}_rad``, ``cartesian{suffix}_mm``, ...
     (``suffix`` from :data:`ANSWERS`); the ``mean`` answer also has the paper's lowest error per
-    batch of :data:`PAPER_BATCH` (``joint_batchmin_rad``, ...).
+    batch of :data:`PAPER_BATCH` (``joint_batchmin_rad``, ...) and each joint's own error
+    (``joint_rad/<joint name>``).
 
     Args:
         gripper: the loaded gripper (limits, keypoints, finger groups).
@@ -307,9 +316,10 @@ def configuration_errors(gripper, reach: torch.Tensor | None = None, answer: str
                  for g, fs in gripper.finger_groups.items()}
     reach = keypoint_reach(gripper) if reach is None else reach
     batch = PAPER_BATCH if answer == "mean" else None
+    names = list(gripper.joint_names) if answer == "mean" else None  # a curve per joint, of the main answer
     # both return a "pct" key, so the collection always names each value after its metric;
     # compute groups off: the two metrics' states have the same names and shapes, not the same values
-    return MetricCollection({"joint" + suffix: JointError(k.lower, k.upper, joints, batch),
+    return MetricCollection({"joint" + suffix: JointError(k.lower, k.upper, joints, batch, names),
                              "cartesian" + suffix: CartesianError(gripper, keypoints, reach, batch)},
                             compute_groups=False)
 

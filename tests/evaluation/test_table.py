@@ -20,7 +20,7 @@ from gripper_cvae.evaluation.table import ROWS, beta_over_training, evaluate
 from gripper_cvae.inference import Predictor
 from gripper_cvae.inference.fitting import ChamferFit, HandCloud, chamfer, select_by_chamfer
 from gripper_cvae.model.cvae import GripperCVAE, load_model
-from tests.helpers import TINY
+from tests.helpers import TINY, wandb_records
 
 
 
@@ -112,6 +112,11 @@ def test_evaluate_writes_table_one_in_every_format(pincer, tmp_path):
         assert (out / f"{png}.png").stat().st_size > 5000
     runs = list((out / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(runs) == 1 and b"table_1" in runs[0].read_bytes()
+    # each model's worst clouds, a table of 3D panels (W&B logs a table as a run_table artifact)
+    entries = {e.path for r in wandb_records(runs[0]) if r.WhichOneof("record_type") == "artifact"
+               for e in r.artifact.manifest.contents}
+    assert {"worst_clouds/dense.table.json", "worst_clouds/cluster.table.json"} <= entries
+    assert sum(path.endswith(".pts.json") for path in entries) == 16  # 8 rows each
     # seeded end to end: a second run gives the same errors (only the times differ)
     again = evaluate([dense, cluster], output=tmp_path / "again", **settings)
     for column, numbers in table.columns.items():
