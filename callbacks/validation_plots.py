@@ -7,8 +7,9 @@ an any-frame model's predicted root frame as three axes) and as a matplotlib ima
 (``val/keypoints``, for viewers without 3D), with the mean error of each joint over the first
 validation batch (``val/joint_errors``). When training ends it logs ``val/worst_clouds``: a
 ``wandb.Table`` of the held-out clouds with the largest joint errors, a 3D panel in each row.
-Loggers other than W&B's are skipped. Drawing takes about half a second, as long as 20 training
-steps of the default config, so it does not run at every validation (docs/training.md).
+Loggers other than W&B's are skipped. A drawing takes about 0.7 s, as long as 16 training steps of
+the default config on one thread, so it does not run at every validation (docs/training.md, "The
+dashboard": 0.7% of a default fit).
 """
 
 from __future__ import annotations

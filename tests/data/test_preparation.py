@@ -100,11 +100,13 @@ def test_a_camera_scene_is_answered_after_preparation_where_it_was_refused(tmp_p
     cam = PairSampler(pair.model.gripper, num_points=512, sensor=Sensor(camera=True)).sample(1, seeded_generator(0, 8))
     hand = cam["points"][0]
     gen = torch.Generator().manual_seed(5)
-    far = (hand.norm(dim=1).max() + 0.05).item()  # a wall behind the hand, 0.8 m wide, facing the camera
+    # a wall behind the hand, 2 m wide, facing the camera: wider than twice the largest training cloud
+    # of the shipped model, which saw tables (0.84 m across)
+    far = (hand.norm(dim=1).max() + 0.05).item()
     axis = torch.nn.functional.normalize(hand.mean(0), dim=0)
     u = torch.nn.functional.normalize(torch.linalg.cross(axis, torch.tensor([1.0, 0, 0])), dim=0)
     v = torch.linalg.cross(axis, u)
-    ab = (torch.rand(6000, 2, generator=gen) - 0.5) * 0.8
+    ab = (torch.rand(6000, 2, generator=gen) - 0.5) * 2.0
     wall = far * axis + ab[:, :1] * u + ab[:, 1:] * v
     cloud = torch.cat([hand, wall])
     with pytest.raises(GripperError, match="across"):  # the wall's extent: unlike any training cloud
