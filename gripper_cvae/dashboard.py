@@ -18,6 +18,7 @@ import torch
 from .gripper.gripper import Gripper
 from .model.metrics import MOVING, keypoint_reach
 from .model.pose import rotation_error_deg
+from .transforms import apply_pose
 
 COLOURS = {"cloud": (150, 150, 150), "true": (44, 160, 44), "predicted": (214, 39, 40)}
 """RGB of a panel's points by role."""
@@ -34,10 +35,7 @@ def posed_keypoints(gripper: Gripper, joints: torch.Tensor, pose: torch.Tensor |
     """``(B, J)`` radians and ``(B, 4, 4)`` root-frame poses (``None``: the root frame) -> ``(B, C, 3)``
     keypoints in the cloud's frame, metres."""
     keypoints = gripper.keypoints_of(joints)
-    if pose is None:
-        return keypoints
-    pose = pose.to(keypoints)
-    return keypoints @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+    return keypoints if pose is None else apply_pose(pose.to(keypoints), keypoints)
 
 
 def panel_data(gripper: Gripper, points: torch.Tensor, true_kp: torch.Tensor, pred_kp: torch.Tensor,
