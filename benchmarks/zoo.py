@@ -23,7 +23,8 @@ When a recipe reaches its budget, :func:`judge` scores its best weights and the 
 on held-out clouds of the training sampler and of area-uniform points
 (:func:`gripper_cvae.data.held_out.held_out_clouds`, as ``benchmarks/cloud_spread.py`` does); if
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
-with its sessions under ``gripper_cvae.zoo``) and deletes its ``training/`` folder. An any-frame
+with its sessions under ``gripper_cvae.zoo``, and the zoo records of the models that file held before
+under ``earlier``, so that their recipes stay done) and deletes its ``training/`` folder. An any-frame
 recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
 sensor and on complete clouds in a random camera's frame: both lower, it ships. Both models answer
 the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
@@ -136,13 +137,18 @@ def progress(recipe: Recipe) -> tuple[int, float | None]:
 
 
 def shipped_steps(recipe: Recipe) -> int:
-    """The steps the shipped model records having trained under this recipe (``gripper_cvae.zoo``), else 0."""
+    """The steps the shipped model records having trained under this recipe (``gripper_cvae.zoo``), else 0:
+    the recipe that shipped it, or one that shipped there before it and was replaced (``earlier``), such
+    as the run a continuation recipe started from."""
     from gripper_cvae.checkpoints import read_checkpoint
 
     if not recipe.shipped.is_file():
         return 0
     record = read_checkpoint(recipe.shipped).get("gripper_cvae", {}).get("zoo", {})
-    return int(record.get("steps", 0)) if record.get("recipe") == recipe.name else 0
+    for entry in [record, *record.get("earlier", [])]:
+        if entry.get("recipe") == recipe.name:
+            return int(entry.get("steps", 0))
+    return 0
 
 
 def best_score(ckpt: dict) -> float | None:
@@ -287,12 +293,15 @@ def _ship(recipe: Recipe, best: Path, better: bool, figures: dict) -> bool:
         print(f"zoo: {recipe.name}: not better than the shipped model; its state stays in {recipe.folder}")
         return False
     sessions = json.loads((recipe.folder / "sessions.json").read_text())
+    # the zoo models this file held before, newest last: their recipes stay done once replaced
+    before = read_checkpoint(recipe.shipped).get("gripper_cvae", {}).get("zoo", {}) if recipe.shipped.is_file() else {}
+    earlier = [*before.get("earlier", []), *([{k: v for k, v in before.items() if k != "earlier"}] if before else [])]
     with staged([recipe.shipped]) as (partial,):
         for_inference(best, partial)
         ckpt = read_checkpoint(partial)
         ckpt["gripper_cvae"]["zoo"] = {"recipe": recipe.name, "steps": recipe.max_steps, "sessions": sessions,
                                        "cpu_hours": round(sum(s["minutes"] for s in sessions) / 60, 2),
-                                       "figures": figures}
+                                       "figures": figures, "earlier": earlier}
         torch.save(ckpt, partial)
     if recipe.folder.resolve().parent != TRAINING.resolve():
         sys.exit(f"zoo: refusing to delete {recipe.folder}: not a folder of {TRAINING}")

@@ -3,6 +3,7 @@ sessions to its budget, judged against the shipped model and shipped with its se
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
 import subprocess
@@ -53,6 +54,30 @@ def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp
     assert "| pincer-dense | 12 / 12 | - |" in zoo(tmp_path) and "shipped:" in zoo(tmp_path)
     third = zoo(tmp_path, "--minutes", "5", "--foreground")
     assert "from step" not in third and not (tmp_path / "training/pincer-dense").exists()
+    # a continuation that starts from the shipped model and replaces it: the recipe it replaced stays done
+    (tmp_path / "configs/zoo/pincer-dense-long.yaml").write_text(
+        "configs: [configs/tiny.yaml]\ngripper: pincer\ncloud: dense\nseed: 1\nmax_steps: 4\n"
+        f"options: {{model.init_from: {pincer / 'pretrained/dense.ckpt'}}}\n")
+    script = _zoo_module(tmp_path)
+    long = next(r for r in script.recipes() if r.name == "pincer-dense-long")
+    script.train(long, 5)
+    assert script._ship(long, script.best_path(long), True, {"evenly_spread_rad": 0.1})  # as a better judge would
+    record = torch.load(pincer / "pretrained/dense.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
+    assert record["recipe"] == "pincer-dense-long" and [e["recipe"] for e in record["earlier"]] == ["pincer-dense"]
+    assert record["earlier"][0]["steps"] == 12 and len(record["earlier"][0]["sessions"]) == 2
+    report = zoo(tmp_path)
+    assert "| pincer-dense | 12 / 12 |" in report and "| pincer-dense-long | 4 / 4 |" in report
+    assert "from step" not in zoo(tmp_path, "--minutes", "5", "--foreground")
+
+
+def _zoo_module(root: Path):
+    """benchmarks/zoo.py imported, its recipes and states under ``root``."""
+    spec = importlib.util.spec_from_file_location("zoo_script", ZOO)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    module.use_root(root)
+    return module
 
 
 def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_ones(pincer, tmp_path):
