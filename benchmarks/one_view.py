@@ -1,7 +1,7 @@
 """One camera view, answered with pose and joints: the shipped Allegro any-frame pair on the sensor's views.
 
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
-[--refine-steps 8]
+[--refine-steps 8] [--renderer sensor|raycast]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
@@ -15,6 +15,14 @@ steps (``--keep m`` > 1: the ``m`` best-ranked hypotheses each refined, the best
 ``Predictor(refine_hypotheses=m)``); the table case through scene preparation (the plane at 5 mm,
 ``ScenePreparation(plane_mm=5)``). It prints the mean joint error (rad), rotation (degrees),
 translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread.
+
+``--renderer raycast`` makes the views another way: a 320 x 240 pinhole depth camera (60 degrees
+across) ray-casting the gripper's meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`), one
+point per pixel that hits, at the same held-out configurations' distribution, the same camera
+placement (0.3-0.7 m, any direction, rolled) and range noise; in the scene case a grasped object
+mesh and a 0.6 m table slab under the hand, through the same preparation (with a 3 mm voxel grid:
+such a view holds tens of thousands of points). Each cloud is then the model's size by the
+predictor's own rule (farthest-point samples).
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ import torch
 from gripper_cvae import GripperError, Predictor, load_model
 from gripper_cvae.data.preparation import ScenePreparation
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.pose_table import posed_clouds, score_poses
+from gripper_cvae.evaluation.pose_table import posed_clouds, raycast_clouds, score_poses
 from gripper_cvae.model.pretrained import pretrained_checkpoint
 from gripper_cvae.timing import median_ms
 
@@ -39,6 +47,10 @@ CASES = {
 }
 
 
+RAYCAST_SCENE = ScenePreparation(voxel_mm=3, plane_mm=5)
+"""A ray-cast scene's preparation: such a view holds tens of thousands of points, so a voxel grid too."""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--clouds", type=int, default=500)
@@ -46,25 +58,33 @@ def main() -> None:
     parser.add_argument("--keep", type=int, nargs="+", default=[1], help="hypotheses refined (refine_hypotheses)")
     parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
     parser.add_argument("--refine-steps", type=int, default=8)
+    parser.add_argument("--renderer", choices=["sensor", "raycast"], default="sensor",
+                        help="the views: the project's sensor (the training clouds' own), or ray-cast meshes")
     args = parser.parse_args()
     torch.set_num_threads(1)
     any_frame = load_model(pretrained_checkpoint("allegro", "dense", "any"))
     joints = load_model(pretrained_checkpoint("allegro", "dense"))
-    print(f"allegro, {args.clouds} clouds a case, refined by {args.refine_steps} steps, one thread")
+    print(f"allegro, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, one thread")
     print("| case | viewpoint | K | refined | joints (rad) | rotation (deg) | translation (mm) | within 10 deg "
           "| ms per view |")
     print("| --- " * 9 + "|")
     for case, (sensor, scene) in CASES.items():
-        clouds = posed_clouds(Predictor(any_frame), sensor, args.clouds)
+        if args.renderer == "raycast":
+            scene = RAYCAST_SCENE if scene is not None else None
+            clouds = raycast_clouds(Predictor(any_frame), args.clouds, scene is not None)
+            case = case.replace("pinhole view", "ray-cast view")
+        else:
+            clouds = posed_clouds(Predictor(any_frame), sensor, args.clouds)
+        listed = isinstance(clouds["points"], list)
         for viewpoint, k, keep in ((v, k, m) for v in args.viewpoints for k in args.k for m in args.keep):
             predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
                                   scene=scene, refine_hypotheses=keep)
 
-            def run(x, p=predictor):
+            def run(x, p=predictor, scene=scene):
                 return p.predict(list(x) if scene is not None else x, refine=args.refine_steps, fit=False)
             try:
                 with torch.inference_mode():
-                    n = score_poses(run, predictor, clouds, batch_size=100 if scene is None else 1)
+                    n = score_poses(run, predictor, clouds, batch_size=1 if scene is not None or listed else 100)
                     ms = median_ms(lambda: run(clouds["points"][:1]), 10)
             except GripperError as exc:
                 print(f"| {case} | {viewpoint} | {k} | {keep} | refused: {exc} |")

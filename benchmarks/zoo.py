@@ -26,7 +26,9 @@ both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` 
 with its sessions under ``gripper_cvae.zoo``, and the zoo records of the models that file held before
 under ``earlier``, so that their recipes stay done) and deletes its ``training/`` folder. An any-frame
 recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
-sensor and on complete clouds in a random camera's frame: both lower, it ships. Both models answer
+sensor, on complete clouds in a random camera's frame and on a quarter as many views ray-cast from
+the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, as another renderer makes
+them): all lower, it ships. Both models answer
 the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
 table; how many each refused is printed).
 """
@@ -228,9 +230,10 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     import torch
 
     from gripper_cvae.checkpoints import read_checkpoint
+    from gripper_cvae.data.cloud_files import model_clouds
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.data.sensor import Sensor
-    from gripper_cvae.evaluation.pose_table import posed_clouds, score_poses
+    from gripper_cvae.evaluation.pose_table import posed_clouds, raycast_clouds, score_poses
     from gripper_cvae.evaluation.table import score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
@@ -239,7 +242,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     if recipe.frame == "any":
         # the pose's rotation error on clouds of the recipe's own sensor and on complete clouds
         sensor = Sensor(**read_checkpoint(best)["datamodule_hyper_parameters"]["sensor"])
-        names, cases = ("sensor_rotation_deg", "complete_rotation_deg"), (sensor, Sensor(camera=True))
+        names, cases = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_rotation_deg"), \
+            (sensor, Sensor(camera=True), "raycast")
     else:  # the joints' error on the training sampler's clouds and on area-uniform points
         names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
     rows = {}
@@ -251,7 +255,12 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         # printed; where no cloud is accepted by both, a model that accepts them all is scored on them all,
         # and one that refused any scores infinity there
         sampling = Predictor(models["trained"])
-        clouds = [posed_clouds(sampling, case, held_out) for case in cases]
+        clouds = [posed_clouds(sampling, case, held_out) for case in cases[:2]]
+        # views ray-cast from the meshes, as another renderer makes them, resampled to the model's size
+        # as the predictor would: a quarter as many (each costs a render)
+        views = raycast_clouds(sampling, max(1, held_out // 4))
+        points = model_clouds(views["points"], models["trained"].hparams.num_points)[0]
+        clouds.append({**views, "points": points, "hand": torch.ones(points.shape[:2], dtype=torch.bool)})
         accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
                     for c in clouds]
         both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]

@@ -4,6 +4,8 @@
   of the paper (Fully Dense, Handprint, Cluster), moved by FK.
 * :mod:`.sampling`: collision-free configurations and their clouds, from seeded streams.
 * :mod:`.sensor`: what a depth camera does to a cloud (one view, noise, dropout, outliers).
+* :mod:`.depth_camera`: one view ray-cast from the meshes, as a real camera gives it (the sensor's
+  reference, for evaluation).
 * :mod:`.datamodule`: the LightningDataModule of every gripper (distinct streams per rank
   and worker); :mod:`.joint_sets`: external joint files (MultiDex ``.pt``, ``.csv``, ``.npy``).
 * :mod:`.input_checks`: what the training clouds looked like, to refuse clouds unlike them.

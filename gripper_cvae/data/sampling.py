@@ -57,11 +57,12 @@ class PairSampler(torch.nn.Module):
         self.sensor = sensor or Sensor()
         self.kinematics = gripper.kinematics
         self.collision = SelfCollision(gripper, delta)
-        self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, num_points, surface_seed,
+        drawn = num_points * self.sensor.oversample  # the sensor gives num_points of them
+        self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, drawn, surface_seed,
                                    uniform_share)
         seeds = [layout_seed(surface_seed, k) for k in range(1, layouts)]
         self.other_layouts = torch.nn.ModuleList(
-            CloudSampler(gripper, SurfaceSamples(gripper, s), kind, num_points, s, uniform_share) for s in seeds)
+            CloudSampler(gripper, SurfaceSamples(gripper, s), kind, drawn, s, uniform_share) for s in seeds)
         # fixed at construction so that a batch depends only on its generator, never on
         # what this process drew before (workers and ranks must agree)
         self.acceptance = self.acceptance_rate(4096)

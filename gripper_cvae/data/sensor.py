@@ -58,6 +58,13 @@ class Sensor:
         outlier_margin_mm: see ``outliers`` (mm).
         view: keep only the points seen from one random direction per cloud.
         pixel_mm: pixel size of the view's depth test (mm).
+        oversample: with ``view``: the hand (and the object and table in their shares) is drawn
+            this many times as densely as the cloud's ``N`` points for the view test
+            (:class:`~gripper_cvae.data.sampling.PairSampler` draws ``oversample x N`` hand points),
+            and the ``N`` points given are farthest-point samples of what the camera sees, as the
+            predictor resamples a camera's cloud (:func:`farthest_index`); a complete clean cloud is
+            thinned the same way. 1: the view keeps random ones of ``N`` drawn points. Denser draws
+            let less of the hidden surface through the depth test (``benchmarks/sensor_vs_raycast.py``).
         depth_tolerance_mm: a point behind the nearest depth of its pixel by more than this is hidden (mm).
         camera: give clouds in the frame of a camera placed around the hand (its ``+z`` the
             optical axis), with the root frame's pose in it (:meth:`observe`).
@@ -95,6 +102,7 @@ class Sensor:
     outlier_margin_mm: float = 20.0
     view: bool = False
     pixel_mm: float = 4.0
+    oversample: int = 1
     depth_tolerance_mm: float = 6.0
     camera: bool = False
     pinhole: bool = False
@@ -123,6 +131,10 @@ class Sensor:
         for name in ("pixel_mm", "depth_tolerance_mm"):
             if getattr(self, name) <= 0:
                 raise GripperError(f"sensor.{name} must be > 0 (mm), got {getattr(self, name)}")
+        if not isinstance(self.oversample, int) or self.oversample < 1:
+            raise GripperError(f"sensor.oversample must be a whole number >= 1, got {self.oversample!r}")
+        if self.oversample > 1 and not self.view:
+            raise GripperError("sensor.oversample needs sensor.view true (it densifies the view test)")
         for name in ("share", "foreign_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise GripperError(f"sensor.{name} must be in [0, 1], got {getattr(self, name)}")
@@ -162,7 +174,8 @@ class Sensor:
     def label(self) -> str:
         """A short description, e.g. ``view, noise 1 mm`` (``perfect`` when inactive)."""
         parts = (["camera frame"] if self.camera else []) \
-            + ([("pinhole " if self.pinhole else "") + "view"] if self.view else []) \
+            + ([("pinhole " if self.pinhole else "") + "view"
+                + (f" of {self.oversample}x dense samples" if self.oversample > 1 else "")] if self.view else []) \
             + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
             + ([f"noise {self.noise_mm:g} mm"] if self.noise_mm else []) \
             + ([f"range noise {self.range_noise_mm:g} mm at 0.5 m"] if self.range_noise_mm else []) \
@@ -222,7 +235,8 @@ class Sensor:
         """What the sensor gives of perfect root-frame hand clouds.
 
         Args:
-            points: ``(B, N, 3)`` metres, the hand in its root frame.
+            points: ``(B, N, 3)`` metres, the hand in its root frame (``(B, oversample N, 3)`` with
+                ``oversample``: ``N`` points are given).
             generator: the random stream.
             grasp: ``(B, 3)`` centre between the fingertips (metres) and ``(B,)`` the tips' mean
                 distance from it: where the object goes (needed with ``object``).
@@ -238,6 +252,9 @@ class Sensor:
             root-frame point ``x`` is at ``R x + t``).
         """
         b, n, _ = points.shape
+        if n % self.oversample:
+            raise GripperError(f"sensor.oversample {self.oversample} needs a multiple of it hand points, got {n}")
+        n_out = n // self.oversample
         if not self.active:
             return {"points": points, "hand": torch.ones(b, n, dtype=torch.bool, device=points.device)}
         centre = points.mean(1)
@@ -282,8 +299,14 @@ class Sensor:
                                  present=keep)
         if self.dropout:
             keep &= torch.rand(keep.shape, generator=generator, device=points.device) >= self.dropout
-        source = refill_index(keep, generator) if everything.shape[1] == n else choose_index(keep, n, generator)
+        if self.oversample > 1:  # the clean clouds thinned the same way: all their hand points kept
+            if clean is not None:
+                keep = torch.where(clean[:, None], torch.arange(everything.shape[1], device=keep.device) < n, keep)
+            source = farthest_index(everything, keep, n_out, generator)
+        else:
+            source = refill_index(keep, generator) if everything.shape[1] == n else choose_index(keep, n, generator)
         out = everything.gather(1, source[..., None].expand(-1, -1, 3))
+        thinned = out if self.oversample > 1 else points  # a clean cloud as it is given
         hand = source < n
         if self.noise_mm:
             out = out + torch.randn(out.shape, generator=generator, device=out.device) * (self.noise_mm * 1e-3)
@@ -304,11 +327,11 @@ class Sensor:
             margin = self.outlier_margin_mm * 1e-3
             lo, hi = out.amin(1, keepdim=True) - margin, out.amax(1, keepdim=True) + margin
             uniform = lo + (hi - lo) * torch.rand(out.shape, generator=generator, device=out.device)
-            swap = torch.rand(b, n, 1, generator=generator, device=out.device) < self.outliers
+            swap = torch.rand(b, n_out, 1, generator=generator, device=out.device) < self.outliers
             out = torch.where(swap, uniform, out)
             hand = hand & ~swap[..., 0]
         if clean is not None:
-            out = torch.where(clean[:, None, None], points, out)
+            out = torch.where(clean[:, None, None], thinned, out)
             hand = hand | clean[:, None]
         result = {"points": out, "hand": hand}
         if self.camera:
@@ -443,6 +466,55 @@ def refill_index(keep: torch.Tensor, generator: torch.Generator | None = None) -
     count = keep.sum(1, keepdim=True)
     pick = (torch.rand(b, n, generator=generator, device=keep.device) * count).long().clamp_max(count - 1)
     return torch.where(keep, torch.arange(n, device=keep.device).expand(b, n), kept_first.gather(1, pick))
+
+
+FARTHEST_POOL = 2
+""":func:`farthest_index` chooses among at most this many times ``n`` random kept points: a training
+batch's view costs half of what its ~2,000 seen points would, and the choice stays evenly spread."""
+
+
+def farthest_index(points: torch.Tensor, keep: torch.Tensor, n: int,
+                   generator: torch.Generator | None = None) -> torch.Tensor:
+    """``(B, n)`` indices of ``n`` farthest-point samples of each cloud's kept points, batched.
+
+    Args:
+        points: ``(B, P, 3)``.
+        keep: ``(B, P)`` bool, the points that may be chosen; a row with fewer than ``n`` gives all of
+            them and random repeats (:func:`choose_index`), one with none its first point.
+        n: points per cloud.
+        generator: the random first point of each cloud.
+
+    The rule of :func:`~gripper_cvae.data.cloud_files.resample` (a camera's cloud as the predictor
+    makes it the model's size), ``n`` steps over the whole batch at once.
+    """
+    b, p = keep.shape
+    keep = keep.clone()
+    keep[~keep.any(1), 0] = True
+    count = keep.sum(1)
+    rows = torch.arange(b, device=keep.device)
+    # the kept points first, in random order (the first of each row starts it), the rest cut off at
+    # FARTHEST_POOL n: each step then costs those candidates only
+    order = torch.argsort(torch.rand(b, p, generator=generator, device=keep.device) + (~keep) * 2.0, dim=1)
+    order = order[:, :min(int(count.max()), FARTHEST_POOL * n)]
+    count = count.clamp_max(order.shape[1])
+    candidates = points.gather(1, order[..., None].expand(-1, -1, 3))  # (B, M, 3)
+    valid = torch.arange(order.shape[1], device=keep.device) < count[:, None]
+    dist = torch.where(valid, float("inf"), -1.0).to(points.dtype)  # a padded slot stays at -1: never chosen
+    current = torch.zeros(b, dtype=torch.long, device=keep.device)
+    chosen = torch.empty(b, n, dtype=torch.long, device=keep.device)
+    x, y, z = (c.contiguous() for c in candidates.unbind(-1))  # (B, M) each: a sum over a last axis of 3 is slow
+    for k in range(n):
+        chosen[:, k] = current
+        d = (x - x[rows, current][:, None]).square_()
+        d += (y - y[rows, current][:, None]).square_()
+        d += (z - z[rows, current][:, None]).square_()
+        torch.minimum(dist, d, out=dist)
+        current = dist.argmax(1)
+    chosen = order.gather(1, chosen)
+    few = count < n  # all the kept points, then random repeats of them
+    if few.any():
+        chosen[few] = choose_index(keep[few], n, generator)
+    return chosen
 
 
 def choose_index(keep: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:

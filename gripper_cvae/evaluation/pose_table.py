@@ -87,19 +87,51 @@ def file_clouds(predictor: Predictor, joints: torch.Tensor, poses: torch.Tensor,
     return {"points": points, "joints": joints, "pose": pose, "hand": torch.ones(points.shape[:2], dtype=torch.bool)}
 
 
+def raycast_clouds(predictor: Predictor, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
+                   ) -> dict[str, torch.Tensor | list[torch.Tensor]]:
+    """``n`` views ray-cast from the gripper's meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`,
+    320 x 240, 60 degrees): :func:`posed_clouds`' keys but ``hand``, with ``points`` a list of ``(P_i, 3)``
+    clouds in the camera's frame (a few thousand points each). The configurations are held out, the
+    cameras placed as the sensor's (0.3-0.7 m from the hand, any direction, rolled); ``scene``: with a
+    grasped object mesh and a 0.6 m table slab under the hand (:meth:`DepthCamera.scene_meshes`)."""
+    from ..data.depth_camera import DepthCamera
+    from ..data.held_out import held_out_joints
+    from ..data.scene import camera_directions
+
+    gripper = predictor.model.gripper
+    camera = DepthCamera(gripper, range_noise_mm=range_noise_mm)
+    generator = torch.Generator().manual_seed(seed)
+    joints = held_out_joints(gripper, n, seed)
+    directions = camera_directions(n, generator)
+    distances = 0.3 + 0.4 * torch.rand(n, generator=generator)
+    views, poses = [], []
+    for q, d, r in zip(joints, directions, distances):
+        pose = camera.look_at(q, d, float(r), generator)
+        others = camera.scene_meshes(q, generator, direction=d) if scene else []
+        views.append(camera.render(q, pose, others, generator)["points"])
+        poses.append(pose)
+    return {"points": views, "joints": joints, "pose": torch.stack(poses)}
+
+
 def score_poses(run: Callable[[torch.Tensor], Answer], predictor: Predictor, clouds: dict[str, torch.Tensor],
                 batch_size: int = 500) -> dict[str, float]:
     """``{"pose/rotation_deg": ..., "joint/rad": ...}`` of ``run``'s answers to ``clouds``, and
-    ``hand/accuracy_pct`` and ``hand/foreign_rejected_pct`` when the answers carry a hand mask."""
+    ``hand/accuracy_pct`` and ``hand/foreign_rejected_pct`` when the answers carry a hand mask and
+    ``clouds`` which points are the hand's. ``clouds["points"]``: ``(B, N, 3)``, or a list of
+    ``(P_i, 3)`` clouds of their own sizes (:func:`raycast_clouds`; ``run`` then gets lists)."""
     g = predictor.model.gripper
     pose_error = PoseError(g, predictor.model._reach)
     joint_error = JointError(g.kinematics.lower, g.kinematics.upper)
     masks, masked = hand_metrics(""), False
-    for p, q, truth, hand in zip(*(clouds[k].split(batch_size) for k in ("points", "joints", "pose", "hand"))):
+    points = clouds["points"]
+    batches = [points[i:i + batch_size] for i in range(0, len(points), batch_size)] \
+        if isinstance(points, list) else points.split(batch_size)
+    hands = clouds["hand"].split(batch_size) if "hand" in clouds else [None] * len(batches)
+    for p, q, truth, hand in zip(batches, clouds["joints"].split(batch_size), clouds["pose"].split(batch_size), hands):
         answer = run(p)
         pose_error.update(answer.joints, answer.pose, q, truth)
         joint_error.update(answer.joints, q)
-        if answer.hand is not None:
+        if answer.hand is not None and hand is not None:
             masks.update(answer.hand, hand.long())
             masked = True
     out = {**{f"pose/{k}": float(v) for k, v in pose_error.compute().items()},

@@ -21,13 +21,27 @@ from ..gripper.gripper import Gripper
 from ..transforms import transform_points
 
 
-def chamfer(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Symmetric chamfer distance: ``(B, N, 3)`` and ``(B, M, 3)`` metres -> ``(B,)`` mean squared metres."""
+FOREIGN_M2 = 1.0
+"""Squared metres added to a foreign point's distance (hand weight 0) in :func:`chamfer`: never the nearest."""
+
+
+def chamfer(a: torch.Tensor, b: torch.Tensor, b_weights: torch.Tensor | None = None) -> torch.Tensor:
+    """Symmetric chamfer distance: ``(B, N, 3)`` and ``(B, M, 3)`` metres -> ``(B,)`` mean squared metres.
+
+    ``b_weights`` ``(B, M)`` in [0, 1] (a hand mask of the observed cloud ``b``): ``b``'s mean distance
+    to ``a`` is weighted by it, and a point of weight ``w`` is ``(1 - w)`` :data:`FOREIGN_M2` farther from
+    every point of ``a``, so that an object or a table beside the hand is neither explained by it nor
+    explains it."""
     # |a|^2 + |b|^2 - 2 a.b with the product fused into one batched GEMM, instead of an
     # (B, N, M, 3) difference tensor
     squares = (a * a).sum(-1)[:, :, None] + (b * b).sum(-1)[:, None, :]
     d = torch.baddbmm(squares, a, b.transpose(1, 2), alpha=-2).clamp_min(0)
-    return d.min(dim=2).values.mean(-1) + d.min(dim=1).values.mean(-1)
+    if b_weights is None:
+        return d.min(dim=2).values.mean(-1) + d.min(dim=1).values.mean(-1)
+    w = b_weights.to(d.dtype)
+    a_to_b = (d + (1 - w[:, None, :]) * FOREIGN_M2).min(dim=2).values.mean(-1)
+    b_to_a = (d.min(dim=1).values * w).sum(-1) / w.sum(-1).clamp_min(1e-6)
+    return a_to_b + b_to_a
 
 
 class HandCloud:
@@ -118,7 +132,7 @@ class ChamferFit:
 
 
 def chamfer_scores(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,
-                   observed_points: int = 128) -> torch.Tensor:
+                   observed_points: int = 128, weights: torch.Tensor | None = None) -> torch.Tensor:
     """How well each candidate's hand cloud matches its cloud: chamfer, lower is better.
 
     Args:
@@ -127,17 +141,22 @@ def chamfer_scores(hand: HandCloud, points: torch.Tensor, candidates: torch.Tens
             per candidate (e.g. a cloud moved into K pose hypotheses' root frames), metres.
         candidates: ``(B, K, J)`` radians.
         observed_points: at most this many observed points (an even stride) enter the chamfer.
+        weights: ``(B, N)`` in [0, 1], each observed point's hand weight (a hand mask), or ``None``: all
+            the hand's (:func:`chamfer`).
 
     Returns:
         ``(B, K)`` mean squared metres.
     """
     b, k, j = candidates.shape
-    points = points[..., ::max(1, -(-points.shape[-2] // observed_points)), :]
+    stride = max(1, -(-points.shape[-2] // observed_points))
+    points = points[..., ::stride, :]
     if points.dim() == 3:
         points = points[:, None].expand(-1, k, -1, -1)
+    if weights is not None:
+        weights = weights[:, None, ::stride].expand(-1, k, -1).reshape(b * k, -1)
     with torch.no_grad():
         model = hand(candidates.reshape(b * k, j))
-        return chamfer(model, points.reshape(b * k, *points.shape[2:])).view(b, k)
+        return chamfer(model, points.reshape(b * k, *points.shape[2:]), weights).view(b, k)
 
 
 def select_by_chamfer(hand: HandCloud, points: torch.Tensor, candidates: torch.Tensor,

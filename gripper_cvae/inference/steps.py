@@ -58,9 +58,9 @@ from .answer import Answer, identity_poses
 from .fitting import SurfaceDistance
 from .refinement import Refiner
 
-HypothesisScore = Callable[[torch.Tensor, "torch.Tensor | None", torch.Tensor], torch.Tensor]
-"""``(points (B, N, 3) cloud frame, pose (B, K, 4, 4) or None, joints (B, K, J)) -> (B, K)``, lower better
-(:mod:`gripper_cvae.inference.viewpoint`)."""
+HypothesisScore = Callable[[torch.Tensor, "torch.Tensor | None", torch.Tensor, "torch.Tensor | None"], torch.Tensor]
+"""``(points (B, N, 3) cloud frame, pose (B, K, 4, 4) or None, joints (B, K, J), hand mask (B, N) or None)
+-> (B, K)``, lower better (:mod:`gripper_cvae.inference.viewpoint`)."""
 
 
 @dataclass
@@ -279,7 +279,8 @@ class PoseHypotheses(Step):
             return features, pose, hand
         # the any-frame model's own joints rank its poses (better than a joint model's, measured in
         # docs/inference.md, and without K passes of the larger model)
-        score = self.score(points, pose.view(b, k, 4, 4), model.decode_joints(features).view(b, k, -1))
+        score = self.score(points, pose.view(b, k, 4, 4), model.decode_joints(features).view(b, k, -1),
+                           None if hand is None else hand[::k])
         best = score.topk(min(self.keep, k), dim=1, largest=False).indices  # (B, m), the best first
         pick = (best + torch.arange(b, device=points.device)[:, None] * k).flatten()
         return features[pick], pose[pick], None if hand is None else hand[pick]
@@ -348,7 +349,7 @@ class Select(Step):
             return t
         b, k = t.joints.shape[:2]
         pose = None if t.pose is None else t.pose[:, None].expand(b, k, 4, 4)
-        pick = self.score(t.points, pose, t.joints).argmin(dim=1)
+        pick = self.score(t.points, pose, t.joints, t.hand).argmin(dim=1)
         return replace(t, joints=t.joints[torch.arange(b, device=t.joints.device), pick])
 
 
@@ -394,7 +395,8 @@ class PickHypothesis(Step):
         joints = t.single_joints(self.name)
         b = len(joints) // m
         points = t.points[::m]  # each cloud once: its rows are copies
-        pick = self.score(points, t.pose.view(b, m, 4, 4), joints.view(b, m, -1)).argmin(dim=1)
+        pick = self.score(points, t.pose.view(b, m, 4, 4), joints.view(b, m, -1),
+                          None if t.hand is None else t.hand[::m]).argmin(dim=1)
         rows = pick + torch.arange(b, device=pick.device) * m
         return replace(t, points=points, pose=t.pose[rows], joints=joints[rows], features=t.features[rows],
                        hand=None if t.hand is None else t.hand[rows], candidates=1)

@@ -164,7 +164,9 @@ class Tracker:
         for step in self.predictor.input_steps(self.units):
             t = step(t)
         pose = torch.stack([a.pose, b.pose], 1).to(t.points) if a.estimated_pose else None
-        score = self.predictor.hypothesis_score()(t.points, pose, torch.stack([a.joints, b.joints], 1).to(t.points))
+        hand = a.hand if a.hand is not None else b.hand  # the frame's points, resampled the same way for both
+        score = self.predictor.hypothesis_score()(t.points, pose, torch.stack([a.joints, b.joints], 1).to(t.points),
+                                                  None if hand is None else hand.to(t.points))
         return bool(score[0, 0] < score[0, 1])
 
     def _full(self, points) -> Answer:

@@ -13,7 +13,10 @@ cloud frame's origin would see it:
   that depth counts against the hypothesis.
 
 Both take ``points`` ``(B, N, 3)`` in the cloud's frame, ``pose`` ``(B, K, 4, 4)`` (``None``: the
-clouds are in the root frame) and ``joints`` ``(B, K, J)``, and return ``(B, K)``, lower is better.
+clouds are in the root frame), ``joints`` ``(B, K, J)`` and optionally ``weights`` ``(B, N)`` in [0, 1],
+a hand mask: the observed points are then the hand's in proportion (a grasped object is not for
+the hand to explain; as an occluder it still bounds the free space). They return ``(B, K)``, lower is
+better.
 Measured on one view of the shipped Allegro any-frame model (docs/inference.md, section 7).
 """
 
@@ -36,12 +39,13 @@ class ChamferScore:
     def __init__(self, hand: HandCloud):
         self.hand = hand
 
-    def __call__(self, points: torch.Tensor, pose: torch.Tensor | None, joints: torch.Tensor) -> torch.Tensor:
+    def __call__(self, points: torch.Tensor, pose: torch.Tensor | None, joints: torch.Tensor,
+                 weights: torch.Tensor | None = None) -> torch.Tensor:
         if pose is None:
-            return chamfer_scores(self.hand, points, joints)
+            return chamfer_scores(self.hand, points, joints, weights=weights)
         b, k, n = *pose.shape[:2], points.shape[1]
         root = canonical(points.repeat_interleave(k, 0), pose.reshape(b * k, 4, 4)).to(points.dtype)
-        return chamfer_scores(self.hand, root.view(b, k, n, 3), joints)
+        return chamfer_scores(self.hand, root.view(b, k, n, 3), joints, weights=weights)
 
 
 class ViewScore:
@@ -70,26 +74,30 @@ class ViewScore:
         return self
 
     def __call__(self, points: torch.Tensor, pose: torch.Tensor | None, joints: torch.Tensor,
-                 chunk: int = 512) -> torch.Tensor:
+                 weights: torch.Tensor | None = None, chunk: int = 512) -> torch.Tensor:
         """In chunks of ``chunk`` clouds times candidates: ``(chunk, M, S)`` distances at most."""
         if pose is None:
             raise GripperError("a viewpoint needs clouds in the camera's frame and a model that reads any frame "
                                "(it estimates the pose); for clouds in the gripper's root frame use viewpoint none")
         b, k = pose.shape[:2]
         step = max(1, chunk // k)
-        return torch.cat([self._score(points[i:i + step], pose[i:i + step], joints[i:i + step])
+        weights = points.new_ones(points.shape[:2]) if weights is None else weights.to(points.dtype)
+        return torch.cat([self._score(points[i:i + step], pose[i:i + step], joints[i:i + step], weights[i:i + step])
                           for i in range(0, b, step)])
 
-    def _score(self, points: torch.Tensor, pose: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
+    def _score(self, points: torch.Tensor, pose: torch.Tensor, joints: torch.Tensor,
+               weights: torch.Tensor) -> torch.Tensor:
         b, k = pose.shape[:2]
         frames = self.gripper.cloud_frames(joints.reshape(b * k, -1))
         rotation, shift = pose.reshape(b * k, 4, 4)[:, :3, :3], pose.reshape(b * k, 4, 4)[:, None, :3, 3]
         hand = transform_points(frames, self.local, self.link) @ rotation.transpose(1, 2) + shift  # (BK, S, 3)
         normal = transform_normals(frames, self.normal, self.link) @ rotation.transpose(1, 2)
         facing = ((normal * hand).sum(-1) < 0).to(hand.dtype)  # (BK, S): its outward normal toward the camera
-        seen = points[:, ::max(1, -(-points.shape[1] // self.observed))].repeat_interleave(k, 0)  # (BK, M, 3)
+        stride = max(1, -(-points.shape[1] // self.observed))
+        seen = points[:, ::stride].repeat_interleave(k, 0)  # (BK, M, 3)
+        w = weights[:, ::stride].repeat_interleave(k, 0)  # (BK, M)
         distance = torch.cdist(seen, hand) + (1 - facing[:, None, :]) * 1e3  # back faces never nearest
-        observed_to_visible = distance.amin(2).mean(1)
+        observed_to_visible = (distance.amin(2) * w).sum(1) / w.sum(1).clamp_min(1e-6)
         rays = torch.cdist(torch.nn.functional.normalize(hand, dim=-1), torch.nn.functional.normalize(seen, dim=-1))
         nearest = rays.argmin(-1)  # (BK, S): the observed point on (nearly) each sample's ray
         depth = seen.norm(dim=-1).gather(1, nearest)

@@ -9,7 +9,7 @@ from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.data.datamodule import GripperDataModule
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.data.scene import camera_directions, object_points, table_points
-from gripper_cvae.data.sensor import Sensor, choose_index, refill, visible_from, visible_from_camera
+from gripper_cvae.data.sensor import Sensor, choose_index, farthest_index, refill, visible_from, visible_from_camera
 
 
 def two_walls(n: int = 400) -> torch.Tensor:
@@ -98,6 +98,7 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("toward", (0.0, 0.0, 0.0), "sensor.toward must be a non-zero"),
     ("pinhole", True, "sensor.pinhole needs sensor.camera true"), ("fov_degrees", 180.0, "sensor.fov_degrees"),
     ("table_extent_m", -0.1, "sensor.table_extent_m must be >= 0"), ("foreign_share", 1.5, "sensor.foreign_share"),
+    ("oversample", 0, "sensor.oversample must be a whole number >= 1"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
@@ -235,3 +236,44 @@ def test_a_share_of_the_clouds_stays_complete_and_clean(pincer):
     assert untouched.float().mean().item() == pytest.approx(0.7, abs=0.08)
     assert mixed["hand"][untouched].all() and not mixed["hand"][~untouched].all()
     assert Sensor(view=True, share=0.5).label == "view (on 50% of the clouds)"
+
+
+def test_an_oversampled_view_is_a_farthest_point_thinning_of_what_a_dense_cloud_shows(pincer):
+    """``oversample 4``: 4 N hand points drawn for the view test, N farthest-point samples of the seen
+    ones given; complete clean clouds thinned the same way (how much hidden surface a view lets through is
+    measured against ray-cast views by benchmarks/sensor_vs_raycast.py)."""
+    g = load_gripper(pincer, log=lambda *_: None)
+    with pytest.raises(GripperError, match="sensor.oversample needs sensor.view true"):
+        Sensor(oversample=2)
+    dense = PairSampler(g, num_points=256).sample(40, seeded_generator(0, 6))  # the 4 x 64 points drawn
+    sensor = Sensor(camera=True, pinhole=True, view=True, oversample=4, pixel_mm=3.0, object="sphere", table=True,
+                    foreign_share=0.5, share=0.75)
+    seen = PairSampler(g, num_points=64, sensor=sensor).sample(40, seeded_generator(0, 6))
+    assert seen["points"].shape == (40, 64, 3) and seen["hand"].shape == (40, 64)
+    assert "view of 4x dense samples" in sensor.label
+    back = (seen["points"] - seen["pose"][:, None, :3, 3]) @ seen["pose"][:, :3, :3]  # the root frame
+    near = torch.cdist(back, dense["points"], compute_mode="donot_use_mm_for_euclid_dist").amin(-1) < 1e-5
+    assert torch.equal(near, seen["hand"])  # the hand's points are of the dense cloud, the others are not
+    complete = seen["hand"].all(1) & (torch.tensor([len(torch.unique(p, dim=0)) for p in back]) == 64)
+    assert complete.float().mean() > 0.15  # the clean quarter (and views that saw 64 points or more)
+    # evenly spread: the smallest gap between chosen points is far above a random choice's
+    gaps = torch.stack([torch.pdist(p).min() for p in back[complete]])
+    random = torch.stack([torch.pdist(p[torch.randperm(256, generator=torch.Generator().manual_seed(i))[:64]]).min()
+                          for i, p in enumerate(dense["points"][complete])])
+    assert gaps.median() > 2 * random.median()
+
+
+def test_farthest_index_spreads_its_choice_over_the_kept_points_and_repeats_when_few():
+    points = torch.rand(3, 600, 3, generator=torch.Generator().manual_seed(0))
+    keep = torch.rand(3, 600, generator=torch.Generator().manual_seed(1)) < 0.1  # ~60: all candidates (FARTHEST_POOL)
+    keep[2] = False
+    keep[2, :5] = True  # 5 kept: all of them, then repeats
+    idx = farthest_index(points, keep, 32, torch.Generator().manual_seed(0))
+    assert idx.shape == (3, 32) and keep.gather(1, idx).all()
+    assert len(set(idx[0].tolist())) == 32 and set(idx[2].tolist()) == {0, 1, 2, 3, 4}
+    # each chosen point is the kept point farthest from those chosen before it
+    assert int(keep[0].sum()) <= 64
+    chosen, rest = points[0, idx[0]], points[0, keep[0]]
+    for k in range(1, 32):
+        farthest = torch.cdist(rest, chosen[:k]).amin(1).max()
+        assert torch.isclose(torch.cdist(chosen[k:k + 1], chosen[:k]).min(), farthest)

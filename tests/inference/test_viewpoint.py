@@ -20,9 +20,9 @@ from pytorch_kinematics.transforms import so3_exp_map
 from tests.helpers import TINY
 
 
-def views(g, n=12, seed=2):
+def views(g, n=12, seed=2, num_points=256):
     """One view of each of ``n`` hands in a camera's frame, with their true poses and joints."""
-    sampler = PairSampler(g, num_points=256, sensor=Sensor(camera=True, view=True))
+    sampler = PairSampler(g, num_points=num_points, sensor=Sensor(camera=True, view=True))
     return sampler.sample(n, seeded_generator(0, seed))
 
 
@@ -65,3 +65,27 @@ def test_a_viewpoint_needs_a_model_that_reads_any_frame_and_changes_the_ranking_
     assert answer.joints.shape == (4, 3) and answer.estimated_pose
     with pytest.raises(GripperError, match="a viewpoint needs clouds in the camera's frame"):
         ViewScore(any_frame.gripper, predictor.surface())(torch.zeros(1, 8, 3), None, torch.zeros(1, 2, 3))
+
+
+def test_foreign_points_weighted_out_of_a_score_change_nothing(pincer):
+    """A hand mask's weights: points of weight 0 (an object beside the hand) are neither explained by a
+    hypothesis nor explain it, in both scores; without the weights they change the ranking."""
+    g = load_gripper(pincer, log=lambda *_: None)
+    batch = views(g, n=6, num_points=64)  # with the foreign points, no more than the 128 the scores compare
+    predictor = Predictor(GripperCVAE(str(pincer), pose=True, **TINY).eval())
+    wrong = about_centre(batch["pose"], batch["points"], 90, 0)
+    poses = torch.stack([batch["pose"], wrong], 1)
+    joints = batch["joints"][:, None].expand(-1, 2, -1)
+    # a 2 cm box of foreign points 20 cm beside each hand, across the camera's line of sight: on no ray of the
+    # hand's, so it bounds no free space
+    centre = batch["points"].mean(1, keepdim=True)
+    side = torch.nn.functional.normalize(torch.linalg.cross(centre, torch.tensor([[[1.0, 0.0, 0.0]]]).expand_as(centre)),
+                                         dim=-1)
+    junk = centre + 0.2 * side + 0.02 * torch.rand(6, 64, 3, generator=torch.Generator().manual_seed(1))
+    cluttered = torch.cat([batch["points"], junk], 1)
+    weights = torch.cat([torch.ones(6, 64), torch.zeros(6, 64)], 1)
+    for score in (ViewScore(g, SurfaceSamples(g, OWN_SEED)), predictor.hypothesis_score()):
+        clean = score(batch["points"], poses, joints)
+        masked = score(cluttered, poses, joints, weights)
+        assert torch.allclose(masked, clean, rtol=1e-4, atol=1e-9)
+        assert not torch.allclose(score(cluttered, poses, joints), clean, rtol=1e-2)

@@ -1,0 +1,76 @@
+"""How close the project's fast sensor's views are to ray-cast ones, at the same hands and cameras.
+
+Usage: python benchmarks/sensor_vs_raycast.py [--gripper allegro] [--views 40] [--settings 1:4 4:2 4:1.5 8:1]
+
+For held-out configurations and cameras (0.3-0.7 m, any direction), it renders one view by ray
+casting the meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`, 320 x 240, 60 degrees, no
+noise) and one by the fast sensor's point z-buffer
+(:func:`~gripper_cvae.data.sensor.visible_from_camera`) over ``oversample x 512`` evenly spread surface
+samples at pixel ``pixel_mm`` (at 0.5 m), for each ``--settings oversample:pixel_mm``. It prints:
+
+* **leaked**: the share of the sensor's visible samples farther than 3 mm from every ray-cast point:
+  hidden surface that the z-buffer let through (a camera never sees it);
+* **missed**: the share of the ray-cast points farther than the samples' spacing from every visible
+  sample: seen surface that the z-buffer hid;
+* the visible samples per view, and the ms per batch of 32 views of the z-buffer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import torch
+
+from gripper_cvae.data.depth_camera import DepthCamera
+from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+from gripper_cvae.data.scene import camera_directions
+from gripper_cvae.data.sensor import Sensor, visible_from_camera
+from gripper_cvae.gripper.gripper import load_gripper
+from gripper_cvae.transforms import apply_pose
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--gripper", default="allegro")
+    parser.add_argument("--views", type=int, default=40)
+    parser.add_argument("--settings", nargs="+", default=["1:4", "4:2", "4:1.5", "8:1"])
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    g = load_gripper(args.gripper, log=lambda *_: None)
+    camera = DepthCamera(g, range_noise_mm=0.0)
+    generator = torch.Generator().manual_seed(0)
+    joints = held_out_joints(g, args.views)
+    directions = camera_directions(args.views, generator)
+    distances = 0.3 + 0.4 * torch.rand(args.views, generator=generator)
+    poses = torch.stack([camera.look_at(q, d, float(r), generator) for q, d, r in zip(joints, directions, distances)])
+    truth = [camera.render(q, p)["points"] for q, p in zip(joints, poses)]
+    area = sum(float(g.meshes[n].area) for n in g.cloud_links)
+    fov = Sensor().fov_degrees
+    print(f"{args.gripper}, {args.views} views; ray-cast: {sum(map(len, truth)) / args.views:.0f} points a view")
+    print("| samples | pixel at 0.5 m (mm) | visible a view | leaked | missed | z-buffer ms per 32 views |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for setting in args.settings:
+        oversample, pixel_mm = int(setting.split(":")[0]), float(setting.split(":")[1])
+        n = 512 * oversample
+        spacing = math.sqrt(area / n)
+        clouds = apply_pose(poses, held_out_clouds(g, joints, "dense", n))  # (V, n, 3) camera frame
+        seen = visible_from_camera(clouds, pixel_mm * 1e-3 / 0.5, Sensor().depth_tolerance_mm * 1e-3, fov)
+        batch = clouds[:32]
+        start = time.perf_counter()
+        for _ in range(5):
+            visible_from_camera(batch, pixel_mm * 1e-3 / 0.5, Sensor().depth_tolerance_mm * 1e-3, fov)
+        ms = (time.perf_counter() - start) / 5 * 1e3
+        leaked = missed = 0.0
+        for c, s, t in zip(clouds, seen, truth):
+            visible = c[s]
+            leaked += float((torch.cdist(visible, t).amin(1) > 3e-3).float().mean())
+            missed += float((torch.cdist(t[::4], visible).amin(1) > spacing).float().mean())
+        v = args.views
+        print(f"| {n} | {pixel_mm:g} | {int(seen.sum()) / v:.0f} | {leaked / v:.1%} | {missed / v:.1%} | {ms:.1f} |",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
