@@ -65,7 +65,8 @@ def main() -> None:
     any_frame = load_model(pretrained_checkpoint("allegro", "dense", "any"))
     joints = load_model(pretrained_checkpoint("allegro", "dense"))
     print(f"allegro, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, one thread")
-    print("| case | viewpoint | K | refined | joints (rad) | rotation (deg) | translation (mm) | within 10 deg "
+    first = "ray-cast case" if args.renderer == "raycast" else "case"
+    print(f"| {first} | viewpoint | K | refined | joints (rad) | rotation (deg) | translation (mm) | within 10 deg "
           "| ms per view |")
     print("| --- " * 9 + "|")
     for case, (sensor, scene) in CASES.items():

@@ -106,3 +106,21 @@ def test_pose_hypotheses_and_a_root_frame_model_mend_the_any_frame_answers(name)
     assert after["pose/converged_pct"] >= before["pose/converged_pct"] + 3
     assert after["pose/rotation_deg"] <= 0.6 * before["pose/rotation_deg"]
     assert after["joint/rad"] <= 0.7 * before["joint/rad"]
+
+
+@pytest.mark.slow
+def test_the_shipped_any_frame_pair_scores_its_ray_cast_one_view_figures():
+    """docs/inference.md, section 7: `python benchmarks/one_view.py --renderer raycast`'s row for views of
+    the hand alone, 16 hypotheses ranked by the viewpoint, the 4 best refined by 8 steps (200 views)."""
+    from gripper_cvae.evaluation.pose_table import raycast_clouds
+
+    row = next(r for r in markdown_table(DOCS / "inference.md", "ray-cast case")
+               if r["ray-cast case"] == "ray-cast view, 1 mm range noise" and r["viewpoint"] == "origin"
+               and r["K"] == "16" and r["refined"] == "4")
+    predictor = any_frame_predictor("dense-any-frame", pose_hypotheses=16, viewpoint="origin", refine_hypotheses=4)
+    clouds = raycast_clouds(predictor, 200)
+    numbers = score_poses(lambda x: predictor.predict(x, refine=8, fit=False), predictor, clouds, batch_size=1)
+    assert numbers["joint/rad"] == documented(row["joints (rad)"])
+    assert numbers["pose/rotation_deg"] == documented(row["rotation (deg)"])
+    assert numbers["pose/translation_mm"] == documented(row["translation (mm)"])
+    assert numbers["pose/converged_pct"] == documented(row["within 10 deg"])
