@@ -1,13 +1,13 @@
-"""One camera view, answered with pose and joints: the shipped Allegro any-frame pair on the sensor's views.
+"""One camera view, answered with pose and joints: a shipped any-frame pair (the Allegro's by default) on one view.
 
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
-[--refine-steps 8] [--renderer sensor|raycast]
+[--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
 hand's points) it draws ``--clouds`` held-out clouds from the project's sensor (the camera
 0.3-0.7 m from the hand, its direction uniform on the sphere; the evaluation stream), answers
-each with the shipped any-frame pair (``dense-any-frame.ckpt``, its joints by ``dense.ckpt``)
+each with the shipped any-frame pair of ``--gripper`` (``dense-any-frame.ckpt``, its joints by ``dense.ckpt``)
 ranking ``K`` pose hypotheses by the chamfer to the whole hand (``viewpoint none``, the default)
 and by what the camera at the origin would see (``viewpoint origin``:
 :class:`~gripper_cvae.inference.viewpoint.ViewScore`), refined by ``--refine-steps`` Gauss-Newton
@@ -58,18 +58,24 @@ def main() -> None:
     parser.add_argument("--keep", type=int, nargs="+", default=[1], help="hypotheses refined (refine_hypotheses)")
     parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
     parser.add_argument("--refine-steps", type=int, default=8)
+    parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
+    parser.add_argument("--cases", nargs="+", choices=["alone", "scene"], default=["alone", "scene"],
+                        help="views of the hand alone, views with an object and a table")
     parser.add_argument("--renderer", choices=["sensor", "raycast"], default="sensor",
                         help="the views: the project's sensor (the training clouds' own), or ray-cast meshes")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    any_frame = load_model(pretrained_checkpoint("allegro", "dense", "any"))
-    joints = load_model(pretrained_checkpoint("allegro", "dense"))
-    print(f"allegro, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, one thread")
+    any_frame = load_model(pretrained_checkpoint(args.gripper, "dense", "any"))
+    joints = load_model(pretrained_checkpoint(args.gripper, "dense"))
+    print(f"{args.gripper}, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, "
+          "one thread")
     first = "ray-cast case" if args.renderer == "raycast" else "case"
     print(f"| {first} | viewpoint | K | refined | joints (rad) | rotation (deg) | translation (mm) | within 10 deg "
           "| ms per view |")
     print("| --- " * 9 + "|")
     for case, (sensor, scene) in CASES.items():
+        if ("scene" if scene is not None else "alone") not in args.cases:
+            continue
         if args.renderer == "raycast":
             scene = RAYCAST_SCENE if scene is not None else None
             clouds = raycast_clouds(Predictor(any_frame), args.clouds, scene is not None)

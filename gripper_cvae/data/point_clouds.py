@@ -147,13 +147,18 @@ def farthest_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.
     m = len(points)
     if n >= m:
         return np.arange(m)
-    pts = torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32))
+    # one contiguous array per coordinate: a sum over a last axis of 3 costs several times these adds
+    x, y, z = (torch.from_numpy(np.ascontiguousarray(points[:, i], dtype=np.float32)) for i in range(3))
     chosen = np.empty(n, dtype=np.int64)
     dist = torch.full((m,), float("inf"))
+    d = torch.empty(m)
     current = int(rng.integers(m))
     for k in range(n):
         chosen[k] = current
-        torch.minimum(dist, ((pts - pts[current]) ** 2).sum(1), out=dist)
+        torch.sub(x, x[current], out=d).square_()  # squares added in the order a sum over x, y, z adds them
+        d += (y - y[current]).square_()
+        d += (z - z[current]).square_()
+        torch.minimum(dist, d, out=dist)
         current = int(dist.argmax())
     return chosen
 
