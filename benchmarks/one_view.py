@@ -2,6 +2,7 @@
 
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
 [--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
+[--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
@@ -28,6 +29,7 @@ predictor's own rule (farthest-point samples).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import torch
 
@@ -61,6 +63,13 @@ def main() -> None:
     parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
     parser.add_argument("--cases", nargs="+", choices=["alone", "scene"], default=["alone", "scene"],
                         help="views of the hand alone, views with an object and a table")
+    parser.add_argument("--oversample", type=int, default=1,
+                        help="the sensor's views drawn this many times as densely, thinned by farthest points "
+                             "(--data.sensor.oversample; configs/view-dense.yaml: 4)")
+    parser.add_argument("--pixel-mm", type=float, default=None, help="the sensor's depth-test pixel at 0.5 m (mm)")
+    parser.add_argument("--occlusion", choices=["zbuffer", "mesh"], default="zbuffer",
+                        help="the sensor's view test: its point z-buffer, or the hand's points cast against its meshes "
+                             "(--data.sensor.occlusion)")
     parser.add_argument("--renderer", choices=["sensor", "raycast"], default="sensor",
                         help="the views: the project's sensor (the training clouds' own), or ray-cast meshes")
     args = parser.parse_args()
@@ -81,7 +90,13 @@ def main() -> None:
             clouds = raycast_clouds(Predictor(any_frame), args.clouds, scene is not None)
             case = case.replace("pinhole view", "ray-cast view")
         else:
+            sensor = dataclasses.replace(sensor, oversample=args.oversample, occlusion=args.occlusion,
+                                         pixel_mm=args.pixel_mm or sensor.pixel_mm)
             clouds = posed_clouds(Predictor(any_frame), sensor, args.clouds)
+            if args.oversample > 1:
+                case += f", {args.oversample}x dense, {sensor.pixel_mm:g} mm pixels"
+            if args.occlusion == "mesh":
+                case += ", mesh occlusion"
         listed = isinstance(clouds["points"], list)
         for viewpoint, k, keep in ((v, k, m) for v in args.viewpoints for k in args.k for m in args.keep):
             predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,

@@ -1,6 +1,7 @@
 # The Allegro's camera-view model on views drawn like a real camera's (issue 27): the shipped
 # any-frame model (allegro-dense-view-long-any-frame) fine-tuned on configs/view-dense.yaml's
-# views (dense draws for the view test, farthest-point samples of what is seen) for 20,000 steps
+# views (dense draws, the hand's visibility cast against its meshes, farthest-point samples of
+# what is seen) for 20,000 steps
 # at lr 5e-4, a fresh cosine. Judged as any any-frame recipe (its own sensor's views, complete
 # clouds, and ray-cast views); shipped as grippers/allegro/pretrained/dense-any-frame.ckpt if better.
 configs: [configs/default.yaml, configs/any-frame.yaml, configs/view.yaml, configs/view-dense.yaml]

@@ -33,6 +33,53 @@ from ..gripper.gripper import Gripper
 from .scene import SHAPES, camera_frames, random_rotations
 
 
+class MeshOcclusion:
+    """Which of a hand's surface points a camera sees past the hand's own meshes, exactly: the ray from
+    the camera to each point is cast against every link's mesh in that link's frame (each link's ray
+    structure built once), and a point is hidden when a face lies on its ray more than ``tolerance``
+    metres before it. A point z-buffer over surface samples lets hidden surface through its holes or
+    hides slanted surface that a camera sees (``benchmarks/sensor_vs_raycast.py``); this does neither.
+    :class:`~gripper_cvae.data.sensor.Sensor` uses it with ``occlusion: mesh``.
+
+    >>> from gripper_cvae.gripper.gripper import load_gripper
+    >>> g = load_gripper("allegro")
+    >>> q = torch.zeros(1, 16)
+    >>> frames = g.cloud_frames(q)
+    >>> points = torch.stack([frames[0, 0, :, 3], frames[0, 0, :, 3]])[None]   # the palm link's origin, twice
+    >>> MeshOcclusion(g)(points, frames, torch.tensor([[0.0, 0.0, 1.0]])).tolist()   # inside the palm: hidden
+    [[False, False]]
+    """
+
+    def __init__(self, gripper: Gripper, tolerance: float = 1e-3):
+        self.meshes = [gripper.meshes[name] for name in gripper.cloud_links]
+        self.tolerance = tolerance
+
+    def __call__(self, points: torch.Tensor, frames: torch.Tensor, origin: torch.Tensor,
+                 candidates: torch.Tensor | None = None) -> torch.Tensor:
+        """``points`` ``(B, N, 3)`` metres and ``frames`` ``(B, C, 3, 4)`` (the cloud links'), both in the
+        root frame, the camera at ``origin`` ``(B, 3)`` in it -> ``(B, N)`` bool: seen. Only the points of
+        ``candidates`` ``(B, N)`` (default all) cast rays; the others are not seen."""
+        b, n, _ = points.shape
+        view, which = torch.nonzero(torch.ones(b, n, dtype=torch.bool) if candidates is None else candidates.cpu(),
+                                    as_tuple=True)  # (R,) each ray's view and point
+        ray = (points - origin[:, None]).double().cpu()  # (B, N, 3): every point, then the candidates' rows
+        length = ray.norm(dim=-1)
+        direction = ray / length[..., None].clamp_min(1e-12)
+        length = length[view, which].numpy()
+        hidden = torch.zeros(len(view), dtype=torch.bool)
+        for c, mesh in enumerate(self.meshes):
+            rotation, shift = frames[:, c, :, :3].double().cpu(), frames[:, c, :, 3].double().cpu()
+            start = ((origin.double().cpu() - shift)[:, None] @ rotation)[view, 0].numpy()  # R^T (o - t), link frame
+            towards = (direction @ rotation)[view, which].numpy()
+            where, rays, _ = mesh.ray.intersects_location(start, towards, multiple_hits=False)
+            if len(rays):
+                before = np.linalg.norm(where - start[rays], axis=1) < length[rays] - self.tolerance
+                hidden[torch.from_numpy(rays[before])] = True
+        seen = torch.zeros(b, n, dtype=torch.bool)
+        seen[view, which] = ~hidden
+        return seen.to(points.device)
+
+
 class DepthCamera:
     """A pinhole depth camera ray-casting the gripper's meshes at given joints (module docstring).
 

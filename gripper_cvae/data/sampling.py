@@ -13,6 +13,7 @@ import torch
 from ..errors import GripperError
 from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
+from .depth_camera import MeshOcclusion
 from .point_clouds import CloudKind, CloudSampler, SurfaceSamples
 from .sensor import Sensor
 
@@ -58,6 +59,7 @@ class PairSampler(torch.nn.Module):
         self.kinematics = gripper.kinematics
         self.collision = SelfCollision(gripper, delta)
         drawn = num_points * self.sensor.oversample  # the sensor gives num_points of them
+        self.occlusion = MeshOcclusion(gripper) if self.sensor.occlusion == "mesh" else None
         self.clouds = CloudSampler(gripper, SurfaceSamples(gripper, surface_seed), kind, drawn, surface_seed,
                                    uniform_share)
         seeds = [layout_seed(surface_seed, k) for k in range(1, layouts)]
@@ -150,7 +152,7 @@ class PairSampler(torch.nn.Module):
                  generator: torch.Generator | None, camera: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """One batch as the sensor gives it (:meth:`Sensor.observe`), with the labels it asks for."""
         grasp = self.gripper.grasp_region(frames) if self.sensor.object != "none" else None
-        seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal, camera)
+        seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal, camera, frames, self.occlusion)
         out = {"points": seen["points"], "joints": joints}
         if self.sensor.camera:
             out["pose"] = seen["pose"]

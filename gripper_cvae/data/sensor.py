@@ -65,6 +65,10 @@ class Sensor:
             predictor resamples a camera's cloud (:func:`farthest_index`); a complete clean cloud is
             thinned the same way. 1: the view keeps random ones of ``N`` drawn points. Denser draws
             let less of the hidden surface through the depth test (``benchmarks/sensor_vs_raycast.py``).
+        occlusion: with ``pinhole`` and ``view``: ``zbuffer``, the depth test over the points; or
+            ``mesh``: the hand's points the depth test sees are tested again, exactly, against the hand's
+            own meshes by ray casting (:class:`~gripper_cvae.data.depth_camera.MeshOcclusion`: no hidden
+            surface let through), and against the object's and table's points by the depth test.
         depth_tolerance_mm: a point behind the nearest depth of its pixel by more than this is hidden (mm).
         camera: give clouds in the frame of a camera placed around the hand (its ``+z`` the
             optical axis), with the root frame's pose in it (:meth:`observe`).
@@ -103,6 +107,7 @@ class Sensor:
     view: bool = False
     pixel_mm: float = 4.0
     oversample: int = 1
+    occlusion: str = "zbuffer"
     depth_tolerance_mm: float = 6.0
     camera: bool = False
     pinhole: bool = False
@@ -133,6 +138,11 @@ class Sensor:
                 raise GripperError(f"sensor.{name} must be > 0 (mm), got {getattr(self, name)}")
         if not isinstance(self.oversample, int) or self.oversample < 1:
             raise GripperError(f"sensor.oversample must be a whole number >= 1, got {self.oversample!r}")
+        if self.occlusion not in ("zbuffer", "mesh"):
+            raise GripperError(f"sensor.occlusion must be zbuffer or mesh, got {self.occlusion!r}")
+        if self.occlusion == "mesh" and not (self.pinhole and self.view):
+            raise GripperError("sensor.occlusion mesh needs sensor.pinhole and sensor.view true (it casts the camera's "
+                               "rays)")
         if self.oversample > 1 and not self.view:
             raise GripperError("sensor.oversample needs sensor.view true (it densifies the view test)")
         for name in ("share", "foreign_share"):
@@ -231,7 +241,8 @@ class Sensor:
 
     def observe(self, points: torch.Tensor, generator: torch.Generator | None = None,
                 grasp: tuple[torch.Tensor, torch.Tensor] | None = None,
-                palm: torch.Tensor | None = None, camera: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                palm: torch.Tensor | None = None, camera: torch.Tensor | None = None,
+                frames: torch.Tensor | None = None, occlusion=None) -> dict[str, torch.Tensor]:
         """What the sensor gives of perfect root-frame hand clouds.
 
         Args:
@@ -244,6 +255,8 @@ class Sensor:
             camera: ``(B, 4, 4)`` the root frame's pose in each camera's frame (root -> camera), in place
                 of a camera drawn in ``distance_m`` and ``cone_degrees``: a camera that follows a path
                 (:mod:`gripper_cvae.evaluation.sequences`). Its optical axis is its ``+z``.
+            frames, occlusion: with ``occlusion: mesh``, the cloud links' frames ``(B, C, 3, 4)`` and
+                the gripper's :class:`~gripper_cvae.data.depth_camera.MeshOcclusion`.
 
         Returns:
             ``points`` ``(B, N, 3)`` metres, in the camera's frame with ``camera``, else in the
@@ -292,8 +305,24 @@ class Sensor:
                 distance = self._distances(b, generator, points)
                 pose = camera_frames(centre, direction, distance, generator)
             if self.view:
-                keep &= visible_from_camera(apply_pose(pose, everything), self.pixel_mm * 1e-3 / 0.5,
-                                            self.depth_tolerance_mm * 1e-3, self.fov_degrees, present=keep)
+                seen = apply_pose(pose, everything)
+                pixel, tolerance = self.pixel_mm * 1e-3 / 0.5, self.depth_tolerance_mm * 1e-3
+                everyone = visible_from_camera(seen, pixel, tolerance, self.fov_degrees, present=keep)
+                if self.occlusion == "mesh":
+                    if occlusion is None or frames is None:
+                        raise GripperError("sensor.occlusion mesh needs the gripper's meshes and link frames: draw "
+                                           "clouds through PairSampler")
+                    # the hand's points: past its own meshes exactly, then not behind an object or table point
+                    position = -(pose[:, :3, :3].transpose(1, 2) @ pose[:, :3, 3:])[..., 0]  # the camera, root frame
+                    is_hand = torch.arange(everything.shape[1], device=keep.device) < n
+                    past_foreign = visible_from_camera(seen, pixel, tolerance, self.fov_degrees, present=keep,
+                                                       occluders=keep & ~is_hand)
+                    # rays only for the points the depth test saw: it lets hidden surface through, and
+                    # hides little that a camera sees (benchmarks/sensor_vs_raycast.py)
+                    hand_seen = torch.cat([occlusion(points, frames, position, everyone[:, :n]),
+                                           keep.new_zeros(b, everything.shape[1] - n)], 1)
+                    everyone = torch.where(is_hand, hand_seen & past_foreign, everyone)
+                keep &= everyone
         elif self.view:
             keep &= visible_from(everything, direction, self.pixel_mm * 1e-3, self.depth_tolerance_mm * 1e-3,
                                  present=keep)
@@ -396,7 +425,7 @@ def visible_from(points: torch.Tensor, direction: torch.Tensor, pixel: float, to
 
 
 def visible_from_camera(points: torch.Tensor, pixel: float, tolerance: float, fov_degrees: float = 90.0,
-                        present: torch.Tensor | None = None) -> torch.Tensor:
+                        present: torch.Tensor | None = None, occluders: torch.Tensor | None = None) -> torch.Tensor:
     """Which points a pinhole camera at the origin, looking along ``+z``, sees.
 
     Args:
@@ -407,6 +436,8 @@ def visible_from_camera(points: torch.Tensor, pixel: float, tolerance: float, fo
             pixel still counted as seen.
         fov_degrees: the field of view of the square image (degrees, each side).
         present: as :func:`visible_from`'s.
+        occluders: ``(B, N)`` bool, the points that hide others (default: those present); the
+            present points are tested against the depths of these only.
 
     Returns:
         ``(B, N)`` bool; points behind the camera or outside its image are not seen.
@@ -416,25 +447,30 @@ def visible_from_camera(points: torch.Tensor, pixel: float, tolerance: float, fo
     z_safe = z.clamp_min(1e-6)
     u, v = points[..., 0] / z_safe, points[..., 1] / z_safe
     inside = (z > 1e-6) & (u.abs() <= half) & (v.abs() <= half)
-    inside = inside if present is None else inside & present
-    return _depth_test(u / pixel, v / pixel, z, tolerance, inside)
+    seen = inside if present is None else inside & present
+    return _depth_test(u / pixel, v / pixel, z, tolerance, seen, None if occluders is None else inside & occluders)
 
 
 def _depth_test(u: torch.Tensor, v: torch.Tensor, depth: torch.Tensor, tolerance: float,
-                present: torch.Tensor | None = None) -> torch.Tensor:
+                present: torch.Tensor | None = None, occluders: torch.Tensor | None = None) -> torch.Tensor:
     """``(B, N)`` image coordinates in pixels and depths (metres, smaller nearer) -> ``(B, N)`` bool:
     a point is seen when it lies within ``tolerance`` of the nearest depth splatted over its
-    pixel's 3 x 3 neighbourhood; points not ``present`` (at pixel 0, say) hide nothing and are not seen."""
+    pixel's 3 x 3 neighbourhood; points not ``present`` (at pixel 0, say) hide nothing and are not seen;
+    with ``occluders``, only those enter the depths the present points are tested against."""
     b, n = depth.shape
+    hiding = present if occluders is None else occluders
     if present is not None:
-        u, v = torch.where(present, u, u.new_zeros(())), torch.where(present, v, v.new_zeros(()))
+        used = present if occluders is None else present | occluders
+        u, v = torch.where(used, u, u.new_zeros(())), torch.where(used, v, v.new_zeros(()))
+    occluding = depth if hiding is None else torch.where(hiding, depth, depth.new_full((), float("inf")))
+    if present is not None:
         depth = torch.where(present, depth, depth.new_full((), float("inf")))
     ix, iy = torch.floor(u).long(), torch.floor(v).long()
     ix, iy = ix - ix.amin(1, keepdim=True), iy - iy.amin(1, keepdim=True)
     side = int(max(ix.max(), iy.max())) + 1
     pixel_of = (torch.arange(b, device=depth.device)[:, None] * side * side + iy * side + ix).flatten()
     zbuffer = depth.new_full((b * side * side,), float("inf"))
-    zbuffer.scatter_reduce_(0, pixel_of, depth.flatten(), reduce="amin")
+    zbuffer.scatter_reduce_(0, pixel_of, occluding.flatten(), reduce="amin")
     # the splat: each pixel takes the nearest depth of its 3 x 3 neighbourhood (a min-pool)
     z = torch.nn.functional.pad(zbuffer.view(b, side, side), (1, 1, 1, 1), value=float("inf"))
     z = torch.minimum(torch.minimum(z[:, :-2], z[:, 1:-1]), z[:, 2:])  # separable: rows, then columns

@@ -50,3 +50,23 @@ def test_a_scene_labels_the_hand_and_adds_the_object_and_table_with_range_noise(
     # range noise of 1 mm at 0.5 m: the hand's points off its surface by about that
     sigma = distance[hand].pow(2).mean().sqrt()
     assert 0.4e-3 < sigma < 1.6e-3
+
+
+def test_mesh_occlusion_lets_no_hidden_surface_into_a_sensor_view(pincer):
+    """``Sensor(occlusion="mesh")``: the hand's points of a view all lie on what a ray-casting camera at the
+    same place sees; the point z-buffer's views let hidden surface through."""
+    from gripper_cvae.data.sampling import PairSampler, seeded_generator
+    from gripper_cvae.data.sensor import Sensor
+
+    g = load_gripper(pincer, log=lambda *_: None)
+    camera = DepthCamera(g, width=640, height=480, range_noise_mm=0.0)  # about 1 mm between its rays at 0.5 m
+    leaked = {}
+    for occlusion in ("zbuffer", "mesh"):
+        sensor = Sensor(camera=True, pinhole=True, view=True, occlusion=occlusion, oversample=2, pixel_mm=3.0)
+        batch = PairSampler(g, num_points=256, sensor=sensor).sample(12, seeded_generator(0, 8))
+        far = []
+        for points, q, pose in zip(batch["points"], batch["joints"], batch["pose"]):
+            seen = camera.render(q, pose)["points"]
+            far.append((torch.cdist(points, seen).amin(1) > 2e-3).float().mean())
+        leaked[occlusion] = float(torch.stack(far).mean())
+    assert leaked["mesh"] < 0.02 and leaked["zbuffer"] > 3 * leaked["mesh"] + 0.02, leaked

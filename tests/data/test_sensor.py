@@ -99,6 +99,7 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("pinhole", True, "sensor.pinhole needs sensor.camera true"), ("fov_degrees", 180.0, "sensor.fov_degrees"),
     ("table_extent_m", -0.1, "sensor.table_extent_m must be >= 0"), ("foreign_share", 1.5, "sensor.foreign_share"),
     ("oversample", 0, "sensor.oversample must be a whole number >= 1"),
+    ("occlusion", "exact", "sensor.occlusion must be zbuffer or mesh"), ("occlusion", "mesh", "sensor.occlusion mesh needs"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
