@@ -143,23 +143,43 @@ def _sample_surface(mesh, count: int, rng: np.random.Generator) -> tuple[np.ndar
 
 
 def farthest_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of ``n`` farthest-point samples of ``(M, 3)`` points (all of them if ``n >= M``)."""
+    """Indices of ``n`` farthest-point samples of ``(M, 3)`` points (all of them if ``n >= M``), the
+    first one drawn from ``rng``."""
     m = len(points)
     if n >= m:
         return np.arange(m)
-    # one contiguous array per coordinate: a sum over a last axis of 3 costs several times these adds
-    x, y, z = (torch.from_numpy(np.ascontiguousarray(points[:, i], dtype=np.float32)) for i in range(3))
-    chosen = np.empty(n, dtype=np.int64)
-    dist = torch.full((m,), float("inf"))
-    d = torch.empty(m)
-    current = int(rng.integers(m))
+    coords = np.ascontiguousarray(np.asarray(points, dtype=np.float32).T[:, None])  # (3, 1, M)
+    start = np.array([rng.integers(m)])
+    return farthest_walk(coords, np.full((1, m), np.inf, dtype=np.float32), start, n)[0]
+
+
+def farthest_walk(coords: np.ndarray, dist: np.ndarray, start: np.ndarray, n: int) -> np.ndarray:
+    """``(B, n)`` indices of ``n`` farthest-point steps over each of ``B`` clouds at once, from ``start``.
+
+    Args:
+        coords: ``(3, B, M)`` float32, each coordinate contiguous (a sum over a last axis of 3 costs
+            several times these adds).
+        dist: ``(B, M)`` float32, ``inf`` at the points that may be chosen and ``-1`` at padding
+            (never chosen); overwritten with each point's squared distance to the chosen ones.
+        start: ``(B,)`` each cloud's first index.
+        n: steps.
+
+    In numpy, on the CPU: the walk is ``n`` small steps, and a numpy call costs a fraction of a torch
+    call's dispatch (3.4x faster for one cloud of 7,000 points, 1.2-1.9x for 32 of 1,024-4,096,
+    the same indices; measured on an AMD EPYC core).
+    """
+    x, y, z = coords
+    rows = np.arange(x.shape[0])
+    chosen = np.empty((x.shape[0], n), dtype=np.int64)
+    current = np.asarray(start, dtype=np.int64)
+    d, t = np.empty_like(dist), np.empty_like(dist)  # written in place: no allocation a step
     for k in range(n):
-        chosen[k] = current
-        torch.sub(x, x[current], out=d).square_()  # squares added in the order a sum over x, y, z adds them
-        d += (y - y[current]).square_()
-        d += (z - z[current]).square_()
-        torch.minimum(dist, d, out=dist)
-        current = int(dist.argmax())
+        chosen[:, k] = current
+        np.square(np.subtract(x, x[rows, current][:, None], out=d), out=d)  # added in a sum's order: x, y, z
+        d += np.square(np.subtract(y, y[rows, current][:, None], out=t), out=t)
+        d += np.square(np.subtract(z, z[rows, current][:, None], out=t), out=t)
+        np.minimum(dist, d, out=dist)
+        current = dist.argmax(1)
     return chosen
 
 

@@ -39,10 +39,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+import numpy as np
 import torch
 
 from ..errors import GripperError
 from ..transforms import apply_pose
+from .point_clouds import farthest_walk
 from .scene import SHAPES, camera_directions, camera_frames, object_points, table_points
 
 
@@ -527,26 +529,16 @@ def farthest_index(points: torch.Tensor, keep: torch.Tensor, n: int,
     keep = keep.clone()
     keep[~keep.any(1), 0] = True
     count = keep.sum(1)
-    rows = torch.arange(b, device=keep.device)
     # the kept points first, in random order (the first of each row starts it), the rest cut off at
     # FARTHEST_POOL n: each step then costs those candidates only
     order = torch.argsort(torch.rand(b, p, generator=generator, device=keep.device) + (~keep) * 2.0, dim=1)
     order = order[:, :min(int(count.max()), FARTHEST_POOL * n)]
     count = count.clamp_max(order.shape[1])
     candidates = points.gather(1, order[..., None].expand(-1, -1, 3))  # (B, M, 3)
-    valid = torch.arange(order.shape[1], device=keep.device) < count[:, None]
-    dist = torch.where(valid, float("inf"), -1.0).to(points.dtype)  # a padded slot stays at -1: never chosen
-    current = torch.zeros(b, dtype=torch.long, device=keep.device)
-    chosen = torch.empty(b, n, dtype=torch.long, device=keep.device)
-    x, y, z = (c.contiguous() for c in candidates.unbind(-1))  # (B, M) each: a sum over a last axis of 3 is slow
-    for k in range(n):
-        chosen[:, k] = current
-        d = (x - x[rows, current][:, None]).square_()
-        d += (y - y[rows, current][:, None]).square_()
-        d += (z - z[rows, current][:, None]).square_()
-        torch.minimum(dist, d, out=dist)
-        current = dist.argmax(1)
-    chosen = order.gather(1, chosen)
+    valid = (torch.arange(order.shape[1], device=keep.device) < count[:, None]).cpu().numpy()
+    dist = np.where(valid, np.float32(np.inf), np.float32(-1.0))  # a padded slot stays at -1: never chosen
+    coords = candidates.permute(2, 0, 1).float().contiguous().cpu().numpy()  # (3, B, M), on the CPU
+    chosen = order.gather(1, torch.from_numpy(farthest_walk(coords, dist, np.zeros(b, dtype=np.int64), n)).to(keep.device))
     few = count < n  # all the kept points, then random repeats of them
     if few.any():
         chosen[few] = choose_index(keep[few], n, generator)

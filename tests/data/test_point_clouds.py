@@ -10,7 +10,7 @@ import torch
 import trimesh
 
 from gripper_cvae import load_gripper
-from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples, cluster_centres
+from gripper_cvae.data.point_clouds import CloudKind, CloudSampler, SurfaceSamples, cluster_centres, farthest_walk
 from tests.helpers import LOCK_LOG, wait_until_blocked
 
 
@@ -146,3 +146,22 @@ def test_a_second_process_waits_for_the_surface_cache_lock(pincer, tmp_path, mon
     assert proc.returncode == 0, err[-2000:]
     assert sorted(p.name for p in path.parent.iterdir()) == sorted([path.name, path.with_suffix(".lock").name])
     assert np.array_equal(np.load(tmp_path / "points.npy"), reference.points)
+
+
+def test_farthest_walk_takes_each_cloud_alone_as_one_cloud_and_never_a_padded_slot():
+    rng = np.random.default_rng(0)
+    clouds = rng.normal(size=(3, 400, 3)).astype(np.float32)
+    sizes = [400, 250, 37]  # the last rows padded: their slots must never be chosen
+    dist = np.where(np.arange(400) < np.array(sizes)[:, None], np.float32(np.inf), np.float32(-1.0))
+    start = np.array([5, 0, 36])
+    batched = farthest_walk(np.ascontiguousarray(clouds.transpose(2, 0, 1)), dist, start, 32)
+    for row, (cloud, size) in enumerate(zip(clouds, sizes)):
+        assert (batched[row] < size).all() and len(set(batched[row].tolist())) == 32
+        alone = farthest_walk(np.ascontiguousarray(cloud[:size].T[:, None]), np.full((1, size), np.inf, np.float32),
+                              start[row:row + 1], 32)[0]
+        assert np.array_equal(batched[row], alone)
+        # each point is the one farthest from those chosen before it
+        chosen = cloud[batched[row]]
+        for k in range(1, 32):
+            gap = np.linalg.norm(cloud[:size, None] - chosen[None, :k], axis=-1).min(1)
+            assert np.isclose(np.linalg.norm(chosen[k] - chosen[:k], axis=-1).min(), gap.max())
