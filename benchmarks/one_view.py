@@ -36,7 +36,7 @@ import torch
 from gripper_cvae import GripperError, Predictor, load_model
 from gripper_cvae.data.preparation import ScenePreparation
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.pose_table import posed_clouds, raycast_clouds, score_poses
+from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, posed_clouds, raycast_clouds, score_poses
 from gripper_cvae.model.pretrained import pretrained_checkpoint
 from gripper_cvae.timing import median_ms
 
@@ -47,10 +47,6 @@ CASES = {
                table_extent_m=0.3, table_share=2.0),
         ScenePreparation(plane_mm=5)),
 }
-
-
-RAYCAST_SCENE = ScenePreparation(voxel_mm=3, plane_mm=5)
-"""A ray-cast scene's preparation: such a view holds tens of thousands of points, so a voxel grid too."""
 
 
 def main() -> None:
@@ -87,7 +83,7 @@ def main() -> None:
             continue
         if args.renderer == "raycast":
             scene = RAYCAST_SCENE if scene is not None else None
-            clouds = raycast_clouds(Predictor(any_frame), args.clouds, scene is not None)
+            clouds = raycast_clouds(any_frame.gripper, args.clouds, scene is not None)
             case = case.replace("pinhole view", "ray-cast view")
         else:
             sensor = dataclasses.replace(sensor, oversample=args.oversample, occlusion=args.occlusion,

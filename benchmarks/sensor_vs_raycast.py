@@ -3,8 +3,8 @@
 Usage: python benchmarks/sensor_vs_raycast.py [--gripper allegro] [--views 40] [--settings 1:4 4:2 4:3:mesh]
 
 For held-out configurations and cameras (0.3-0.7 m, any direction), it renders one view by ray
-casting the meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`, 320 x 240, 60 degrees, no
-noise) and one by the fast sensor's point z-buffer
+casting the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, 320 x 240, 60 degrees,
+no noise: the hands and cameras of ``benchmarks/one_view.py --renderer raycast``) and one by the fast sensor's point z-buffer
 (:func:`~gripper_cvae.data.sensor.visible_from_camera`) over ``oversample x 512`` evenly spread surface
 samples at pixel ``pixel_mm`` (at 0.5 m), for each ``--settings oversample:pixel_mm[:mesh]`` (``mesh``:
 the points it sees then cast against the hand's meshes, ``--data.sensor.occlusion mesh``:
@@ -25,10 +25,10 @@ import time
 
 import torch
 
-from gripper_cvae.data.depth_camera import DepthCamera, MeshOcclusion
-from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
-from gripper_cvae.data.scene import camera_directions
+from gripper_cvae.data.depth_camera import MeshOcclusion
+from gripper_cvae.data.held_out import held_out_clouds
 from gripper_cvae.data.sensor import Sensor, visible_from_camera
+from gripper_cvae.evaluation.pose_table import raycast_clouds
 from gripper_cvae.gripper.gripper import load_gripper
 from gripper_cvae.transforms import apply_pose
 
@@ -41,13 +41,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     g = load_gripper(args.gripper, log=lambda *_: None)
-    camera = DepthCamera(g, range_noise_mm=0.0)
-    generator = torch.Generator().manual_seed(0)
-    joints = held_out_joints(g, args.views)
-    directions = camera_directions(args.views, generator)
-    distances = 0.3 + 0.4 * torch.rand(args.views, generator=generator)
-    poses = torch.stack([camera.look_at(q, d, float(r), generator) for q, d, r in zip(joints, directions, distances)])
-    truth = [camera.render(q, p)["points"] for q, p in zip(joints, poses)]
+    views = raycast_clouds(g, args.views, range_noise_mm=0.0)  # the held-out hands, the cameras, their renders
+    joints, poses, truth = views["joints"], views["pose"], views["points"]
     area = sum(float(g.meshes[n].area) for n in g.cloud_links)
     fov = Sensor().fov_degrees
     print(f"{args.gripper}, {args.views} views; ray-cast: {sum(map(len, truth)) / args.views:.0f} points a view")

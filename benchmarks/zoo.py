@@ -28,7 +28,8 @@ under ``earlier``, so that their recipes stay done) and deletes its ``training/`
 recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
 sensor, on complete clouds in a random camera's frame and on a quarter as many views ray-cast from
 the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, as another renderer makes
-them): all lower, it ships. Both models answer
+them), and a model with a hand mask on as many ray-cast scenes (a grasped object, a table) after
+scene preparation (:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE`): all lower, it ships. Both models answer
 the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
 table; how many each refused is printed).
 """
@@ -39,6 +40,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -233,7 +235,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     from gripper_cvae.data.cloud_files import model_clouds
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.data.sensor import Sensor
-    from gripper_cvae.evaluation.pose_table import posed_clouds, raycast_clouds, score_poses
+    from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, posed_clouds, raycast_clouds, score_poses
     from gripper_cvae.evaluation.table import score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
@@ -258,9 +260,16 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         clouds = [posed_clouds(sampling, case, held_out) for case in cases[:2]]
         # views ray-cast from the meshes, as another renderer makes them, resampled to the model's size
         # as the predictor would: a quarter as many (each costs a render)
-        views = raycast_clouds(sampling, max(1, held_out // 4))
-        points = model_clouds(views["points"], models["trained"].hparams.num_points)[0]
-        clouds.append({**views, "points": points, "hand": torch.ones(points.shape[:2], dtype=torch.bool)})
+        gripper = models["trained"].gripper
+        views = [raycast_clouds(gripper, max(1, held_out // 4))]
+        if getattr(models["trained"].hparams, "segment", False):  # a hand mask: ray-cast scenes too, prepared
+            names += ("raycast_scene_rotation_deg",)
+            scenes = raycast_clouds(gripper, max(1, held_out // 4), scene=True)
+            views.append({**scenes, "points": [RAYCAST_SCENE(c).points for c in scenes["points"]]})
+        for view in views:
+            points = model_clouds(view["points"], models["trained"].hparams.num_points)[0]
+            clouds.append({"points": points, "joints": view["joints"], "pose": view["pose"],
+                           "hand": torch.ones(points.shape[:2], dtype=torch.bool)})
         accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
                     for c in clouds]
         both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]
@@ -364,12 +373,19 @@ def main() -> None:
         print(f"zoo: training in the background (pid {child.pid}, {args.minutes:g} minutes); log: {LOG}")
         return
     deadline = time.monotonic() + 60 * args.minutes
+    # stopped (kill -- -PGID: the fit has the signal too, saves its state and ends): wait for it, record
+    # its session in sessions.json, and start nothing more
+    stopped = []
+    signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
     for recipe in recipes():
         steps, _ = progress(recipe)
         left = (deadline - time.monotonic()) / 60
         if steps >= recipe.max_steps or left <= 0:
             continue
         train(recipe, left, args.steps)  # then the stop's validation and save: seconds
+        if stopped:
+            print("zoo: stopped; the session is recorded", flush=True)
+            return
         if progress(recipe)[0] >= recipe.max_steps:
             judge(recipe, args.held_out)
 

@@ -94,9 +94,10 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg", "raycast_rotation_deg"}
     assert all(0 < v <= 180 for v in record["figures"].values())
     # a recipe of scenes with a wide table, judged against that model, which never saw one and refuses
-    # the scenes that are mostly table: both are scored on the clouds both accept, the refusals counted
+    # the scenes that are mostly table: both are scored on the clouds both accept, the refusals counted;
+    # a model with a hand mask is judged on prepared ray-cast scenes too
     (tmp_path / "configs/table.yaml").write_text(
-        "model: {pose: true}\ndata: {sensor: {camera: true, pinhole: true, view: true, share: 0.5, object: any, "
+        "model: {pose: true, segment: true}\ndata: {sensor: {camera: true, pinhole: true, view: true, share: 0.5, object: any, "
         "table: true, table_extent_m: 0.4}}\n")
     (tmp_path / "configs/zoo/pincer-dense-table-any-frame.yaml").write_text(
         "configs: [configs/tiny.yaml, configs/table.yaml]\ngripper: pincer\ncloud: dense\nframe: any\nseed: 0\n"
@@ -108,5 +109,32 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     assert trained == 0 and 0 < shipped < 64 and both == 64 - shipped
     assert "complete_rotation_deg: 64 of 64 clouds scored (refused: trained 0, shipped 0)" in out
     assert "raycast_rotation_deg: 16 of 16 clouds scored (refused: trained 0, shipped 0)" in out  # a quarter
+    assert re.search(r"raycast_scene_rotation_deg: \d+ of 16 clouds scored \(refused: trained 0, shipped \d+\)", out)
     assert re.search(r"shipped \(.*\): sensor_rotation_deg \d+\.\d+, complete_rotation_deg \d+\.\d+, "
-                     r"raycast_rotation_deg \d+\.\d+", out)
+                     r"raycast_rotation_deg \d+\.\d+, raycast_scene_rotation_deg \d+\.\d+", out)
+
+
+def test_a_stopped_zoo_records_the_session_its_fit_trained_and_starts_nothing_more(pincer, tmp_path):
+    import os
+    import signal
+    import time
+
+    (tmp_path / "configs/zoo").mkdir(parents=True)
+    (tmp_path / "configs/tiny.yaml").write_text(TINY)
+    for name in ("pincer-dense", "pincer-handprint"):
+        (tmp_path / f"configs/zoo/{name}.yaml").write_text(
+            f"configs: [configs/tiny.yaml]\ngripper: pincer\ncloud: {name.split('-')[1]}\nseed: 0\nmax_steps: 100000\n")
+    log = tmp_path / "zoo.log"
+    with log.open("w") as out:
+        child = subprocess.Popen([sys.executable, str(ZOO), "--root", str(tmp_path), "--minutes", "5", "--foreground"],
+                                 stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while "gripper-cvae: validation at step" not in log.read_text() and time.monotonic() < deadline and child.poll() is None:
+        time.sleep(0.5)  # the fit is training
+    os.killpg(child.pid, signal.SIGTERM)  # as `kill -- -PGID` stops a detached zoo
+    assert child.wait(timeout=120) == 0, log.read_text()
+    text = log.read_text()
+    assert "zoo: stopped; the session is recorded" in text and "pincer-handprint" not in text
+    sessions = json.loads((tmp_path / "training/pincer-dense/sessions.json").read_text())
+    steps = torch.load(tmp_path / "training/pincer-dense/last.ckpt", weights_only=True)["global_step"]
+    assert len(sessions) == 1 and sessions[0]["steps"] == [0, steps] and steps > 0

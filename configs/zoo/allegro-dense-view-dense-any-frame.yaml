@@ -9,5 +9,7 @@ gripper: allegro
 cloud: dense
 frame: any
 seed: 3
-max_steps: 20000
+max_steps: 10221  # cut short on 2026-12-23 from 20,000 at the step it had reached, and judged:
+# its hand mask had learned the table, not the object (docs/inference.md, section 7), so its
+# successor allegro-dense-view-objects-any-frame trains on the same views with table-less scenes
 priority: 3

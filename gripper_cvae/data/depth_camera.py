@@ -162,7 +162,8 @@ class DepthCamera:
 
         Returns:
             ``points`` ``(P, 3)`` metres in the camera's frame, one per pixel whose ray hits a surface;
-            ``hand`` ``(P,)`` bool, the points on the gripper; ``pose`` ``(4, 4)``, ``camera``.
+            ``hand`` ``(P,)`` bool, the points on the gripper; ``part`` ``(P,)`` which mesh each point is
+            on (0 the gripper, ``i`` ``others[i - 1]``); ``pose`` ``(4, 4)``, ``camera``.
         """
         hand = self.hand_mesh(joints)
         parts = [hand, *others]
@@ -171,9 +172,10 @@ class DepthCamera:
         origins = np.zeros_like(self.rays)
         where, ray, face = scene.ray.intersects_location(origins, self.rays, multiple_hits=False)
         points = torch.as_tensor(where, dtype=torch.float32)
-        on_hand = torch.as_tensor(face < len(hand.faces))
+        ends = np.cumsum([len(m.faces) for m in parts])  # each part's faces follow the one before's
+        part = torch.as_tensor(np.searchsorted(ends, face, side="right"))
         if self.range_noise_mm and len(points):
             depth = points.norm(dim=-1, keepdim=True)
             sigma = self.range_noise_mm * 1e-3 * (depth / 0.5) ** 2
             points = points + points / depth * sigma * torch.randn(depth.shape, generator=generator)
-        return {"points": points, "hand": on_hand, "pose": camera.float()}
+        return {"points": points, "hand": part == 0, "part": part, "pose": camera.float()}

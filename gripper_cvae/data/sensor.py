@@ -97,6 +97,10 @@ class Sensor:
             bounding-box diagonal (what a crop around the hand holds of it).
         foreign_share: the share of the corrupted clouds that hold the object and the table,
             drawn per cloud; the others are views of the hand alone (one model learns both).
+        table_chance: with ``object`` and ``table``: the share of the clouds holding the object that
+            hold the table too, drawn per cloud; the others hold the object alone, as a scene is once
+            its table is cut away (:class:`~gripper_cvae.data.preparation.ScenePreparation`'s plane),
+            so that a hand mask learns to tell the object from the hand, not only the table.
         share: the share of clouds the view, dropout, noise, range noise, outliers, object and
             table apply to, drawn per cloud; the others stay complete and clean (in the camera's frame with
             ``camera``), so that one model learns both.
@@ -125,6 +129,7 @@ class Sensor:
     table_share: float = 0.5
     table_extent_m: float = 0.0
     foreign_share: float = 1.0
+    table_chance: float = 1.0
     share: float = 1.0
 
     def __post_init__(self) -> None:
@@ -147,7 +152,7 @@ class Sensor:
                                "rays)")
         if self.oversample > 1 and not self.view:
             raise GripperError("sensor.oversample needs sensor.view true (it densifies the view test)")
-        for name in ("share", "foreign_share"):
+        for name in ("share", "foreign_share", "table_chance"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise GripperError(f"sensor.{name} must be in [0, 1], got {getattr(self, name)}")
         for name in ("range_noise_mm", "object_share", "table_share", "table_extent_m"):
@@ -194,6 +199,8 @@ class Sensor:
             + ([f"outliers {self.outliers:.0%}"] if self.outliers else []) \
             + ([f"object ({self.object})"] if self.object != "none" else []) \
             + ([f"table {2 * self.table_extent_m:g} m wide" if self.table_extent_m else "table"] if self.table else [])
+        if self.table and self.object != "none" and self.table_chance < 1:
+            parts[-1] += f" (with {self.table_chance:.0%} of the objects)"
         if self.foreign and self.foreign_share < 1:
             parts[-1] += f" (in {self.foreign_share:.0%} of them)"
         label = ", ".join(parts) or "perfect"
@@ -299,6 +306,9 @@ class Sensor:
         if self.foreign and self.foreign_share < 1:  # the others' object and table are not there: they hide nothing
             alone = torch.rand(b, generator=generator, device=points.device) >= self.foreign_share
             keep[:, n:] &= ~alone[:, None]
+        if self.table and self.object != "none" and self.table_chance < 1:  # the object alone: its table cut away
+            cut = torch.rand(b, generator=generator, device=points.device) >= self.table_chance
+            keep[:, n + scene[1].shape[1]:] &= ~cut[:, None]
         distance = pose = None
         if camera is not None:
             distance, pose = given, camera

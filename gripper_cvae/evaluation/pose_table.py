@@ -28,9 +28,11 @@ import torch
 
 from ..data.datamodule import EVALUATE
 from ..data.held_out import held_out_clouds
+from ..data.preparation import ScenePreparation
 from ..data.sampling import PairSampler, seeded_generator
 from ..data.sensor import Sensor
 from ..errors import GripperError
+from ..gripper.gripper import Gripper
 from ..inference.answer import Answer
 from ..inference.predictor import Predictor
 from ..model.hand_mask import hand_metrics
@@ -87,30 +89,39 @@ def file_clouds(predictor: Predictor, joints: torch.Tensor, poses: torch.Tensor,
     return {"points": points, "joints": joints, "pose": pose, "hand": torch.ones(points.shape[:2], dtype=torch.bool)}
 
 
-def raycast_clouds(predictor: Predictor, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
+RAYCAST_SCENE = ScenePreparation(voxel_mm=3, plane_mm=5)
+"""How a ray-cast scene (:func:`raycast_clouds` with ``scene``) is prepared before a model reads it:
+such a view holds tens of thousands of points, so a 3 mm voxel grid, then the table's plane at 5 mm."""
+
+
+def raycast_clouds(gripper: Gripper, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
                    ) -> dict[str, torch.Tensor | list[torch.Tensor]]:
-    """``n`` views ray-cast from the gripper's meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`,
-    320 x 240, 60 degrees): :func:`posed_clouds`' keys but ``hand``, with ``points`` a list of ``(P_i, 3)``
-    clouds in the camera's frame (a few thousand points each). The configurations are held out, the
-    cameras placed as the sensor's (0.3-0.7 m from the hand, any direction, rolled); ``scene``: with a
-    grasped object mesh and a 0.6 m table slab under the hand (:meth:`DepthCamera.scene_meshes`)."""
+    """``n`` views of ``gripper`` ray-cast from its meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`,
+    320 x 240, 60 degrees): ``points``, a list of ``(P_i, 3)`` clouds in the camera's frame (a few
+    thousand points each), ``part``, a list of ``(P_i,)`` which mesh each point is on (0 the hand, 1 the
+    object, 2 the table), ``joints`` ``(n, J)`` and ``pose`` ``(n, 4, 4)`` as :func:`posed_clouds`'. The
+    configurations are held out, the cameras placed as the sensor's (0.3-0.7 m from the hand, any
+    direction, rolled); ``scene``: with a grasped object mesh and a 0.6 m table slab under the hand
+    (:meth:`DepthCamera.scene_meshes`). The same ``seed`` gives the same hands and cameras at any
+    ``range_noise_mm``."""
     from ..data.depth_camera import DepthCamera
     from ..data.held_out import held_out_joints
     from ..data.scene import camera_directions
 
-    gripper = predictor.model.gripper
     camera = DepthCamera(gripper, range_noise_mm=range_noise_mm)
     generator = torch.Generator().manual_seed(seed)
     joints = held_out_joints(gripper, n, seed)
     directions = camera_directions(n, generator)
     distances = 0.3 + 0.4 * torch.rand(n, generator=generator)
-    views, poses = [], []
+    views, parts, poses = [], [], []
     for q, d, r in zip(joints, directions, distances):
         pose = camera.look_at(q, d, float(r), generator)
         others = camera.scene_meshes(q, generator, direction=d) if scene else []
-        views.append(camera.render(q, pose, others, generator)["points"])
+        view = camera.render(q, pose, others, generator)
+        views.append(view["points"])
+        parts.append(view["part"])
         poses.append(pose)
-    return {"points": views, "joints": joints, "pose": torch.stack(poses)}
+    return {"points": views, "part": parts, "joints": joints, "pose": torch.stack(poses)}
 
 
 def score_poses(run: Callable[[torch.Tensor], Answer], predictor: Predictor, clouds: dict[str, torch.Tensor],

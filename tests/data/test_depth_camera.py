@@ -50,6 +50,12 @@ def test_a_scene_labels_the_hand_and_adds_the_object_and_table_with_range_noise(
     # range noise of 1 mm at 0.5 m: the hand's points off its surface by about that
     sigma = distance[hand].pow(2).mean().sqrt()
     assert 0.4e-3 < sigma < 1.6e-3
+    # each point names the mesh it lies on: the object's and the table's points are on theirs
+    assert torch.equal(view["part"] == 0, hand) and set(view["part"].tolist()) == {0, 1, 2}
+    for i, other in enumerate(others, 1):
+        on = view["part"] == i
+        _, off, _ = other.copy().apply_transform(pose.double().numpy()).nearest.on_surface(points[on].double().numpy())
+        assert float(torch.as_tensor(off).median()) < 2e-3
 
 
 def test_mesh_occlusion_lets_no_hidden_surface_into_a_sensor_view(pincer):

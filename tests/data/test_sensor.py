@@ -98,6 +98,7 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("toward", (0.0, 0.0, 0.0), "sensor.toward must be a non-zero"),
     ("pinhole", True, "sensor.pinhole needs sensor.camera true"), ("fov_degrees", 180.0, "sensor.fov_degrees"),
     ("table_extent_m", -0.1, "sensor.table_extent_m must be >= 0"), ("foreign_share", 1.5, "sensor.foreign_share"),
+    ("table_chance", -0.5, "sensor.table_chance must be in"),
     ("oversample", 0, "sensor.oversample must be a whole number >= 1"),
     ("occlusion", "exact", "sensor.occlusion must be zbuffer or mesh"), ("occlusion", "mesh", "sensor.occlusion mesh needs"),
 ])
@@ -204,6 +205,25 @@ def test_views_with_and_without_foreign_points_mix(pincer):
     seen_points = torch.tensor([len(torch.unique(c)) for c in source]).float()
     assert seen_points.mean() < 100  # copies of the points it sees, not all 128
     assert sensor.label.endswith("table (in 40% of them)")
+
+
+def test_table_chance_leaves_some_objects_without_their_table(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+
+    def tableless(chance):  # the share of the scenes whose foreign points all lie on the object
+        sensor = Sensor(camera=True, pinhole=True, view=True, object="any", table=True, table_chance=chance)
+        seen = PairSampler(g, num_points=128, sensor=sensor).sample(200, seeded_generator(0, 5))
+        centre, spread = g.grasp_region(g.cloud_frames(seen["joints"]))
+        back = (seen["points"] - seen["pose"][:, None, :3, 3]) @ seen["pose"][:, :3, :3]
+        reach = (back - centre[:, None]).norm(dim=-1) / spread[:, None]  # in tip spreads: an object's within 2.3
+        scenes = (~seen["hand"]).any(1)  # the object seen (a view may hide it behind the hand)
+        assert scenes.float().mean() > 0.8
+        return float((reach.masked_fill(seen["hand"], 0).amax(1) < 2.3)[scenes].float().mean()), sensor
+
+    assert tableless(1.0)[0] < 0.05
+    share, sensor = tableless(0.4)
+    assert share == pytest.approx(0.6, abs=0.1)
+    assert sensor.label.endswith("table (with 40% of the objects)")
 
 
 def test_choose_index_takes_only_kept_points_and_all_of_them_when_few():

@@ -118,7 +118,7 @@ def test_the_shipped_any_frame_pair_scores_its_ray_cast_one_view_figures():
                if r["ray-cast case"] == "ray-cast view, 1 mm range noise" and r["viewpoint"] == "origin"
                and r["K"] == "16" and r["refined"] == "4")
     predictor = any_frame_predictor("dense-any-frame", pose_hypotheses=16, viewpoint="origin", refine_hypotheses=4)
-    clouds = raycast_clouds(predictor, 200)
+    clouds = raycast_clouds(predictor.model.gripper, 200)
     numbers = score_poses(lambda x: predictor.predict(x, refine=8, fit=False), predictor, clouds, batch_size=1)
     assert numbers["joint/rad"] == documented(row["joints (rad)"])
     assert numbers["pose/rotation_deg"] == documented(row["rotation (deg)"])
