@@ -9,9 +9,9 @@ hand mask, ``segment``), it prints the share of points its mask tells right (pro
   ``scene``: the held-out hands, a grasped object mesh and a 0.6 m table slab, 320 x 240, 1 mm range
   noise) after the scene preparation a user runs on a camera's cloud
   (:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE`: a 3 mm voxel grid, the table's plane at
-  5 mm) and the predictor's resampling to the model's points: of the hand's points the share kept,
+  8 mm) and the predictor's resampling to the model's points: of the hand's points the share kept,
   of the object's and of what is left of the table the share rejected (each prepared point takes
-  the label of the nearest ray-cast point);
+  the label of the nearest ray-cast point), and the share of the hand's voxels the plane step took;
 * on as many of the sensor's scenes as ``configs/view-dense.yaml`` draws them (pinhole, 1 mm range
   noise, 4x dense samples, 3 mm pixels, mesh occlusion), every one with an object, once with its
   table and once without (``table_chance`` 0): the hand's points kept, the foreign points rejected.
@@ -47,6 +47,14 @@ def told_right(model, points: torch.Tensor, labels: torch.Tensor) -> list[float]
     return [float((hand[labels == i] == (i == 0)).float().mean()) for i in range(int(labels.max()) + 1)]
 
 
+def label(points: torch.Tensor, raw: torch.Tensor, part: torch.Tensor) -> torch.Tensor:
+    """``(P,)`` the mesh of each of ``points`` ``(P, 3)`` (a voxel's mean, a resampled point): that of the
+    nearest of at most about 8,000 evenly strided ray-cast ``raw`` ``(R, 3)`` points, whose meshes are ``part``."""
+    every = slice(None, None, max(1, len(raw) // 8000))
+    raw, part = raw[every], part[every]
+    return torch.cat([part[torch.cdist(chunk, raw).argmin(1)] for chunk in points.split(1024)])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--views", type=int, default=100)
@@ -60,21 +68,23 @@ def main() -> None:
     scenes = raycast_clouds(gripper, args.views, scene=True)
     prepared = [RAYCAST_SCENE(c).points for c in scenes["points"]]
     points = model_clouds(prepared, n)[0]  # (V, N, 3), as the predictor resamples them
-    parts = torch.stack([part[torch.cdist(c, raw).argmin(1)]  # a voxel's mean takes its nearest point's mesh
-                         for c, raw, part in zip(points, scenes["points"], scenes["part"])])
-    sampler = PairSampler(gripper, "dense", n * SENSOR.oversample, sensor=SENSOR)
-    both = {chance: sampler.sample(args.views, seeded_generator(0, 9)) if chance else
-            PairSampler(gripper, "dense", n * SENSOR.oversample, sensor=dataclasses.replace(SENSOR, table_chance=0.0))
-            .sample(args.views, seeded_generator(0, 9)) for chance in (1, 0)}
+    parts = torch.stack([label(c, raw, part) for c, raw, part in zip(points, scenes["points"], scenes["part"])])
+    # the hand's voxels the plane step took: the prepared cloud's against the voxel grid's alone
+    grid = dataclasses.replace(RAYCAST_SCENE, plane_mm=0.0)
+    hand = [(label(c, raw, part) == 0).sum() for c, raw, part in zip(prepared, scenes["points"], scenes["part"])]
+    voxels = [(label(grid(raw).points, raw, part) == 0).sum() for raw, part in zip(scenes["points"], scenes["part"])]
+    lost = 1 - float(sum(hand)) / float(sum(voxels))
+    both = {chance: PairSampler(gripper, "dense", n, sensor=dataclasses.replace(SENSOR, table_chance=chance))
+            .sample(args.views, seeded_generator(0, 9)) for chance in (1.0, 0.0)}
     print(f"{args.gripper}, {args.views} scenes each; ray-cast after preparation: "
           + ", ".join(f"{name} {float((parts == i).float().mean()):.0%}" for i, name in enumerate(("hand", "object", "table")))
-          + " of the points")
+          + f" of the points; the plane step took {lost:.1%} of the hand's voxels")
     print("| model | ray-cast: hand kept | object rejected | table rejected | sensor, with table: hand kept "
           "| foreign rejected | sensor, object alone: hand kept | object rejected |")
     print("| --- " * 8 + "|")
     for path, model in zip(paths, models):
         cells = told_right(model, points, parts)
-        for chance in (1, 0):
+        for chance in (1.0, 0.0):
             cells += told_right(model, both[chance]["points"], (~both[chance]["hand"]).long())
         print(f"| {path} | " + " | ".join(f"{c:.1%}" for c in cells) + " |", flush=True)
 

@@ -24,7 +24,9 @@ on held-out clouds of the training sampler and of area-uniform points
 (:func:`gripper_cvae.data.held_out.held_out_clouds`, as ``benchmarks/cloud_spread.py`` does); if
 both errors are lower it replaces ``grippers/<gripper>/pretrained/<kind>.ckpt`` (weights only,
 with its sessions under ``gripper_cvae.zoo``, and the zoo records of the models that file held before
-under ``earlier``, so that their recipes stay done) and deletes its ``training/`` folder. An any-frame
+under ``earlier``, so that their recipes stay done) and deletes its ``training/`` folder; else its
+record (steps, sessions, both models' figures) goes to ``training/<recipe>/judged.json``, so that it
+stays done, and its checkpoints are deleted, but for one another recipe starts from. An any-frame
 recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
 sensor, on complete clouds in a random camera's frame and on a quarter as many views ray-cast from
 the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, as another renderer makes
@@ -88,6 +90,11 @@ class Recipe:
         return self.folder / "last.ckpt"
 
     @property
+    def judged(self) -> Path:
+        """The record of a finished recipe that did not ship (:func:`_retire`)."""
+        return self.folder / "judged.json"
+
+    @property
     def shipped(self) -> Path:
         from gripper_cvae.gripper.registry import find
 
@@ -135,6 +142,9 @@ def progress(recipe: Recipe) -> tuple[int, float | None]:
     from gripper_cvae.checkpoints import read_checkpoint
 
     if not recipe.last.is_file():
+        if recipe.judged.is_file():  # judged, not shipped: done
+            record = json.loads(recipe.judged.read_text())
+            return int(record["steps"]), record.get("best")
         return shipped_steps(recipe), None
     ckpt = read_checkpoint(recipe.last)
     return int(ckpt["global_step"]), best_score(ckpt)
@@ -296,20 +306,21 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
                                                                        u), joints, best_of=1)[""]["joint/rad"]
                                for u in cases)
         print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])))
-    better = all(t < s for t, s in zip(rows["trained"], rows["shipped"]))
-    return _ship(recipe, best, better, dict(zip(names, rows["trained"])))
+    figures = dict(zip(names, rows["trained"]))
+    if all(t < s for t, s in zip(rows["trained"], rows["shipped"])):
+        return _ship(recipe, best, figures)
+    _retire(recipe, figures, dict(zip(names, rows["shipped"])))
+    return False
 
 
-def _ship(recipe: Recipe, best: Path, better: bool, figures: dict) -> bool:
-    """Replace the shipped model by ``best`` (weights only, its sessions recorded) if ``better``."""
+def _ship(recipe: Recipe, best: Path, figures: dict) -> bool:
+    """Replace the shipped model by ``best`` (weights only, its sessions and ``figures`` recorded) and
+    delete the recipe's folder."""
     import torch
 
     from gripper_cvae.checkpoints import for_inference, read_checkpoint
     from gripper_cvae.outputs import staged
 
-    if not better:
-        print(f"zoo: {recipe.name}: not better than the shipped model; its state stays in {recipe.folder}")
-        return False
     sessions = json.loads((recipe.folder / "sessions.json").read_text())
     # the zoo models this file held before, newest last: their recipes stay done once replaced
     before = read_checkpoint(recipe.shipped).get("gripper_cvae", {}).get("zoo", {}) if recipe.shipped.is_file() else {}
@@ -321,11 +332,38 @@ def _ship(recipe: Recipe, best: Path, better: bool, figures: dict) -> bool:
                                        "cpu_hours": round(sum(s["minutes"] for s in sessions) / 60, 2),
                                        "figures": figures, "earlier": earlier}
         torch.save(ckpt, partial)
-    if recipe.folder.resolve().parent != TRAINING.resolve():
-        sys.exit(f"zoo: refusing to delete {recipe.folder}: not a folder of {TRAINING}")
+    _own(recipe)
     shutil.rmtree(recipe.folder)
     print(f"zoo: shipped {recipe.shipped}; deleted {recipe.folder}")
     return True
+
+
+def _retire(recipe: Recipe, figures: dict, shipped: dict) -> None:
+    """A finished recipe that is not better than the shipped model: its record (steps, sessions, both
+    models' figures) in ``judged.json``, so that it stays done, and its checkpoints deleted, but for
+    one that a recipe starts from (``options``)."""
+    from gripper_cvae.outputs import staged
+
+    _own(recipe)
+    sessions = recipe.folder / "sessions.json"
+    record = {"judged": time.strftime("%Y-%m-%d %H:%M"), "steps": progress(recipe)[0], "best": progress(recipe)[1],
+              "figures": figures, "shipped_figures": shipped,
+              "sessions": json.loads(sessions.read_text()) if sessions.is_file() else []}
+    with staged([recipe.judged], log=lambda *_: None) as (partial,):
+        partial.write_text(json.dumps(record, indent=1))
+    needed = {(ROOT / str(v)).resolve() for r in recipes() for v in r.options.values()}
+    for ckpt in recipe.folder.glob("*.ckpt"):
+        if ckpt.resolve() not in needed:
+            ckpt.unlink()
+    sessions.unlink(missing_ok=True)
+    print(f"zoo: {recipe.name}: not better than the shipped model; its record is {recipe.judged}, its checkpoints "
+          "deleted")
+
+
+def _own(recipe: Recipe) -> None:
+    """Refuse to delete in a folder the zoo does not own."""
+    if recipe.folder.resolve().parent != TRAINING.resolve():
+        sys.exit(f"zoo: refusing to delete in {recipe.folder}: not a folder of {TRAINING}")
 
 
 def report() -> None:
@@ -337,6 +375,7 @@ def report() -> None:
         steps, best = progress(recipe)
         shipped = best_score(read_checkpoint(recipe.shipped)) if recipe.shipped.is_file() else None
         state = recipe.last.relative_to(ROOT) if recipe.last.is_file() else \
+            f"judged, not shipped: {recipe.judged.relative_to(ROOT)}" if recipe.judged.is_file() else \
             f"shipped: {recipe.shipped.relative_to(ROOT)}" if steps >= recipe.max_steps else "not started"
         print(f"| {recipe.name} | {steps} / {recipe.max_steps} | {_fmt(best)} | {_fmt(shipped)} | {state} |")
 

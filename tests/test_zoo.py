@@ -61,12 +61,23 @@ def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp
     script = _zoo_module(tmp_path)
     long = next(r for r in script.recipes() if r.name == "pincer-dense-long")
     script.train(long, 5)
-    assert script._ship(long, script.best_path(long), True, {"evenly_spread_rad": 0.1})  # as a better judge would
+    assert script._ship(long, script.best_path(long), {"evenly_spread_rad": 0.1})  # as a better judge would
     record = torch.load(pincer / "pretrained/dense.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
     assert record["recipe"] == "pincer-dense-long" and [e["recipe"] for e in record["earlier"]] == ["pincer-dense"]
     assert record["earlier"][0]["steps"] == 12 and len(record["earlier"][0]["sessions"]) == 2
     report = zoo(tmp_path)
     assert "| pincer-dense | 12 / 12 |" in report and "| pincer-dense-long | 4 / 4 |" in report
+    assert "from step" not in zoo(tmp_path, "--minutes", "5", "--foreground")
+    # a recipe judged not better: its record stays, its checkpoints go, and it is not trained again
+    (tmp_path / "configs/zoo/pincer-dense-worse.yaml").write_text(
+        "configs: [configs/tiny.yaml]\ngripper: pincer\ncloud: dense\nseed: 2\nmax_steps: 4\n")
+    worse = next(r for r in _zoo_module(tmp_path).recipes() if r.name == "pincer-dense-worse")
+    script.train(worse, 5)
+    script._retire(worse, {"evenly_spread_rad": 0.3}, {"evenly_spread_rad": 0.2})
+    assert [p.name for p in worse.folder.iterdir()] == ["judged.json"]
+    judged = json.loads(worse.judged.read_text())
+    assert judged["steps"] == 4 and judged["shipped_figures"] == {"evenly_spread_rad": 0.2} and judged["sessions"]
+    assert "| pincer-dense-worse | 4 / 4 |" in zoo(tmp_path) and "judged, not shipped" in zoo(tmp_path)
     assert "from step" not in zoo(tmp_path, "--minutes", "5", "--foreground")
 
 

@@ -89,9 +89,12 @@ def file_clouds(predictor: Predictor, joints: torch.Tensor, poses: torch.Tensor,
     return {"points": points, "joints": joints, "pose": pose, "hand": torch.ones(points.shape[:2], dtype=torch.bool)}
 
 
-RAYCAST_SCENE = ScenePreparation(voxel_mm=3, plane_mm=5)
+RAYCAST_SCENE = ScenePreparation(voxel_mm=3, plane_mm=8)
 """How a ray-cast scene (:func:`raycast_clouds` with ``scene``) is prepared before a model reads it:
-such a view holds tens of thousands of points, so a 3 mm voxel grid, then the table's plane at 5 mm."""
+such a view holds tens of thousands of points, so a 3 mm voxel grid, then the table's plane at 8 mm
+(2.5 times the range noise at 0.9 m, the table's far edge: at 5 mm the noisy far table left 12% of
+the points a model read, and farthest-point sampling favours such strays; no hand point is lost to
+either, ``benchmarks/scene_mask.py``)."""
 
 
 def raycast_clouds(gripper: Gripper, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
