@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
 [--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
-[--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh]
+[--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh] [--remove nothing|object|foreign]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
@@ -21,9 +21,12 @@ translation (mm), the share within 10 degrees and the milliseconds per view at b
 across) ray-casting the gripper's meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`), one
 point per pixel that hits, at the same held-out configurations' distribution, the same camera
 placement (0.3-0.7 m, any direction, rolled) and range noise; in the scene case a grasped object
-mesh and a 0.6 m table slab under the hand, through the same preparation (with a 3 mm voxel grid:
-such a view holds tens of thousands of points). Each cloud is then the model's size by the
-predictor's own rule (farthest-point samples).
+mesh and a 0.6 m table slab under the hand, prepared by
+:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE` (a 3 mm voxel grid, as such a view holds
+tens of thousands of points, and the plane at 8 mm, as the far table's range noise is larger). Each cloud is then the model's size by the
+predictor's own rule (farthest-point samples). ``--remove object`` (or ``foreign``) takes the
+object's points (or all but the hand's) out of each ray-cast scene before its preparation, as a
+perfect hand mask would: what the model's own mask costs.
 """
 
 from __future__ import annotations
@@ -68,6 +71,9 @@ def main() -> None:
                              "(--data.sensor.occlusion)")
     parser.add_argument("--renderer", choices=["sensor", "raycast"], default="sensor",
                         help="the views: the project's sensor (the training clouds' own), or ray-cast meshes")
+    parser.add_argument("--remove", choices=["nothing", "object", "foreign"], default="nothing",
+                        help="with --renderer raycast, scenes: the object's points (or the object's and the table's) "
+                             "taken out before preparation, as a perfect hand mask would: what the mask costs")
     args = parser.parse_args()
     torch.set_num_threads(1)
     any_frame = load_model(pretrained_checkpoint(args.gripper, "dense", "any"))
@@ -85,6 +91,10 @@ def main() -> None:
             scene = RAYCAST_SCENE if scene is not None else None
             clouds = raycast_clouds(any_frame.gripper, args.clouds, scene is not None)
             case = case.replace("pinhole view", "ray-cast view")
+            if scene is not None and args.remove != "nothing":  # part 1 the object, 2 the table
+                clouds["points"] = [c[(part == 0) | ((part == 2) & (args.remove == "object"))]
+                                    for c, part in zip(clouds["points"], clouds["part"])]
+                case += ", the object's points removed" if args.remove == "object" else ", only the hand's points"
         else:
             sensor = dataclasses.replace(sensor, oversample=args.oversample, occlusion=args.occlusion,
                                          pixel_mm=args.pixel_mm or sensor.pixel_mm)

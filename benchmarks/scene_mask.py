@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 
 import torch
 
@@ -86,7 +87,7 @@ def main() -> None:
         cells = told_right(model, points, parts)
         for chance in (1.0, 0.0):
             cells += told_right(model, both[chance]["points"], (~both[chance]["hand"]).long())
-        print(f"| {path} | " + " | ".join(f"{c:.1%}" for c in cells) + " |", flush=True)
+        print(f"| {os.path.relpath(path)} | " + " | ".join(f"{c:.1%}" for c in cells) + " |", flush=True)
 
 
 if __name__ == "__main__":
