@@ -288,7 +288,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
             print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
     for name, path in (("trained", best), ("shipped", recipe.shipped)):
         if name not in models:
-            rows[name] = (float("inf"), float("inf"))
+            rows[name] = tuple(float("inf") for _ in names)  # nothing shipped: any figure is better
             continue
         model = models[name]
         if recipe.frame == "any":
