@@ -346,9 +346,9 @@ def _retire(recipe: Recipe, figures: dict, shipped: dict) -> None:
 
     _own(recipe)
     sessions = recipe.folder / "sessions.json"
-    record = {"judged": time.strftime("%Y-%m-%d %H:%M"), "steps": progress(recipe)[0], "best": progress(recipe)[1],
-              "figures": figures, "shipped_figures": shipped,
-              "sessions": json.loads(sessions.read_text()) if sessions.is_file() else []}
+    steps, best = progress(recipe)  # from last.ckpt, read once
+    record = {"judged": time.strftime("%Y-%m-%d %H:%M"), "steps": steps, "best": best, "figures": figures,
+              "shipped_figures": shipped, "sessions": json.loads(sessions.read_text()) if sessions.is_file() else []}
     with staged([recipe.judged], log=lambda *_: None) as (partial,):
         partial.write_text(json.dumps(record, indent=1))
     needed = {(ROOT / str(v)).resolve() for r in recipes() for v in r.options.values()}
