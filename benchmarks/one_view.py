@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
 [--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
-[--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh] [--remove nothing|object|foreign]
+[--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh] [--remove nothing|object|foreign] [--pick-after 3]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
@@ -13,7 +13,8 @@ ranking ``K`` pose hypotheses by the chamfer to the whole hand (``viewpoint none
 and by what the camera at the origin would see (``viewpoint origin``:
 :class:`~gripper_cvae.inference.viewpoint.ViewScore`), refined by ``--refine-steps`` Gauss-Newton
 steps (``--keep m`` > 1: the ``m`` best-ranked hypotheses each refined, the best then kept:
-``Predictor(refine_hypotheses=m)``); the table case through scene preparation (the plane at 5 mm,
+``Predictor(refine_hypotheses=m)``; ``--pick-after s``: all ``m`` refined for the first ``s`` steps, the
+best of them alone for the rest, ``Predictor(pick_after=s)``, shown as ``m, 1 after s``); the table case through scene preparation (the plane at 5 mm,
 ``ScenePreparation(plane_mm=5)``). It prints the mean joint error (rad), rotation (degrees),
 translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread.
 
@@ -57,6 +58,8 @@ def main() -> None:
     parser.add_argument("--clouds", type=int, default=500)
     parser.add_argument("--k", type=int, nargs="+", default=[16, 64])
     parser.add_argument("--keep", type=int, nargs="+", default=[1], help="hypotheses refined (refine_hypotheses)")
+    parser.add_argument("--pick-after", type=int, nargs="+", default=None,
+                        help="refine steps of all kept hypotheses before the best is picked (pick_after; default: all)")
     parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
     parser.add_argument("--refine-steps", type=int, default=8)
     parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
@@ -104,9 +107,12 @@ def main() -> None:
             if args.occlusion == "mesh":
                 case += ", mesh occlusion"
         listed = isinstance(clouds["points"], list)
-        for viewpoint, k, keep in ((v, k, m) for v in args.viewpoints for k in args.k for m in args.keep):
+        settings = ((v, k, m, s) for v in args.viewpoints for k in args.k for m in args.keep
+                    for s in (args.pick_after or [None]) if m > 1 or s is None)
+        for viewpoint, k, keep, pick_after in settings:
             predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
-                                  scene=scene, refine_hypotheses=keep)
+                                  scene=scene, refine_hypotheses=keep, pick_after=pick_after)
+            refined = keep if pick_after is None or pick_after >= args.refine_steps else f"{keep}, 1 after {pick_after}"
 
             def run(x, p=predictor, scene=scene):
                 return p.predict(list(x) if scene is not None else x, refine=args.refine_steps, fit=False)
@@ -115,9 +121,9 @@ def main() -> None:
                     n = score_poses(run, predictor, clouds, batch_size=1 if scene is not None or listed else 100)
                     ms = median_ms(lambda: run(clouds["points"][:1]), 10)
             except GripperError as exc:
-                print(f"| {case} | {viewpoint} | {k} | {keep} | refused: {exc} |")
+                print(f"| {case} | {viewpoint} | {k} | {refined} | refused: {exc} |")
                 continue
-            print(f"| {case} | {viewpoint} | {k} | {keep} | {n['joint/rad']:.3f} | {n['pose/rotation_deg']:.1f} "
+            print(f"| {case} | {viewpoint} | {k} | {refined} | {n['joint/rad']:.3f} | {n['pose/rotation_deg']:.1f} "
                   f"| {n['pose/translation_mm']:.1f} | {n['pose/converged_pct']:.1f}% | {ms:.0f} |", flush=True)
 
 

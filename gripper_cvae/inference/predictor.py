@@ -78,6 +78,10 @@ class Predictor:
             decoded and refined (``refine``), and the one that then explains the cloud best is kept
             (coarse to fine: for one camera view, where the best-ranked hypothesis before refinement
             is often not the one that converges; docs/inference.md, section 7). 1: the best-ranked alone.
+        pick_after: with ``refine_hypotheses`` > 1: the kept hypotheses are refined together for this many
+            of the ``refine_steps``, then the best of them (``pick_hypothesis``) alone for the rest of the
+            same schedule; the first steps tell the converging hypothesis apart, the last ones only polish
+            it (docs/inference.md, section 7). ``None``: all of them refined for every step.
         strict: for each predict batch, refuse clouds whose answer fits them poorly
             (:meth:`fit_limit`) instead of flagging them.
         viewpoint: ``none``: the clouds are complete (a grasp generator's, a fused scan), and hypotheses
@@ -114,7 +118,10 @@ class Predictor:
                  joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
                  viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None,
                  refine_hypotheses: int = 1, track: bool = False, track_steps: int = TRACK_STEPS,
-                 compile: bool = False):
+                 compile: bool = False, pick_after: int | None = None):
+        if pick_after is not None and pick_after < 0:
+            raise GripperError(f"pick_after must be >= 0 (refine steps before the best hypothesis is picked), "
+                               f"got {pick_after}")
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
         for name, value in (("pose_hypotheses", pose_hypotheses), ("refine_hypotheses", refine_hypotheses)):
@@ -138,6 +145,7 @@ class Predictor:
         self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
         self.scene = scene if scene is not None and scene.active else None
         self.viewpoint, self.refine_hypotheses, self.compile = viewpoint, refine_hypotheses, compile
+        self.pick_after = pick_after
         self._score: ChamferScore | ViewScore | None = None
         self._surface: SurfaceSamples | None = None  # read once for the tables below
         self._hand: HandCloud | None = None
@@ -169,10 +177,15 @@ class Predictor:
         steps.append(Decode(num_samples, generator))
         if select and num_samples > 1:
             steps.append(Select(self.hypothesis_score()))
-        if refine:
-            steps.append((RefinePose if self.reads_any_frame else Refine)(self.refiner(), refine))
-        if self.reads_any_frame and self.refine_hypotheses > 1:
+        refine_step = RefinePose if self.reads_any_frame else Refine
+        several = self.reads_any_frame and self.refine_hypotheses > 1
+        split = min(refine, self.pick_after) if several and self.pick_after is not None else refine
+        if split:
+            steps.append(refine_step(self.refiner(), refine, None if split == refine else (0, split)))
+        if several:
             steps.append(PickHypothesis(self.hypothesis_score()))
+        if split < refine:  # the best hypothesis alone for the rest of the schedule
+            steps.append(refine_step(self.refiner(), refine, (split, refine) if split else None))
         if fit:
             steps += [FitScore(self.fit_surface()), FitCheck(self.fit_limit, self.strict)]
         return Pipeline(steps)

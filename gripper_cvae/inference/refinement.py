@@ -119,16 +119,16 @@ class Refiner:
         return self
 
     def __call__(self, points: torch.Tensor, init: torch.Tensor, iterations: int | None = None,
-                 weights: torch.Tensor | None = None) -> torch.Tensor:
+                 weights: torch.Tensor | None = None, span: tuple[int, int] | None = None) -> torch.Tensor:
         """Refine ``init`` ``(B, J)`` radians against ``(B, N, 3)`` clouds (metres) in the root frame
         -> ``(B, J)`` radians, inside the joint limits; ``iterations`` overrides the constructor's;
         ``weights`` ``(B, N)`` in [0, 1] scale each point's part (e.g. a model's :meth:`hand`
-        probabilities: foreign points out)."""
-        return self._solve(points, init, None, iterations, weights)[0]
+        probabilities: foreign points out); ``span`` as in :meth:`refine_pose`."""
+        return self._solve(points, init, None, iterations, weights, span)[0]
 
     def refine_pose(self, points: torch.Tensor, init: torch.Tensor, pose: torch.Tensor,
-                    iterations: int | None = None, weights: torch.Tensor | None = None
-                    ) -> tuple[torch.Tensor, torch.Tensor]:
+                    iterations: int | None = None, weights: torch.Tensor | None = None,
+                    span: tuple[int, int] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Refine joints and pose together against clouds in any frame.
 
         Args:
@@ -138,34 +138,41 @@ class Refiner:
                 (a root-frame point ``x`` is at ``R x + t`` in the cloud), metres.
             iterations: overrides the constructor's.
             weights: ``(B, N)`` in [0, 1], each point's part (as in :meth:`__call__`).
+            span: ``(first, stop)``: only those steps of the ``iterations``-step schedule (its robust
+                scale, its rigid steps), so that a refinement can be split, e.g. several hypotheses
+                for the first steps and the best of them alone for the rest; ``None``: all of them.
 
         Returns:
             ``(B, J)`` radians inside the joint limits and ``(B, 4, 4)`` the refined pose.
         """
         pose = pose.detach().to(torch.float32)
-        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations, weights)  # (B, 3, 4): cloud -> root
+        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations, weights, span)  # cloud -> root
         return q, invert(pose_matrix(inverse[:, :, :3], inverse[:, :, 3]))
 
     def _solve(self, points: torch.Tensor, init: torch.Tensor, inverse: torch.Tensor | None,
-               iterations: int | None, weights: torch.Tensor | None = None
+               iterations: int | None, weights: torch.Tensor | None = None, span: tuple[int, int] | None = None
                ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The Gauss-Newton loop: joints ``(B, J)`` and, if ``inverse`` ``(B, 3, 4)`` (cloud -> root)
-        is given, that transform too; ``weights`` ``(B, N)`` scale the matches."""
+        is given, that transform too; ``weights`` ``(B, N)`` scale the matches; ``span``: the steps run."""
         k = self.gripper.kinematics
         observed = self.observed(points)
         point_weight = None if weights is None else self.observed(weights)
         q = init.detach().to(torch.float32).clone()
         steps = self.iterations if iterations is None else iterations
+        first, stop = (0, steps) if span is None else span
+        if not 0 <= first <= stop <= steps:
+            raise GripperError(f"span {span} is not a part of a {steps}-step refinement: expected 0 <= first <= stop "
+                               f"<= {steps}")
         with torch.no_grad():
-            for step in range(steps):
+            for step in range(first, stop):
                 p = observed if inverse is None else transform_points(inverse[:, None], observed)
                 scale = self._scale(step, steps)
                 if scale is not None:  # a tensor, so that a compiled match serves every step's scale
                     scale = torch.tensor(scale, dtype=torch.float32, device=observed.device)
                 rigid = inverse is not None and step < self.rigid_steps
-                if not (rigid and step > 0):  # a rigid step holds the joints: the first one's frames serve
+                if not (rigid and step > first):  # a rigid step holds the joints: the first one's frames serve
                     frames, d_frames = self._frames_and_derivatives(q)
-                if step % self.match_every == 0 or inverse is not None:  # a moved cloud needs new matches
+                if (step - first) % self.match_every == 0 or inverse is not None:  # a moved cloud needs new matches
                     match = self._match(p, frames, scale)
                     if point_weight is not None:
                         match = (match[0], match[1] * point_weight)

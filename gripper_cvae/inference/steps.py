@@ -355,15 +355,18 @@ class Select(Step):
 
 class Refine(Step):
     """``steps`` Gauss-Newton steps on the joints against the clouds in the root frame
-    (:class:`~gripper_cvae.inference.refinement.Refiner`), the hand mask weighting the points."""
+    (:class:`~gripper_cvae.inference.refinement.Refiner`), the hand mask weighting the points;
+    ``span`` ``(first, stop)``: only those steps of the ``steps``-step schedule (a refinement split
+    around a :class:`PickHypothesis`)."""
 
     name = "refine"
 
-    def __init__(self, refiner: Refiner, steps: int):
-        self.refiner, self.steps = refiner, steps
+    def __init__(self, refiner: Refiner, steps: int, span: tuple[int, int] | None = None):
+        self.refiner, self.steps, self.span = refiner, steps, span
 
     def __call__(self, t: Transition) -> Transition:
-        q = self.refiner(t.root_points(), t.single_joints("refine"), iterations=self.steps, weights=t.hand)
+        q = self.refiner(t.root_points(), t.single_joints("refine"), iterations=self.steps, weights=t.hand,
+                         span=self.span)
         return replace(t, joints=q)
 
 
@@ -375,7 +378,7 @@ class RefinePose(Refine):
 
     def __call__(self, t: Transition) -> Transition:
         q, pose = self.refiner.refine_pose(t.points, t.single_joints("refine"), t.pose, iterations=self.steps,
-                                           weights=t.hand)
+                                           weights=t.hand, span=self.span)
         return replace(t, joints=q, pose=pose)
 
 

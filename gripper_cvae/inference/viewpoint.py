@@ -96,12 +96,16 @@ class ViewScore:
         stride = max(1, -(-points.shape[1] // self.observed))
         seen = points[:, ::stride].repeat_interleave(k, 0)  # (BK, M, 3)
         w = weights[:, ::stride].repeat_interleave(k, 0)  # (BK, M)
-        distance = torch.cdist(seen, hand) + (1 - facing[:, None, :]) * 1e3  # back faces never nearest
-        observed_to_visible = (distance.amin(2) * w).sum(1) / w.sum(1).clamp_min(1e-6)
-        rays = torch.cdist(torch.nn.functional.normalize(hand, dim=-1), torch.nn.functional.normalize(seen, dim=-1))
-        nearest = rays.argmin(-1)  # (BK, S): the observed point on (nearly) each sample's ray
+        # squared distances |p|^2 + |h|^2 - 2 p.h in one fused product; back faces moved a kilometre off, never nearest
+        away = hand + (1 - facing[..., None]) * 1e3
+        square = torch.baddbmm((away * away).sum(-1)[:, None, :], seen, away.transpose(1, 2), alpha=-2)
+        nearest_square = (square.amin(2) + (seen * seen).sum(-1)).clamp_min(0)  # (BK, M)
+        observed_to_visible = (nearest_square.sqrt() * w).sum(1) / w.sum(1).clamp_min(1e-6)
+        # each sample's ray: the observed direction nearest its own (the largest cosine; chord^2 = 2 - 2 cos)
+        cosine = torch.nn.functional.normalize(hand, dim=-1) @ torch.nn.functional.normalize(seen, dim=-1).transpose(1, 2)
+        best, nearest = cosine.max(-1)  # (BK, S): the observed point on (nearly) each sample's ray
         depth = seen.norm(dim=-1).gather(1, nearest)
-        on_ray = (rays.amin(-1) < self.ray).to(hand.dtype)
+        on_ray = (best > 1 - self.ray ** 2 / 2).to(hand.dtype)
         in_front = torch.relu(depth - hand.norm(dim=-1) - self.tolerance) * facing * on_ray
         free_space = in_front.sum(1) / facing.sum(1).clamp_min(1)
         return (observed_to_visible + free_space).view(b, k)

@@ -109,6 +109,28 @@ def test_pose_and_joints_are_recovered_from_a_start_tens_of_degrees_off(pincer_g
     assert torch.allclose(same, start, atol=1e-6) and torch.equal(same_q, q0)
 
 
+def test_a_refinement_split_in_two_spans_continues_one_schedule(pincer_gripper):
+    """The second span goes on with the first's robust scale and rigid steps (the split falls inside
+    them), so the two halves answer as the whole; a span outside the schedule is refused by name."""
+    g = pincer_gripper
+    cloud, joints, pose, q0, start = _posed(g, 6, 5, degrees=20, metres=0.01)
+    refiner = Refiner(g, iterations=8, robust_scale=0.003, robust_start=0.05, rigid_steps=3)
+    whole_q, whole = refiner.refine_pose(cloud, q0, start)
+    for split in (2, 5):
+        half_q, half = refiner.refine_pose(cloud, q0, start, span=(0, split))
+        rest_q, rest = refiner.refine_pose(cloud, half_q, half, span=(split, 8))
+        assert torch.allclose(rest, whole, atol=1e-5) and torch.allclose(rest_q, whole_q, atol=1e-5)
+    # not the same as restarting the schedule: the second half at the first steps' wide scale and rigid
+    restart_q, _ = refiner.refine_pose(cloud, *refiner.refine_pose(cloud, q0, start, span=(0, 5)), iterations=3)
+    assert not torch.allclose(restart_q, whole_q, atol=1e-3)
+    root = (cloud - pose[:, None, :3, 3]) @ pose[:, :3, :3]  # the joints-only steps read the root frame
+    joint_steps = Refiner(g, iterations=6)
+    rest_q = joint_steps(root, joint_steps(root, q0, span=(0, 3)), span=(3, 6))
+    assert torch.allclose(rest_q, joint_steps(root, q0), atol=1e-5)
+    with pytest.raises(GripperError, match=r"span \(3, 9\) is not a part of a 8-step refinement"):
+        refiner.refine_pose(cloud, q0, start, span=(3, 9))
+
+
 def test_the_robust_loss_keeps_foreign_points_from_pulling_the_hand(pincer_gripper):
     g = pincer_gripper
     cloud, joints, pose, q0, start = _posed(g, 12, 4, degrees=10, metres=0.005)

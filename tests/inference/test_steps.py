@@ -146,6 +146,30 @@ def test_kept_hypotheses_are_each_refined_and_the_one_that_explains_the_view_bes
         Predictor(GripperCVAE(str(pincer), **TINY).eval(), refine_hypotheses=2)
 
 
+def test_hypotheses_picked_part_way_go_on_alone_in_the_same_schedule(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    views = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True, view=True)).sample(
+        6, seeded_generator(0, 8))["points"]
+    predictors = {s: Predictor(model, pose_hypotheses=6, viewpoint="origin", refine_hypotheses=3, pick_after=s)
+                  for s in (None, 0, 2, 4, 9)}
+    assert predictors[2].pipeline(refine=4).names == ["check_input", "pose_hypotheses", "decode", "refine_pose",
+                                                      "pick_hypothesis", "refine_pose", "fit_score", "fit_check"]
+    assert predictors[0].pipeline(refine=4).names[2:5] == ["decode", "pick_hypothesis", "refine_pose"]
+    with torch.no_grad():
+        answers = {s: p.predict(views, refine=4, fit=False) for s, p in predictors.items()}
+        # picked after 2 steps: the rest of the schedule, from the pick, for that hypothesis alone
+        t = Transition(views)
+        for step in predictors[2].pipeline(refine=4, fit=False).steps[:5]:
+            t = step(t)
+        q, pose = predictors[2].refiner().refine_pose(t.points, t.joints, t.pose, iterations=4, span=(2, 4))
+    assert torch.allclose(answers[2].pose, pose) and torch.allclose(answers[2].joints, q)
+    # picked after every step there is (or later): the pipeline that refines all of them throughout
+    assert torch.equal(answers[4].joints, answers[None].joints) and torch.equal(answers[9].pose, answers[None].pose)
+    assert answers[0].joints.shape == (6, model.gripper.num_joints)
+    with pytest.raises(GripperError, match="pick_after must be >= 0"):
+        Predictor(model, refine_hypotheses=3, pick_after=-1)
+
+
 def test_a_warm_start_holds_the_last_answer_and_counts_nothing_clamped(root, batch):
     t = checked(root, batch["points"][:2])
     pose = torch.eye(4).repeat(2, 1, 1)
