@@ -16,7 +16,8 @@ steps (``--keep m`` > 1: the ``m`` best-ranked hypotheses each refined, the best
 ``Predictor(refine_hypotheses=m)``; ``--pick-after s``: all ``m`` refined for the first ``s`` steps, the
 best of them alone for the rest, ``Predictor(pick_after=s)``, shown as ``m, 1 after s``); the table case through scene preparation (the plane at 5 mm,
 ``ScenePreparation(plane_mm=5)``). It prints the mean joint error (rad), rotation (degrees),
-translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread.
+translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread
+(the median over the first 20 views of each one's median of three calls).
 
 ``--renderer raycast`` makes the views another way: a 320 x 240 pinhole depth camera (60 degrees
 across) ray-casting the gripper's meshes (:class:`~gripper_cvae.data.depth_camera.DepthCamera`), one
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import statistics
 
 import torch
 
@@ -51,6 +53,9 @@ CASES = {
                table_extent_m=0.3, table_share=2.0),
         ScenePreparation(plane_mm=5)),
 }
+
+TIMED = 20
+"""Views timed one at a time (batch 1), three calls each; the time column is the median of their medians."""
 
 
 def main() -> None:
@@ -108,7 +113,7 @@ def main() -> None:
                 case += ", mesh occlusion"
         listed = isinstance(clouds["points"], list)
         settings = ((v, k, m, s) for v in args.viewpoints for k in args.k for m in args.keep
-                    for s in (args.pick_after or [None]) if m > 1 or s is None)
+                    for s in (None, *(args.pick_after or [])) if m > 1 or s is None)
         for viewpoint, k, keep, pick_after in settings:
             predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
                                   scene=scene, refine_hypotheses=keep, pick_after=pick_after)
@@ -119,7 +124,9 @@ def main() -> None:
             try:
                 with torch.inference_mode():
                     n = score_poses(run, predictor, clouds, batch_size=1 if scene is not None or listed else 100)
-                    ms = median_ms(lambda: run(clouds["points"][:1]), 10)
+                    # views differ in size and in how soon they converge: each of the first TIMED its median
+                    ms = statistics.median(median_ms(lambda i=i: run(clouds["points"][i:i + 1]), 3)
+                                           for i in range(min(TIMED, args.clouds)))
             except GripperError as exc:
                 print(f"| {case} | {viewpoint} | {k} | {refined} | refused: {exc} |")
                 continue
