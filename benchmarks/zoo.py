@@ -412,8 +412,9 @@ def main() -> None:
         print(f"zoo: training in the background (pid {child.pid}, {args.minutes:g} minutes); log: {LOG}")
         return
     deadline = time.monotonic() + 60 * args.minutes
-    # stopped (kill -- -PGID: the fit has the signal too, saves its state and ends): wait for it, record
-    # its session in sessions.json, and start nothing more
+    # stopped (kill -- -PGID: the fit has the signal too and ends after its step; its last.ckpt is then
+    # its newest periodic save, --save_every_minutes): wait for it, record its session in sessions.json
+    # (from that checkpoint's step), and start nothing more
     stopped = []
     signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
     for recipe in recipes():
