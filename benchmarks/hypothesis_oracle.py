@@ -23,14 +23,8 @@ import torch
 from gripper_cvae import Predictor, load_model
 from gripper_cvae.data.cloud_files import model_clouds
 from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, raycast_clouds
-from gripper_cvae.model.pose import compose, pose_matrix, turns
+from gripper_cvae.model.pose import compose, pose_matrix, rotation_error_deg, turns
 from gripper_cvae.model.pretrained import pretrained_checkpoint
-
-
-def rotation_deg(pose: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
-    """Geodesic angle (degrees) between the rotations of ``(..., 4, 4)`` poses."""
-    r = pose[..., :3, :3].transpose(-1, -2) @ truth[..., :3, :3]
-    return torch.rad2deg(torch.arccos(((r.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1, 1)))
 
 
 def main() -> None:
@@ -60,7 +54,7 @@ def main() -> None:
                 back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)
                 pose = compose(back, estimate.pose).view(b, k, 4, 4)
                 ranks = score(points, pose, model.decode_joints(estimate.features).view(b, k, -1), hand).argsort(1)
-            error = rotation_deg(pose, views["pose"].to(pose)[:, None]).gather(1, ranks)  # (B, K), best ranked first
+            error = rotation_error_deg(pose, views["pose"].to(pose)[:, None]).gather(1, ranks)  # (B, K), best ranked first
             for within in (10, 30):
                 shares = [(e < within).float().mean().item() * 100
                           for e in (error.amin(1), error[:, 0], error[:, :4].amin(1))]
