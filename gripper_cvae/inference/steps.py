@@ -265,7 +265,12 @@ class PoseHypotheses(Step):
         return replace(t, points=points.repeat_interleave(m, 0) if m > 1 else points, features=features, pose=pose,
                        hand=hand, decoder=self.model, candidates=m)
 
-    def _read(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    def readings(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None,
+                                                      torch.Tensor | None]:
+        """All ``K`` readings of ``(B, N, 3)`` clouds, before any is kept: ``features`` ``(B K, F)``,
+        ``pose`` ``(B K, 4, 4)`` in the cloud's own frame, ``hand`` ``(B K, N)`` or ``None``, cloud by
+        cloud (the identity's reading first), and their ``score`` ``(B, K)``, lower better (``None`` when
+        ``K`` is 1: nothing to rank). ``benchmarks/hypothesis_oracle.py`` measures them against the truth."""
         model, (b, n) = self.model, points.shape[:2]
         turn = turns(self.k).to(points)  # (K, 3, 3), the identity first
         k = turn.shape[0]
@@ -276,11 +281,19 @@ class PoseHypotheses(Step):
         back = pose_matrix(turn.transpose(1, 2), turn.new_zeros(k, 3)).repeat(b, 1, 1)  # (B K, 4, 4)
         pose = compose(back, pose)  # cloud point = S^T (turned point): the pose in the cloud's own frame
         if k == 1:
-            return features, pose, hand
+            return features, pose, hand, None
         # the any-frame model's own joints rank its poses (better than a joint model's, measured in
         # docs/inference.md, and without K passes of the larger model)
         score = self.score(points, pose.view(b, k, 4, 4), model.decode_joints(features).view(b, k, -1),
                            None if hand is None else hand[::k])
+        return features, pose, hand, score
+
+    def _read(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """The ``keep`` best of :meth:`readings`, the best first: ``(B m, F)``, ``(B m, 4, 4)``, ``(B m, N)``."""
+        features, pose, hand, score = self.readings(points)
+        if score is None:
+            return features, pose, hand
+        b, k = score.shape
         best = score.topk(min(self.keep, k), dim=1, largest=False).indices  # (B, m), the best first
         pick = (best + torch.arange(b, device=points.device)[:, None] * k).flatten()
         return features[pick], pose[pick], None if hand is None else hand[pick]

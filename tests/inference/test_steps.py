@@ -196,6 +196,26 @@ def test_pose_hypotheses_read_the_hand_mask_once_per_cloud_for_all_turns(pincer)
     assert t.candidates == 2 and torch.equal(t.hand, mask.repeat_interleave(2, 0))
 
 
+
+def test_pose_hypotheses_readings_are_every_turn_and_the_step_keeps_the_lowest_scored_in_order(pincer):
+    model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
+    predictor = Predictor(model, viewpoint="origin")
+    views = PairSampler(model.gripper, num_points=64, sensor=Sensor(camera=True, view=True)).sample(
+        4, seeded_generator(0, 9))["points"]
+    step = PoseHypotheses(model, 6, predictor.hypothesis_score(), keep=3)
+    with torch.no_grad():
+        features, pose, hand, score = step.readings(views)
+        kept = step(Transition(views))
+        own = model.estimate(views)
+        again = predictor.hypothesis_score()(views, pose.view(4, 6, 4, 4),
+                                             model.decode_joints(features).view(4, 6, -1))
+    assert features.shape[0] == pose.shape[0] == 24 and score.shape == (4, 6) and hand is None
+    # each cloud's first reading is the cloud as it comes; the others read it turned, so they differ
+    assert torch.allclose(pose[::6], own.pose, atol=1e-5) and not torch.allclose(pose[1::6], own.pose, atol=1e-3)
+    assert torch.allclose(score, again)  # the scores are the step's score of those very hypotheses
+    order = score.argsort(1)[:, :3] + torch.arange(4)[:, None] * 6
+    assert torch.equal(kept.pose, pose[order.flatten()]) and torch.equal(kept.features, features[order.flatten()])
+    assert PoseHypotheses(model, 1, predictor.hypothesis_score()).readings(views)[3] is None  # one: nothing ranked
 def test_hand_weights_are_the_segment_models_own_mask_of_the_cloud(pincer, batch):
     model = GripperCVAE(str(pincer), segment=True, **TINY).eval()
     t = Transition(batch["points"][:3])
