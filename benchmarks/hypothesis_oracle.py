@@ -22,6 +22,9 @@ hypothesis, learned or grid, the first ``S`` steps of the predictor's 8-step ref
 ones, which move the pose alone) before it is ranked again. Rows for each grid and each ``S``: the
 learned readings refined alone are the control, so the grid's rows say whether a rotation grid
 finds the basins the readings miss.
+
+Last, for each case: the share of views where the true pose at the true joints scores worse than
+the best-ranked reading, i.e. where no hypothesis, however close, would be chosen by the score.
 """
 
 from __future__ import annotations
@@ -111,6 +114,7 @@ def main() -> None:
     print(f"{args.gripper}, {args.views} ray-cast views a case, one thread")
     print("| case | K | grid | rigid steps | within | oracle | best ranked | best of the 4 best ranked |")
     print("| --- " * 8 + "|")
+    worse = {}
     for case in args.cases:
         views = raycast_clouds(model.gripper, args.views, scene=case == "scene")
         clouds = [RAYCAST_SCENE(c).points for c in views["points"]] if case == "scene" else views["points"]
@@ -121,6 +125,8 @@ def main() -> None:
                 features, pose, hand, read_score = PoseHypotheses(model, k, score).readings(points)
                 joints = model.decode_joints(features).view(b, k, -1)
                 pose, hand = pose.view(b, k, 4, 4), None if hand is None else hand[::k]
+                true = score(points, truth, views["joints"].to(points)[:, None], hand)[:, 0]  # (B,)
+            worse[case, k] = (true > read_score.amin(1)).float().mean().item() * 100
             for g, steps in ((g, r) for g in args.grid for r in args.rigid):
                 every, q, ranking = pose, joints, read_score
                 if g:
@@ -137,6 +143,9 @@ def main() -> None:
                 for within, row in shares(error, ranking.argsort(1)).items():
                     print(f"| {case} | {k} | {g} | {steps} | {within} deg | " + " | ".join(f"{s:.1f}%" for s in row)
                           + " |", flush=True)
+    for (case, k), share in worse.items():
+        print(f"{case}, K = {k}: the true pose and joints score worse than the best-ranked reading on {share:.1f}% "
+              "of the views")
 
 
 if __name__ == "__main__":

@@ -28,11 +28,14 @@ def documented(cell: str):
     return pytest.approx(value, rel=RELATIVE, abs=0.5 * 10 ** -decimals)
 
 
-def markdown_table(path: Path, first_header: str, column: str | None = None) -> list[dict[str, str]]:
+def markdown_table(path: Path, first_header: str, column: str | None = None, section: str | None = None
+                   ) -> list[dict[str, str]]:
     """The rows of the first table in ``path`` whose header starts with ``| first_header |`` (and
-    has a column ``column``), each a dict from column header to cell text."""
+    has a column ``column``; and comes after the heading line ``section``, e.g. ``"## The LEAP any-frame
+    model"``), each a dict from column header to cell text."""
     lines = path.read_text().splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first_header} |")
+    after = 0 if section is None else lines.index(section)
+    start = next(i for i, line in enumerate(lines) if i > after and line.startswith(f"| {first_header} |")
                  and (column is None or f"| {column} |" in line))
     header = [c.strip() for c in lines[start].strip("|").split("|")]
     rows = []

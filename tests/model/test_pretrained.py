@@ -124,3 +124,26 @@ def test_the_shipped_any_frame_pair_scores_its_ray_cast_one_view_figures():
     assert numbers["pose/rotation_deg"] == documented(row["rotation (deg)"])
     assert numbers["pose/translation_mm"] == documented(row["translation (mm)"])
     assert numbers["pose/converged_pct"] == documented(row["within 10 deg"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["shadow", "leap"])
+def test_the_shadow_and_leap_any_frame_pairs_score_their_one_view_figures(name):
+    """docs/pretrained.md, each hand's any-frame section: `python benchmarks/one_view.py --gripper NAME
+    --clouds 200 --k 16 --keep 4 --viewpoints origin --cases alone`'s row for the sensor's pinhole views
+    (16 hypotheses ranked by the viewpoint, the 4 best refined by 8 steps)."""
+    from benchmarks.one_view import CASES as VIEW_CASES
+
+    heading = {"shadow": "## The Shadow any-frame model", "leap": "## The LEAP any-frame model"}[name]
+    row = next(r for r in markdown_table(DOCS / "pretrained.md", "case", section=heading)
+               if r["case"] == "pinhole view, 1 mm range noise")
+    assert (row["viewpoint"], row["K"], row["refined"]) == ("origin", "16", "4")
+    any_frame = load_model(pretrained_checkpoint(name, "dense", "any"))
+    predictor = Predictor(any_frame, joint_model=load_model(pretrained_checkpoint(name, "dense")), pose_hypotheses=16,
+                          viewpoint="origin", refine_hypotheses=4)
+    clouds = posed_clouds(Predictor(any_frame), VIEW_CASES["pinhole view, 1 mm range noise"][0], 200)
+    numbers = score_poses(lambda x: predictor.predict(x, refine=8, fit=False), predictor, clouds, batch_size=100)
+    assert numbers["joint/rad"] == documented(row["joints (rad)"])
+    assert numbers["pose/rotation_deg"] == documented(row["rotation (deg)"])
+    assert numbers["pose/translation_mm"] == documented(row["translation (mm)"])
+    assert numbers["pose/converged_pct"] == documented(row["within 10 deg"])
