@@ -36,6 +36,7 @@ import torch
 from gripper_cvae import Predictor, load_model
 from gripper_cvae.data.cloud_files import model_clouds
 from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, raycast_clouds
+from gripper_cvae.gripper.gripper import Gripper
 from gripper_cvae.inference.predictor import POSE_RIGID_STEPS
 from gripper_cvae.inference.refinement import Refiner
 from gripper_cvae.inference.steps import PoseHypotheses
@@ -53,7 +54,7 @@ ROWS = 4096
 """Hypotheses refined in one call at most (their points' matches bound the memory)."""
 
 
-def grid_poses(score: ViewScore, gripper, points: torch.Tensor, joints: torch.Tensor, hand: torch.Tensor | None,
+def grid_poses(score: ViewScore, gripper: Gripper, points: torch.Tensor, joints: torch.Tensor, hand: torch.Tensor | None,
                g: int) -> torch.Tensor:
     """``(B, G, 4, 4)``: ``G`` rotations, each translated so that the surface of ``joints`` ``(B, J)`` facing
     the camera (at the origin, seen along the view's centroid) has the centroid of ``points`` ``(B, N, 3)``,
@@ -62,7 +63,7 @@ def grid_poses(score: ViewScore, gripper, points: torch.Tensor, joints: torch.Te
     frames = gripper.cloud_frames(joints)
     surface = transform_points(frames, score.local, score.link)  # (B, S, 3) root frame
     normal = transform_normals(frames, score.normal, score.link)
-    w = torch.ones(points.shape[:2]) if hand is None else hand
+    w = points.new_ones(points.shape[:2]) if hand is None else hand
     centre = (points * w[..., None]).sum(1) / w.sum(1, keepdim=True)  # (B, 3)
     toward = torch.einsum("gji,bj->bgi", rotation, -torch.nn.functional.normalize(centre, dim=-1))  # R^T, root frame
     facing = (torch.einsum("bsi,bgi->bgs", normal, toward) > 0).to(points.dtype)  # (B, G, S)

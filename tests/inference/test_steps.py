@@ -196,7 +196,6 @@ def test_pose_hypotheses_read_the_hand_mask_once_per_cloud_for_all_turns(pincer)
     assert t.candidates == 2 and torch.equal(t.hand, mask.repeat_interleave(2, 0))
 
 
-
 def test_pose_hypotheses_readings_are_every_turn_and_the_step_keeps_the_lowest_scored_in_order(pincer):
     model = GripperCVAE(str(pincer), pose=True, **TINY).eval()
     predictor = Predictor(model, viewpoint="origin")
@@ -216,6 +215,8 @@ def test_pose_hypotheses_readings_are_every_turn_and_the_step_keeps_the_lowest_s
     order = score.argsort(1)[:, :3] + torch.arange(4)[:, None] * 6
     assert torch.equal(kept.pose, pose[order.flatten()]) and torch.equal(kept.features, features[order.flatten()])
     assert PoseHypotheses(model, 1, predictor.hypothesis_score()).readings(views)[3] is None  # one: nothing ranked
+
+
 def test_hand_weights_are_the_segment_models_own_mask_of_the_cloud(pincer, batch):
     model = GripperCVAE(str(pincer), segment=True, **TINY).eval()
     t = Transition(batch["points"][:3])
