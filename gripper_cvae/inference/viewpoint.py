@@ -6,17 +6,25 @@ should not count against a hypothesis. :class:`ViewScore` judges a hypothesis as
 cloud frame's origin would see it:
 
 * the hand's surface samples (with outward normals) posed by FK and the hypothesis's pose, those
-  facing the camera kept (back faces culled; one finger hiding another is not modelled);
-* every observed point's distance to the nearest facing sample (observed -> visible hand);
+  facing the camera kept (back faces culled);
+* observed -> visible hand: every observed point's distance to the nearest facing sample, at most
+  ``reach``: a point no hand could explain (a grasped object, a stray) costs every hypothesis the
+  same ``reach``, where an unbounded distance let a wrong pose that covers the object beat the truth;
+* visible hand -> observed: every facing sample the camera would see is charged its distance to the
+  nearest observed point, at most ``reach``: a hand where the camera saw nothing is a wrong hand. A
+  sample whose ray ends nearer the camera (the observed point nearest its ray, within ``occluder``
+  across it, more than ``tolerance`` nearer) is hidden, by the grasped object or by another finger,
+  and not charged;
 * free space: a facing sample nearer the camera than the observed point on its ray (within
   ``ray`` radians) by more than ``tolerance`` is where the camera saw through the hand, and
   that depth counts against the hypothesis.
 
 Both take ``points`` ``(B, N, 3)`` in the cloud's frame, ``pose`` ``(B, K, 4, 4)`` (``None``: the
 clouds are in the root frame), ``joints`` ``(B, K, J)`` and optionally ``weights`` ``(B, N)`` in [0, 1],
-a hand mask: the observed points are then the hand's in proportion (a grasped object is not for
-the hand to explain; as an occluder it still bounds the free space). They return ``(B, K)``, lower is
-better.
+a hand mask: the observed points are then the hand's to explain in proportion (a grasped object is
+not for the hand to explain; as what the camera saw it still bounds the free space, hides the hand
+behind it and covers the hand's visible surface, so that the mask's mistakes do not call the true
+hand unseen). They return ``(B, K)``, lower is better.
 Measured on one view of the shipped Allegro any-frame model (docs/inference.md, section 7).
 """
 
@@ -58,12 +66,15 @@ class ViewScore:
         samples: surface samples kept (an even stride over the links).
         observed: at most this many observed points (an even stride) are compared.
         ray: two directions from the camera closer than this (radians, as a chord) are one ray.
-        tolerance: metres a facing sample may lie in front of the observed depth on its ray.
+        tolerance: metres a facing sample may lie in front of (or behind, unhidden) the observed depth.
+        reach: metres at which a distance between the observed points and the visible hand stops counting.
+        occluder: metres across a sample's ray within which an observed point nearer the camera hides it.
     """
 
-    def __init__(self, gripper: Gripper, surface: SurfaceSamples, samples: int = 512, observed: int = 128,
-                 ray: float = 0.01, tolerance: float = 0.005):
+    def __init__(self, gripper: Gripper, surface: SurfaceSamples, samples: int = 256, observed: int = 512,
+                 ray: float = 0.01, tolerance: float = 0.005, reach: float = 0.02, occluder: float = 0.01):
         self.gripper, self.observed, self.ray, self.tolerance = gripper, observed, ray, tolerance
+        self.reach, self.occluder = reach, occluder
         keep = slice(None, None, max(1, len(surface.points) // samples))
         self.local = torch.from_numpy(surface.points[keep]).float()
         self.normal = torch.from_numpy(surface.normals[keep]).float()
@@ -74,38 +85,51 @@ class ViewScore:
         return self
 
     def __call__(self, points: torch.Tensor, pose: torch.Tensor | None, joints: torch.Tensor,
-                 weights: torch.Tensor | None = None, chunk: int = 512) -> torch.Tensor:
-        """In chunks of ``chunk`` clouds times candidates: ``(chunk, M, S)`` distances at most."""
+                 weights: torch.Tensor | None = None, chunk: int = 1 << 20) -> torch.Tensor:
+        """In chunks of candidates, ``chunk`` (candidates x observed x samples) pairs at most: the score
+        makes a few passes over its pairs, which run faster while a chunk's pairs fit the CPU's cache."""
         if pose is None:
             raise GripperError("a viewpoint needs clouds in the camera's frame and a model that reads any frame "
                                "(it estimates the pose); for clouds in the gripper's root frame use viewpoint none")
         b, k = pose.shape[:2]
-        step = max(1, chunk // k)
-        weights = points.new_ones(points.shape[:2]) if weights is None else weights.to(points.dtype)
-        return torch.cat([self._score(points[i:i + step], pose[i:i + step], joints[i:i + step], weights[i:i + step])
-                          for i in range(0, b, step)])
-
-    def _score(self, points: torch.Tensor, pose: torch.Tensor, joints: torch.Tensor,
-               weights: torch.Tensor) -> torch.Tensor:
-        b, k = pose.shape[:2]
-        frames = self.gripper.cloud_frames(joints.reshape(b * k, -1))
-        rotation, shift = pose.reshape(b * k, 4, 4)[:, :3, :3], pose.reshape(b * k, 4, 4)[:, None, :3, 3]
-        hand = transform_points(frames, self.local, self.link) @ rotation.transpose(1, 2) + shift  # (BK, S, 3)
-        normal = transform_normals(frames, self.normal, self.link) @ rotation.transpose(1, 2)
-        facing = ((normal * hand).sum(-1) < 0).to(hand.dtype)  # (BK, S): its outward normal toward the camera
         stride = max(1, -(-points.shape[1] // self.observed))
-        seen = points[:, ::stride].repeat_interleave(k, 0)  # (BK, M, 3)
-        w = weights[:, ::stride].repeat_interleave(k, 0)  # (BK, M)
-        # squared distances |p|^2 + |h|^2 - 2 p.h in one fused product; back faces moved a kilometre off, never nearest
-        away = hand + (1 - facing[..., None]) * 1e3
-        square = torch.baddbmm((away * away).sum(-1)[:, None, :], seen, away.transpose(1, 2), alpha=-2)
-        nearest_square = (square.amin(2) + (seen * seen).sum(-1)).clamp_min(0)  # (BK, M)
-        observed_to_visible = (nearest_square.sqrt() * w).sum(1) / w.sum(1).clamp_min(1e-6)
-        # each sample's ray: the observed direction nearest its own (the largest cosine; chord^2 = 2 - 2 cos)
-        cosine = torch.nn.functional.normalize(hand, dim=-1) @ torch.nn.functional.normalize(seen, dim=-1).transpose(1, 2)
-        best, nearest = cosine.max(-1)  # (BK, S): the observed point on (nearly) each sample's ray
-        depth = seen.norm(dim=-1).gather(1, nearest)
+        points = points[:, ::stride].repeat_interleave(k, 0)  # (BK, M, 3)
+        weights = points.new_ones(points.shape[:2]) if weights is None \
+            else weights[:, ::stride].to(points.dtype).repeat_interleave(k, 0)
+        pose, joints = pose.reshape(b * k, 4, 4), joints.reshape(b * k, -1)
+        step = max(1, chunk // (points.shape[1] * len(self.local)))
+        return torch.cat([self._score(points[i:i + step], pose[i:i + step], joints[i:i + step], weights[i:i + step])
+                          for i in range(0, b * k, step)]).view(b, k)
+
+    def _score(self, seen: torch.Tensor, pose: torch.Tensor, joints: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """Candidate by candidate: ``seen`` ``(R, M, 3)``, ``pose`` ``(R, 4, 4)``, ``joints`` ``(R, J)``,
+        ``w`` ``(R, M)`` -> ``(R,)``."""
+        frames = self.gripper.cloud_frames(joints)
+        rotation, shift = pose[:, :3, :3], pose[:, None, :3, 3]
+        hand = transform_points(frames, self.local, self.link) @ rotation.transpose(1, 2) + shift  # (R, S, 3)
+        normal = transform_normals(frames, self.normal, self.link) @ rotation.transpose(1, 2)
+        facing = ((normal * hand).sum(-1) < 0).to(hand.dtype)  # (R, S): its outward normal toward the camera
+        # squared distances |p|^2 + |h|^2 - 2 p.h as one product of augmented coordinates (each pass over the
+        # (R, M, S) pairs costs about as much as the product), both about the cloud's centroid so that
+        # float32 rounds squares of centimetres, not of metres; back faces moved a kilometre off, never nearest
+        centre = seen.mean(1, keepdim=True)
+        near, away = seen - centre, hand - centre + (1 - facing[..., None]) * 1e3
+        square = torch.cat([near, (near * near).sum(-1, keepdim=True), torch.ones_like(near[..., :1])], -1) @ torch.cat(
+            [-2 * away, torch.ones_like(away[..., :1]), (away * away).sum(-1, keepdim=True)], -1).transpose(1, 2)
+        explained = square.amin(2).clamp_min(0).sqrt().clamp_max(self.reach)  # (R, M)
+        observed_to_visible = (explained * w).sum(1) / w.sum(1).clamp_min(1e-6)
+        nearest_observed = square.amin(1).clamp_min(0).sqrt().clamp_max(self.reach)  # (R, S)
+        # rays: the cosine between each sample's direction and each observed point's (R, S, M)
+        distance, depth = hand.norm(dim=-1), seen.norm(dim=-1)  # (R, S), (R, M): metres from the camera
+        cosine = (hand / distance[..., None]) @ (seen / depth[..., None]).transpose(1, 2)
+        best, nearest = cosine.max(-1)  # (R, S): the observed point on (nearly) each sample's ray
         on_ray = (best > 1 - self.ray ** 2 / 2).to(hand.dtype)
-        in_front = torch.relu(depth - hand.norm(dim=-1) - self.tolerance) * facing * on_ray
+        behind = depth.gather(1, nearest) - distance  # (R, S): metres from the sample back to that point
+        in_front = torch.relu(behind - self.tolerance) * facing * on_ray
         free_space = in_front.sum(1) / facing.sum(1).clamp_min(1)
-        return (observed_to_visible + free_space).view(b, k)
+        # hidden: the observed point nearest its ray, within ``occluder`` across it (a cosine above
+        # 1 - occluder^2 / (2 distance^2), as chord^2 = 2 - 2 cos), is nearer by more than ``tolerance``
+        hidden = (best > 1 - self.occluder ** 2 / (2 * distance * distance)) & (behind < -self.tolerance)
+        visible = facing * (~hidden).to(hand.dtype)
+        visible_to_observed = (nearest_observed * visible).sum(1) / visible.sum(1).clamp_min(1)
+        return observed_to_visible + visible_to_observed + free_space

@@ -89,3 +89,51 @@ def test_foreign_points_weighted_out_of_a_score_change_nothing(pincer):
         masked = score(cluttered, poses, joints, weights)
         assert torch.allclose(masked, clean, rtol=1e-4, atol=1e-9)
         assert not torch.allclose(score(cluttered, poses, joints), clean, rtol=1e-2)
+
+
+def test_a_hand_the_camera_should_see_costs_where_nothing_was_seen_and_not_where_something_nearer_hides_it(pincer):
+    """The visible hand -> observed term: take away each view's points on one side of its centroid.
+    Where the camera then saw nothing, the true hand's samples there are charged; where the same points
+    are moved 3 cm toward the camera (an object in front of the hand, weighted out by a mask), the hand
+    behind them is hidden and costs what the whole view did."""
+    g = load_gripper(pincer, log=lambda *_: None)
+    batch = views(g, n=12, num_points=256)
+    points, pose, joints = batch["points"], batch["pose"][:, None], batch["joints"][:, None]
+    side = torch.nn.functional.normalize(torch.linalg.cross(points.mean(1), torch.tensor([[0.0, 1.0, 0.0]]).expand(12, 3)),
+                                         dim=-1)
+    taken = ((points - points.mean(1, keepdim=True)) * side[:, None]).sum(-1) > 0  # (B, N): about half of each view
+    score = ViewScore(g, SurfaceSamples(g, OWN_SEED))
+    whole = score(points, pose, joints)[:, 0]
+    # the taken points replaced by copies of kept ones (the same count, nothing seen where they were)
+    first_kept = (~taken).float().argmax(1)
+    gone = torch.where(taken[..., None], points[torch.arange(12), first_kept][:, None], points)
+    unseen = score(gone, pose, joints)[:, 0]
+    toward = points * (1 - 0.03 / points.norm(dim=-1, keepdim=True))  # 3 cm nearer the camera on each ray
+    occluded = torch.where(taken[..., None], toward, points)
+    hidden = score(occluded, pose, joints, (~taken).float())[:, 0]
+    assert torch.all(unseen > whole + 0.002)  # 2 mm more a sample on average: half the hand unexplained
+    assert (hidden - whole).abs().mean() < 0.25 * (unseen - whole).mean()
+    # without the rule (no observed point hides a sample) the hand behind the object costs as if unseen
+    blind = ViewScore(g, SurfaceSamples(g, OWN_SEED), occluder=0.0)(occluded, pose, joints, (~taken).float())[:, 0]
+    assert (blind - whole).mean() > 0.5 * (unseen - whole).mean()
+
+
+def test_points_no_hand_can_explain_cost_every_hypothesis_the_same(pincer):
+    """Foreign points beside each hand, twice as many as the hand's own, that no mask weighted out: the
+    observed -> visible distance stops at ``reach``, so they cost the truth and a pose moved toward them
+    alike, and the truth ranks first; unbounded (the distance as it is), the moved pose wins on most."""
+    g = load_gripper(pincer, log=lambda *_: None)
+    batch = views(g, n=12, num_points=128)
+    points, joints = batch["points"], batch["joints"][:, None].expand(-1, 2, -1)
+    centre = points.mean(1, keepdim=True)
+    side = torch.nn.functional.normalize(torch.linalg.cross(centre, torch.tensor([[[1.0, 0.0, 0.0]]]).expand_as(centre)),
+                                         dim=-1)
+    junk = torch.cat([points + 0.06 * side, points + 0.063 * side], 1)  # the hand's shape 6 cm beside it, twice
+    moved = batch["pose"].clone()
+    moved[:, :3, 3] += 0.03 * side[:, 0]  # the hand half way toward the junk
+    poses = torch.stack([batch["pose"], moved], 1)
+    cluttered = torch.cat([points, junk], 1)
+    bounded = ViewScore(g, SurfaceSamples(g, OWN_SEED))(cluttered, poses, joints)
+    unbounded = ViewScore(g, SurfaceSamples(g, OWN_SEED), reach=1e3)(cluttered, poses, joints)
+    assert torch.all(bounded[:, 0] < bounded[:, 1])
+    assert (unbounded[:, 1] < unbounded[:, 0]).float().mean() >= 0.6
