@@ -81,7 +81,8 @@ def rigid(refiner: Refiner, points: torch.Tensor, joints: torch.Tensor, pose: to
     rows = (points.repeat_interleave(m, 0), joints.reshape(b * m, -1), pose.reshape(b * m, 4, 4))
     step = max(1, ROWS // m) * m  # whole views' hypotheses, ROWS rows at most a call
     return torch.cat([refiner.refine_pose(*(r[i:i + step] for r in rows), iterations=REFINE_STEPS,
-                                          weights=None if w is None else w[i:i + step], span=(0, steps))[1]
+                                          weights=None if w is None else w[i:i + step], span=(0, steps),
+                                          camera=points.new_zeros(3))[1]  # the predictor's: viewpoint origin
                       for i in range(0, b * m, step)]).view(b, m, 4, 4)
 
 

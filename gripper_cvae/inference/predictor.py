@@ -177,18 +177,25 @@ class Predictor:
         steps.append(Decode(num_samples, generator))
         if select and num_samples > 1:
             steps.append(Select(self.hypothesis_score()))
-        refine_step = RefinePose if self.reads_any_frame else Refine
         several = self.reads_any_frame and self.refine_hypotheses > 1
         split = min(refine, self.pick_after) if several and self.pick_after is not None else refine
         if split:
-            steps.append(refine_step(self.refiner(), refine, None if split == refine else (0, split)))
+            steps.append(self.refine_step(refine, None if split == refine else (0, split)))
         if several:
             steps.append(PickHypothesis(self.hypothesis_score()))
         if split < refine:  # the best hypothesis alone for the rest of the schedule
-            steps.append(refine_step(self.refiner(), refine, (split, refine) if split else None))
+            steps.append(self.refine_step(refine, (split, refine) if split else None))
         if fit:
             steps += [FitScore(self.fit_surface()), FitCheck(self.fit_limit, self.strict)]
         return Pipeline(steps)
+
+    def refine_step(self, steps: int, span: tuple[int, int] | None = None) -> Refine:
+        """The refinement step of ``steps`` Gauss-Newton steps (``span``: a part of them): the joints
+        (:class:`~gripper_cvae.inference.steps.Refine`) or, for a model that reads any frame, the pose
+        too (:class:`~gripper_cvae.inference.steps.RefinePose`, with this predictor's viewpoint)."""
+        if self.reads_any_frame:
+            return RefinePose(self.refiner(), steps, span, self.viewpoint)
+        return Refine(self.refiner(), steps, span)
 
     def input_steps(self, units: str = "m") -> list[Step]:
         """The steps that make raw clouds in ``units`` the model's ``(B, N, 3)`` metres: the scene

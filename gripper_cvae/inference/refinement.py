@@ -26,6 +26,15 @@ Geman-McClure weights ``w_i = (s^2 / (s^2 + d_i^2))^2`` on each match's distance
 ``robust_scale`` over the steps so that a start a few centimetres or tens of degrees off still
 finds its matches, and ``max_distance`` growing to ``4 s`` while ``s`` is large.
 
+**One view** (``refine_pose(..., camera=...)``): a camera sees one side of the hand, so the cost
+also draws the hand the camera would see to what it saw, the second term of
+:class:`~gripper_cvae.inference.viewpoint.ViewScore`: each of ``visible_points`` coarse surface
+samples facing the camera and not hidden (the observed point nearest its ray not more than
+``tolerance`` nearer, within ``occluder`` across it) is paired with its nearest observed point, the
+same point-to-plane residual on the sample's normal, with the same robust weights; the pairs together
+weigh ``visible_weight`` times the observed points' (both found anew each step). Without it a hand
+seen from one side is fitted only from the seen points, which say nothing where the camera saw no hand.
+
 The Jacobian comes from the exact frame derivatives of the FK
 (:meth:`~gripper_cvae.gripper.kinematics.Kinematics.frame_derivatives`) and the per-link sums
 ``sum_i a_i a_i^T`` of the point terms, so a step costs ``O(B N)`` point work plus small
@@ -47,6 +56,7 @@ from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
 from ..model.pose import invert, pose_matrix
 from ..transforms import link_frames, transform_normals, transform_points
+from .viewpoint import OCCLUDER, TOLERANCE, Rays
 
 
 ARGMIN_BLOCK = 32
@@ -75,6 +85,12 @@ class Refiner:
         robust_start: ``s`` of the first step (metres), shrinking geometrically to ``robust_scale``.
         rigid_steps: :meth:`refine_pose` only: the first steps move the pose alone, the joints
             held (a rigid ICP: a pose far off is not absorbed by bent fingers).
+        visible_weight: :meth:`refine_pose` with a ``camera`` only: the visible hand's term (the hand
+            drawn to the view) against the observed points' term, 1 = as much.
+        visible_points: with a ``camera``: about this many coarse surface samples (an even stride)
+            are tested for the visible hand's term (of them about half face the camera).
+        tolerance, occluder: with a ``camera``: what hides a hand sample, as in
+            :class:`~gripper_cvae.inference.viewpoint.ViewScore` (metres).
         compile: run a step's three pieces (the frames and their derivatives, the matches, the
             damped Gauss-Newton step) through ``torch.compile``, which fuses their many small
             operations: on one CPU thread two to three times faster at batch 1, after a build of one
@@ -86,12 +102,14 @@ class Refiner:
                  neighbours: int = 16, observed_points: int = 256, max_distance: float = 0.01,
                  limit_weight: float = 1e-3, collision_weight: float = 1.0, damping: float = 1e-3,
                  surface: SurfaceSamples | None = None, robust_scale: float | None = None,
-                 robust_start: float = 0.02, rigid_steps: int = 0, compile: bool = False):
+                 robust_start: float = 0.02, rigid_steps: int = 0, visible_weight: float = 1.0,
+                 visible_points: int = 1024, tolerance: float = TOLERANCE, occluder: float = OCCLUDER, compile: bool = False):
         self.gripper, self.iterations, self.match_every = gripper, int(iterations), max(int(match_every), 1)
         self.robust_scale, self.robust_start = robust_scale, float(robust_start)
         self.rigid_steps = int(rigid_steps)
         self.observed_points, self.max_distance = int(observed_points), float(max_distance)
         self.limit_weight, self.collision_weight, self.damping = limit_weight, collision_weight, damping
+        self.visible_weight, self.tolerance, self.occluder = float(visible_weight), float(tolerance), float(occluder)
         self.collision = SelfCollision(gripper)
         surface = SurfaceSamples(gripper, OWN_SEED) if surface is None else surface
         points = torch.from_numpy(surface.points)
@@ -103,17 +121,19 @@ class Refiner:
         coarse, table = _coarse_to_fine(surface, model_points, neighbours)
         self.coarse, self.table = torch.from_numpy(coarse), torch.from_numpy(table)  # (M,), (M, K)
         self.coarse_local, self.coarse_link = points[self.coarse].contiguous(), link[self.coarse]  # (M, 3), (M,)
+        self.coarse_normal = normals[self.coarse].contiguous()  # (M, 3)
+        self.visible_stride = max(1, len(self.coarse) // int(visible_points))  # the visible hand's samples
         self.fine_local = points.contiguous()  # (S, 3)
         self._keypoint = torch.cat([gripper.keypoints_local, torch.ones(len(gripper.cloud_links), 1)], 1)  # (C, 4)
         if compile:
             _check_compiler()
-            for name in ("_frames_and_derivatives", "_match", "_step"):
+            for name in ("_frames_and_derivatives", "_match", "_step"):  # not _visible: its shape is the view's
                 setattr(self, name, torch.compile(getattr(self, name)))
 
     def to(self, device: torch.device | str) -> Refiner:
         """Move the surface tables to ``device`` (the gripper's kinematics moves with its model); returns self."""
         for name in ("fine", "fine_normal", "fine_link", "fine_local", "coarse", "coarse_local", "coarse_link",
-                     "table", "_keypoint"):
+                     "coarse_normal", "table", "_keypoint"):
             setattr(self, name, getattr(self, name).to(device))
         self.collision.to(device)
         return self
@@ -128,7 +148,8 @@ class Refiner:
 
     def refine_pose(self, points: torch.Tensor, init: torch.Tensor, pose: torch.Tensor,
                     iterations: int | None = None, weights: torch.Tensor | None = None,
-                    span: tuple[int, int] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+                    span: tuple[int, int] | None = None, camera: torch.Tensor | None = None
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Refine joints and pose together against clouds in any frame.
 
         Args:
@@ -141,19 +162,25 @@ class Refiner:
             span: ``(first, stop)``: only those steps of the ``iterations``-step schedule (its robust
                 scale, its rigid steps), so that a refinement can be split, e.g. several hypotheses
                 for the first steps and the best of them alone for the rest; ``None``: all of them.
+            camera: ``(3,)`` or ``(B, 3)`` the camera's position in the cloud's frame (a camera's cloud:
+                the origin): the cloud is one view, and the hand's surface the camera would see is
+                drawn to the observed points too (the module docstring); ``None``: a complete cloud.
 
         Returns:
             ``(B, J)`` radians inside the joint limits and ``(B, 4, 4)`` the refined pose.
         """
         pose = pose.detach().to(torch.float32)
-        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations, weights, span)  # cloud -> root
+        if camera is not None:
+            camera = camera.to(points).expand(len(points), 3)
+        q, inverse = self._solve(points, init, invert(pose)[:, :3], iterations, weights, span, camera)  # cloud -> root
         return q, invert(pose_matrix(inverse[:, :, :3], inverse[:, :, 3]))
 
     def _solve(self, points: torch.Tensor, init: torch.Tensor, inverse: torch.Tensor | None,
-               iterations: int | None, weights: torch.Tensor | None = None, span: tuple[int, int] | None = None
-               ) -> tuple[torch.Tensor, torch.Tensor | None]:
+               iterations: int | None, weights: torch.Tensor | None = None, span: tuple[int, int] | None = None,
+               camera: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The Gauss-Newton loop: joints ``(B, J)`` and, if ``inverse`` ``(B, 3, 4)`` (cloud -> root)
-        is given, that transform too; ``weights`` ``(B, N)`` scale the matches; ``span``: the steps run."""
+        is given, that transform too; ``weights`` ``(B, N)`` scale the matches; ``span``: the steps run;
+        ``camera`` ``(B, 3)``: the view's camera in the cloud's frame (with ``inverse`` only)."""
         k = self.gripper.kinematics
         observed = self.observed(points)
         point_weight = None if weights is None else self.observed(weights)
@@ -176,7 +203,17 @@ class Refiner:
                     match = self._match(p, frames, scale)
                     if point_weight is not None:
                         match = (match[0], match[1] * point_weight)
-                delta = self._step(q, p, match, frames, d_frames, with_pose=inverse is not None, rigid=rigid)
+                pairs, matched = p, match
+                if camera is not None:  # the hand the camera would see, drawn to the view
+                    eye = (inverse[:, :, :3] @ camera[..., None]).squeeze(-1) + inverse[:, :, 3]  # root frame
+                    nearest, index, weight = self._visible(p, frames, eye, scale, point_weight)
+                    target = p.gather(1, nearest[..., None].expand(-1, -1, 3))  # (B, k, 3)
+                    # as much as the observed points' term in all (visible_weight 1), whatever the counts
+                    weight = weight * (self.visible_weight * match[1].sum(-1, keepdim=True)
+                                       / weight.sum(-1, keepdim=True).clamp_min(1e-6))
+                    pairs, matched = torch.cat([p, target], 1), (torch.cat([match[0], index], 1),
+                                                                 torch.cat([match[1], weight], 1))
+                delta = self._step(q, pairs, matched, frames, d_frames, with_pose=inverse is not None, rigid=rigid)
                 q = q + delta[:, :q.shape[1]]
                 if inverse is not None:
                     inverse = _left_update(inverse, delta[:, q.shape[1]:])
@@ -219,11 +256,44 @@ class Refiner:
         dist = (near - local[:, :, None]).square().sum(-1)  # (B, N, K) squared metres
         best = dist.argmin(-1, keepdim=True)
         index = candidates.gather(-1, best).squeeze(-1)
-        dist = dist.gather(-1, best).squeeze(-1)  # (B, N)
+        return index, self._weight(dist.gather(-1, best).squeeze(-1), scale)
+
+    def _weight(self, dist: torch.Tensor, scale: torch.Tensor | None) -> torch.Tensor:
+        """A match's weight from its squared distance (any shape, square metres): 1 within
+        ``max_distance`` (``scale``: Geman-McClure weights of that scale within
+        ``max(max_distance, 4 scale)``), else 0."""
         if scale is None:
-            return index, (dist < self.max_distance ** 2).to(p.dtype)
+            return (dist < self.max_distance ** 2).to(dist.dtype)
         weight = (scale.square() / (scale.square() + dist)).square()
-        return index, weight * (dist < (4 * scale).clamp_min(self.max_distance).square())
+        return weight * (dist < (4 * scale).clamp_min(self.max_distance).square())
+
+    def _visible(self, p: torch.Tensor, frames: torch.Tensor, camera: torch.Tensor, scale: torch.Tensor | None,
+                 point_weight: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The visible hand's pairs on a view: each coarse surface sample that faces the ``(B, 3)``
+        camera (root frame) and is not hidden by an observed point (:class:`~gripper_cvae.inference.viewpoint.Rays`),
+        paired with its nearest observed point of ``p`` ``(B, N, 3)`` -> that point's index ``(B, k)``, the
+        sample's fine index ``(B, k)`` and the pair's weight ``(B, k)`` (:meth:`_weight`, times the
+        observed point's ``point_weight``: a hand is not drawn to the grasped object; ``k`` the most
+        facing samples of a row, the rest of a row's ``k`` weighted 0)."""
+        keep = slice(None, None, self.visible_stride)
+        hand = transform_points(frames, self.coarse_local[keep], self.coarse_link[keep])  # (B, M, 3)
+        normal = transform_normals(frames, self.coarse_normal[keep], self.coarse_link[keep])
+        facing = ((hand - camera[:, None]) * normal).sum(-1) < 0  # (B, M)
+        # about half of a surface faces any camera: the facing samples alone go on (the first k of each row)
+        k = max(int(facing.sum(1).max()), 1)
+        order = facing.to(torch.uint8).argsort(dim=1, descending=True, stable=True)[:, :k]
+        hand, facing = hand.gather(1, order[..., None].expand(-1, -1, 3)), facing.gather(1, order)  # (B, k, 3), (B, k)
+        # squared distances about the cloud's centroid, so that float32 rounds squares of centimetres
+        centre = p.mean(1, keepdim=True)
+        near, seen = hand - centre, p - centre
+        # |s|^2 - 2 h.s ranks the observed points as |h - s|^2 does: |h|^2 is added to the least alone
+        dist, nearest = torch.baddbmm((seen * seen).sum(-1)[:, None, :], near, seen.transpose(1, 2), alpha=-2).min(-1)
+        dist = (dist + (near * near).sum(-1)).clamp_min(0)  # (B, k) square metres
+        hidden = Rays(hand - camera[:, None], p - camera[:, None]).hidden(self.occluder, self.tolerance)
+        weight = self._weight(dist, scale) * (facing & ~hidden)
+        if point_weight is not None:
+            weight = weight * point_weight.gather(1, nearest)
+        return nearest, self.coarse[keep][order], weight
 
     def _step(self, q: torch.Tensor, p: torch.Tensor, match: tuple[torch.Tensor, torch.Tensor],
               frames: torch.Tensor, d_frames: torch.Tensor, with_pose: bool = False,

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal
 
 import torch
 
@@ -385,13 +385,21 @@ class Refine(Step):
 
 class RefinePose(Refine):
     """``steps`` Gauss-Newton steps on the pose and the joints together
-    (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`)."""
+    (:meth:`~gripper_cvae.inference.refinement.Refiner.refine_pose`); ``viewpoint`` ``origin``: each
+    cloud is one view from a camera at its frame's origin, and the hand the camera would see is drawn
+    to it too."""
 
     name = "refine_pose"
 
+    def __init__(self, refiner: Refiner, steps: int, span: tuple[int, int] | None = None,
+                 viewpoint: Literal["none", "origin"] = "none"):
+        super().__init__(refiner, steps, span)
+        self.viewpoint = viewpoint
+
     def __call__(self, t: Transition) -> Transition:
+        camera = t.points.new_zeros(3) if self.viewpoint == "origin" else None
         q, pose = self.refiner.refine_pose(t.points, t.single_joints("refine"), t.pose, iterations=self.steps,
-                                           weights=t.hand, span=self.span)
+                                           weights=t.hand, span=self.span, camera=camera)
         return replace(t, joints=q, pose=pose)
 
 

@@ -118,7 +118,8 @@ class Tracker:
         steps: list[Step] = [*predictor.input_steps(self.units), WarmStart(pose, joints)]
         if model.hparams.segment:
             steps.append(HandWeights(model))
-        steps.append((RefinePose if model.reads_any_frame else Refine)(self.refiner, self.steps))
+        steps.append(RefinePose(self.refiner, self.steps, viewpoint=predictor.viewpoint) if model.reads_any_frame
+                     else Refine(self.refiner, self.steps))
         # the answer's fit limit stays the model's (``poor_fit`` means what it means elsewhere); the track's
         # own bound, :meth:`limit`, is applied by the tracker
         return Pipeline([*steps, FitScore(predictor.fit_surface()), FitCheck(predictor.fit_limit)])

@@ -40,6 +40,13 @@ from ..transforms import transform_normals, transform_points
 from .fitting import HandCloud, chamfer_scores
 
 
+TOLERANCE = 0.005
+"""Metres a hand sample may lie in front of (or behind, unhidden) the observed depth on its ray."""
+
+OCCLUDER = 0.01
+"""Metres across a sample's ray within which an observed point nearer the camera hides it."""
+
+
 class ChamferScore:
     """The chamfer between the hand's cloud at each candidate and the cloud in its root frame
     (:func:`~gripper_cvae.inference.fitting.chamfer_scores`): ``(B, K)`` mean squared metres."""
@@ -72,7 +79,7 @@ class ViewScore:
     """
 
     def __init__(self, gripper: Gripper, surface: SurfaceSamples, samples: int = 256, observed: int = 512,
-                 ray: float = 0.01, tolerance: float = 0.005, reach: float = 0.02, occluder: float = 0.01):
+                 ray: float = 0.01, tolerance: float = TOLERANCE, reach: float = 0.02, occluder: float = OCCLUDER):
         self.gripper, self.observed, self.ray, self.tolerance = gripper, observed, ray, tolerance
         self.reach, self.occluder = reach, occluder
         keep = slice(None, None, max(1, len(surface.points) // samples))
@@ -119,17 +126,39 @@ class ViewScore:
         explained = square.amin(2).clamp_min(0).sqrt().clamp_max(self.reach)  # (R, M)
         observed_to_visible = (explained * w).sum(1) / w.sum(1).clamp_min(1e-6)
         nearest_observed = square.amin(1).clamp_min(0).sqrt().clamp_max(self.reach)  # (R, S)
-        # rays: the cosine between each sample's direction and each observed point's (R, S, M)
-        distance, depth = hand.norm(dim=-1), seen.norm(dim=-1)  # (R, S), (R, M): metres from the camera
-        cosine = (hand / distance[..., None]) @ (seen / depth[..., None]).transpose(1, 2)
-        best, nearest = cosine.max(-1)  # (R, S): the observed point on (nearly) each sample's ray
-        on_ray = (best > 1 - self.ray ** 2 / 2).to(hand.dtype)
-        behind = depth.gather(1, nearest) - distance  # (R, S): metres from the sample back to that point
-        in_front = torch.relu(behind - self.tolerance) * facing * on_ray
+        rays = Rays(hand, seen)
+        on_ray = (rays.cosine > 1 - self.ray ** 2 / 2).to(hand.dtype)
+        in_front = torch.relu(rays.behind - self.tolerance) * facing * on_ray
         free_space = in_front.sum(1) / facing.sum(1).clamp_min(1)
-        # hidden: the observed point nearest its ray, within ``occluder`` across it (a cosine above
-        # 1 - occluder^2 / (2 distance^2), as chord^2 = 2 - 2 cos), is nearer by more than ``tolerance``
-        hidden = (best > 1 - self.occluder ** 2 / (2 * distance * distance)) & (behind < -self.tolerance)
-        visible = facing * (~hidden).to(hand.dtype)
+        visible = facing * (~rays.hidden(self.occluder, self.tolerance)).to(hand.dtype)
         visible_to_observed = (nearest_observed * visible).sum(1) / visible.sum(1).clamp_min(1)
         return observed_to_visible + visible_to_observed + free_space
+
+
+class Rays:
+    """Each hand sample's ray from the camera at the origin, and the observed point nearest it.
+
+    Args:
+        hand: ``(R, S, 3)`` surface samples, metres, the camera at the origin.
+        seen: ``(R, M, 3)`` observed points, the same frame.
+
+    Attributes:
+        distance: ``(R, S)`` metres from the camera to each sample.
+        cosine: ``(R, S)`` the cosine between a sample's direction and the nearest observed direction.
+        behind: ``(R, S)`` metres from the sample back to that observed point along the ray (negative:
+            the observed point is nearer the camera).
+    """
+
+    def __init__(self, hand: torch.Tensor, seen: torch.Tensor):
+        self.distance, depth = hand.norm(dim=-1), seen.norm(dim=-1)  # (R, S), (R, M)
+        cosine = (hand / self.distance[..., None]) @ (seen / depth[..., None]).transpose(1, 2)  # (R, S, M)
+        self.cosine, nearest = cosine.max(-1)
+        self.behind = depth.gather(1, nearest) - self.distance
+
+    def hidden(self, occluder: float, tolerance: float) -> torch.Tensor:
+        """``(R, S)`` bool: the observed point nearest a sample's ray, within ``occluder`` metres across it
+        (a cosine above ``1 - occluder^2 / (2 distance^2)``, as chord^2 = 2 - 2 cos), lies more than
+        ``tolerance`` metres nearer the camera: something the camera saw (the grasped object, another
+        finger) hides the sample."""
+        across = self.cosine > 1 - occluder ** 2 / (2 * self.distance * self.distance)
+        return across & (self.behind < -tolerance)

@@ -148,6 +148,41 @@ def test_the_robust_loss_keeps_foreign_points_from_pulling_the_hand(pincer_gripp
     assert plain_degrees.mean() > 5 * degrees.mean() and plain_mm.mean() > 2.5 * mm.mean()  # measured 9.6, 13.1
 
 
+def test_on_one_view_the_hand_the_camera_would_see_is_drawn_to_it(pincer_gripper):
+    """A camera's view (the project's sensor, the camera at the origin), starts 30 degrees and 1 cm
+    off: with the camera the visible hand is drawn to the observed points too, and what the view
+    hides is not; measured 3.8 degrees, 1.5 mm, 0.086 rad against 8.7 degrees, 4.6 mm, 0.126 rad
+    without the camera, and 0.132 rad with nothing hidden (``occluder=0``: the fingers behind the
+    others drawn to what hides them)."""
+    from pytorch_kinematics.transforms import so3_exp_map
+
+    from gripper_cvae.data.sensor import Sensor
+
+    g, n = pincer_gripper, 24
+    batch = PairSampler(g, num_points=256, sensor=Sensor(camera=True, view=True)).sample(n, seeded_generator(0, 3))
+    cloud, joints, pose = batch["points"], batch["joints"], batch["pose"]
+    gen = torch.Generator().manual_seed(3)
+    axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=gen), dim=-1)
+    start = pose.clone()
+    start[:, :3, :3] = so3_exp_map(axis * torch.deg2rad(torch.tensor(30.0))) @ pose[:, :3, :3]
+    start[:, :3, 3] += torch.nn.functional.normalize(torch.randn(n, 3, generator=gen), dim=-1) * 0.01
+    q0 = joints + 0.1 * torch.randn(n, g.num_joints, generator=gen)
+    q0 = torch.maximum(torch.minimum(q0, g.kinematics.upper), g.kinematics.lower)
+    schedule = dict(iterations=8, robust_scale=0.003, robust_start=0.05, rigid_steps=3)
+    camera = torch.zeros(3)
+    q, found = Refiner(g, **schedule).refine_pose(cloud, q0, start, camera=camera)
+    plain_q, plain = Refiner(g, **schedule).refine_pose(cloud, q0, start)
+    unhidden_q, _ = Refiner(g, occluder=0.0, **schedule).refine_pose(cloud, q0, start, camera=camera)
+    degrees, mm = _pose_errors(found, pose)
+    plain_degrees, plain_mm = _pose_errors(plain, pose)
+    assert degrees.mean() < 0.6 * plain_degrees.mean() and mm.mean() < 0.5 * plain_mm.mean()
+    error = (q - joints).abs().mean()
+    assert error < 0.8 * (plain_q - joints).abs().mean() and error < 0.8 * (unhidden_q - joints).abs().mean()
+    # no weight on the view's term: the refinement without a camera, step for step
+    unweighted = Refiner(g, visible_weight=0.0, **schedule).refine_pose(cloud, q0, start, camera=camera)
+    assert torch.allclose(unweighted[1], plain, atol=1e-5) and torch.allclose(unweighted[0], plain_q, atol=1e-5)
+
+
 def test_the_blocked_argmin_is_the_first_least_as_argmin_finds_it():
     gen = torch.Generator().manual_seed(3)
     ties = torch.randint(0, 4, (5, 7, 256), generator=gen).float()  # many equal minima in every row

@@ -161,7 +161,8 @@ def test_hypotheses_picked_part_way_go_on_alone_in_the_same_schedule(pincer):
         t = Transition(views)
         for step in predictors[2].pipeline(refine=4, fit=False).steps[:5]:
             t = step(t)
-        q, pose = predictors[2].refiner().refine_pose(t.points, t.joints, t.pose, iterations=4, span=(2, 4))
+        q, pose = predictors[2].refiner().refine_pose(t.points, t.joints, t.pose, iterations=4, span=(2, 4),
+                                                      camera=torch.zeros(3))  # viewpoint origin
     assert torch.allclose(answers[2].pose, pose) and torch.allclose(answers[2].joints, q)
     # picked after every step there is (or later): the pipeline that refines all of them throughout
     assert torch.equal(answers[4].joints, answers[None].joints) and torch.equal(answers[9].pose, answers[None].pose)
