@@ -115,6 +115,10 @@ class GripperCVAE(L.LightningModule):
         init_from: a gripper-cvae checkpoint whose weights start this fit (fine-tuning; a
             resumed fit takes its own checkpoint's instead): parameters of the same name and
             shape are copied, the ones it lacks (a new head) start fresh.
+        trainable: the components that train, by attribute name (e.g. ``[hand_mask]``: a trained
+            model's hand mask fine-tuned alone, so that what it reads cannot get worse); the others are
+            frozen: no gradients, no optimiser state, their batch norms' running statistics held.
+            ``None``: all of them (:meth:`components` names them).
 
     Inference beyond ``forward`` (input checks, latent samples, selection, refinement) is
     :class:`~gripper_cvae.inference.Predictor`'s; ``predict_step`` answers through the one in
@@ -129,7 +133,7 @@ class GripperCVAE(L.LightningModule):
                  compile: bool = False, free_nats: float = 0.0, prior_weight: float = 0.0, wta_samples: int = 0,
                  pose: bool = False, pose_weight: float = 1.0, pose_passes: int = 2, perturb_degrees: float = 20.0,
                  perturb_m: float = 0.02, segment: bool = False, segment_weight: float = 1.0,
-                 init_from: str | None = None):
+                 init_from: str | None = None, trainable: list[str] | None = None):
         super().__init__()
         if lr_schedule not in ("constant", "plateau", "cosine"):
             raise GripperError(f"lr_schedule must be constant, plateau or cosine, got {lr_schedule!r}")
@@ -158,6 +162,7 @@ class GripperCVAE(L.LightningModule):
                                   perturb_degrees, perturb_m) if pose else RootFrame()
         self.hand_mask = HandMask(list(point_widths), [point_widths[-1]], scale, weight=segment_weight) \
             if segment else AllHand()
+        self._frozen = self._freeze(trainable)
         self.beta = float(beta)
         self._reach = keypoint_reach(self.gripper)  # once: every Cartesian metric divides by it
         self.val_metrics = self.metrics("val/")
@@ -172,6 +177,33 @@ class GripperCVAE(L.LightningModule):
         self.predictor: Callable[[dict, int], object] | None = None  # what predict_step answers with
         # what trained it, one entry per fit session (gripper_cvae.provenance; set by the CLI, checkpointed)
         self.provenance: list[dict] = []
+
+    def components(self) -> list[str]:
+        """The names of the parts with weights (``encoder_points``, ..., ``pose_head``, ``hand_mask``), as
+        ``trainable`` takes them (a PointNet shared by the encoder and the decoder is ``encoder_points``)."""
+        return [name for name, module in self.named_children() if next(module.parameters(), None) is not None]
+
+    def _freeze(self, trainable: list[str] | None) -> list[str]:
+        """Freeze every component not in ``trainable``; returns the frozen ones' names."""
+        if trainable is None:
+            return []
+        names = self.components()
+        unknown = [name for name in trainable if name not in names]
+        if unknown or not trainable:
+            raise GripperError(f"model.trainable: expected some of this model's components {names}, got "
+                               f"{list(trainable)}" + (f" ({', '.join(map(repr, unknown))} unknown)" if unknown else ""))
+        frozen = [name for name in names if name not in trainable]
+        for name in frozen:  # eval mode too, which Lightning's loops keep (they restore each module's mode)
+            getattr(self, name).requires_grad_(False).eval()
+        return frozen
+
+    def train(self, mode: bool = True) -> GripperCVAE:
+        """As :meth:`torch.nn.Module.train`, but the frozen components (``trainable``) stay in eval mode:
+        their batch norms neither update nor use the batch's statistics."""
+        super().train(mode)
+        for name in getattr(self, "_frozen", ()):
+            getattr(self, name).eval()
+        return self
 
     def metrics(self, prefix: str = "", answers: tuple[str, ...] | None = None) -> nn.ModuleDict:
         """Fresh :func:`~gripper_cvae.model.metrics.configuration_errors` for each kind of answer
@@ -397,7 +429,7 @@ class GripperCVAE(L.LightningModule):
                 group["lr"] = lr
 
     def configure_optimizers(self):
-        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        optimizer = torch.optim.Adam([p for p in self.parameters() if p.requires_grad], lr=self.hparams.lr)
         if self.hparams.lr_schedule != "plateau":
             return optimizer
         plateau = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=self.hparams.lr_patience)

@@ -165,3 +165,36 @@ def test_local_shape_tells_a_plane_from_a_blob_whatever_the_rotation_from_anchor
     # every point its own anchor: the same features where a point is an anchor
     exact = local_shape(points, anchors=512)
     assert torch.allclose(exact[:, ::4], shape[:, ::4], atol=1e-5)
+
+
+def test_a_model_trains_only_its_trainable_components(pincer, tmp_path):
+    import lightning as L
+
+    from gripper_cvae.data.datamodule import GripperDataModule
+
+    def fit(model: GripperCVAE) -> dict[str, torch.Tensor]:
+        before = {k: v.clone() for k, v in model.state_dict().items() if not k.startswith(("val_", "test_"))}
+        # a validation between two epochs: Lightning's loops restore each module's mode after it
+        trainer = L.Trainer(max_steps=4, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                            default_root_dir=tmp_path, accelerator="cpu", enable_checkpointing=False)
+        trainer.fit(model, GripperDataModule(str(pincer), num_points=64, batch_size=16, batches_per_epoch=2,
+                                             val_size=16, sensor=SCENE))
+        return {k: not torch.equal(v, model.state_dict()[k]) for k, v in before.items()}
+
+    torch.manual_seed(0)
+    changed = fit(GripperCVAE(str(pincer), pose=True, segment=True, trainable=["hand_mask"], **TINY))
+    mask = {k for k in changed if k.startswith("hand_mask.")}
+    # the mask's weights and its batch norms' statistics move; nothing else does, statistics included
+    assert any(changed[k] for k in mask if k.endswith("weight")) and any(changed[k] for k in mask if "running" in k)
+    assert not [k for k, moved in changed.items() if moved and k not in mask]
+    assert any(k.startswith("decoder.") and "running" not in k for k in changed)  # frozen, not absent
+    torch.manual_seed(0)
+    everything = fit(GripperCVAE(str(pincer), pose=True, segment=True, **TINY))
+    assert everything["decoder.0.weight"] and everything["pose_head.coarse.head.0.weight"]
+    model = GripperCVAE(str(pincer), pose=True, segment=True, trainable=["hand_mask", "pose_head"], **TINY)
+    assert len(model.configure_optimizers().param_groups[0]["params"]) == \
+        len(list(model.hand_mask.parameters())) + len(list(model.pose_head.parameters()))
+    with pytest.raises(GripperError, match=r"model.trainable: expected some of .*'hand_mask'.*'mask' unknown"):
+        GripperCVAE(str(pincer), segment=True, trainable=["mask"], **TINY)
+    with pytest.raises(GripperError, match="model.trainable"):
+        GripperCVAE(str(pincer), trainable=[], **TINY)
