@@ -3,6 +3,7 @@
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
 [--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
 [--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh] [--remove nothing|object|foreign] [--pick-after 3]
+[--any-frame CKPT]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
@@ -28,7 +29,8 @@ mesh and a 0.6 m table slab under the hand, prepared by
 tens of thousands of points, and the plane at 8 mm, as the far table's range noise is larger). Each cloud is then the model's size by the
 predictor's own rule (farthest-point samples). ``--remove object`` (or ``foreign``) takes the
 object's points (or all but the hand's) out of each ray-cast scene before its preparation, as a
-perfect hand mask would: what the model's own mask costs.
+perfect hand mask would: what the model's own mask costs. ``--any-frame CKPT`` answers with another
+any-frame checkpoint of the gripper (a zoo candidate) in place of the shipped one.
 """
 
 from __future__ import annotations
@@ -82,9 +84,14 @@ def main() -> None:
     parser.add_argument("--remove", choices=["nothing", "object", "foreign"], default="nothing",
                         help="with --renderer raycast, scenes: the object's points (or the object's and the table's) "
                              "taken out before preparation, as a perfect hand mask would: what the mask costs")
+    parser.add_argument("--any-frame", default=None, metavar="CKPT",
+                        help="another any-frame checkpoint of --gripper in place of the shipped one")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    any_frame = load_model(pretrained_checkpoint(args.gripper, "dense", "any"))
+    any_frame = load_model(args.any_frame or pretrained_checkpoint(args.gripper, "dense", "any"))
+    if not any_frame.reads_any_frame or any_frame.gripper.name != args.gripper:
+        parser.error(f"--any-frame {args.any_frame}: expected an any-frame model of {args.gripper}, got a "
+                     f"{'any' if any_frame.reads_any_frame else 'root'}-frame model of {any_frame.gripper.name}")
     joints = load_model(pretrained_checkpoint(args.gripper, "dense"))
     print(f"{args.gripper}, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, "
           "one thread")
