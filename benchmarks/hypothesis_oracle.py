@@ -1,7 +1,7 @@
 """Where one view's wrong answers come from: the pose hypotheses themselves, or their ranking.
 
 Usage: python benchmarks/hypothesis_oracle.py [--views 100] [--k 16 64] [--cases alone scene] [--gripper allegro]
-[--grid 0 64 512] [--rigid 0 3]
+[--grid 0 64 512] [--rigid 0 3] [--grid-joints best|read]
 
 On ``--views`` views ray-cast from the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`;
 ``scene``: with a grasped object and a table, prepared by
@@ -17,7 +17,9 @@ readings, not the ranking, lose those views.
 ``--grid G`` (G > 0) adds hypotheses that do not come from the learned reading (issue 27's
 "rotations that cover SO(3)"): ``G`` rotations uniform over SO(3) (:func:`~gripper_cvae.model.pose.turns`,
 seed 1), each placed so that the hand's surface facing the camera has the view's (hand-mask
-weighted) centroid, at the joints of the best-ranked reading. ``--rigid S`` (S > 0) gives every
+weighted) centroid, at the joints of the best-ranked reading (``--grid-joints read``: each at the
+joints the gripper's shipped dense model reads from the view moved into that hypothesis's root
+frame, one batched pass). ``--rigid S`` (S > 0) gives every
 hypothesis, learned or grid, the first ``S`` steps of the predictor's 8-step refinement (its rigid
 ones, which move the pose alone) before it is ranked again. Rows for each grid and each ``S``: the
 learned readings refined alone are the control, so the grid's rows say whether a rotation grid
@@ -41,7 +43,8 @@ from gripper_cvae.inference.predictor import POSE_RIGID_STEPS
 from gripper_cvae.inference.refinement import Refiner
 from gripper_cvae.inference.steps import PoseHypotheses
 from gripper_cvae.inference.viewpoint import ViewScore
-from gripper_cvae.model.pose import pose_matrix, rotation_error_deg, turns
+from gripper_cvae.model.cvae import GripperCVAE
+from gripper_cvae.model.pose import invert, pose_matrix, rotation_error_deg, turns
 from gripper_cvae.model.pretrained import pretrained_checkpoint
 from gripper_cvae.transforms import transform_normals, transform_points
 
@@ -86,6 +89,19 @@ def rigid(refiner: Refiner, points: torch.Tensor, joints: torch.Tensor, pose: to
                       for i in range(0, b * m, step)]).view(b, m, 4, 4)
 
 
+def read_joints(reader: GripperCVAE, points: torch.Tensor, pose: torch.Tensor, hand: torch.Tensor | None
+                ) -> torch.Tensor:
+    """``(B, G, J)``: ``reader``'s joints (z = 0) from ``points`` ``(B, N, 3)`` moved into each of the root
+    frames ``pose`` ``(B, G, 4, 4)``, the points weighted by ``hand`` ``(B, N)``."""
+    b, g = pose.shape[:2]
+    inverse = invert(pose.reshape(b * g, 4, 4))[:, None, :3]  # (B G, 1, 3, 4): cloud -> root
+    rows = points.repeat_interleave(g, 0)
+    w = None if hand is None else hand.repeat_interleave(g, 0)
+    return torch.cat([reader.decode_joints(reader.read(transform_points(inverse[i:i + ROWS], rows[i:i + ROWS]),
+                                                       None if w is None else w[i:i + ROWS]))
+                      for i in range(0, b * g, ROWS)]).view(b, g, -1)
+
+
 def shares(error: torch.Tensor, ranks: torch.Tensor) -> dict[int, list[float]]:
     """``{10: [...], 30: [...]}``: the share (%) of views with a hypothesis within that many degrees: the
     oracle, the best ranked, the best of the 4 best ranked."""
@@ -103,6 +119,9 @@ def main() -> None:
     parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
     parser.add_argument("--grid", type=int, nargs="+", default=[0],
                         help="rotation-grid hypotheses added to the readings (0: the readings alone)")
+    parser.add_argument("--grid-joints", choices=["best", "read"], default="best",
+                        help="the grid hypotheses' joints: the best-ranked reading's, or the dense model's reading "
+                             "of the view in each hypothesis's root frame")
     parser.add_argument("--rigid", type=int, nargs="+", default=[0],
                         help="rigid refinement steps of every hypothesis before it is ranked (at most the "
                              "refinement's rigid ones; 0: unrefined)")
@@ -112,6 +131,7 @@ def main() -> None:
     torch.set_num_threads(1)
     model = load_model(pretrained_checkpoint(args.gripper, "dense", "any"))
     predictor = Predictor(model, viewpoint="origin")
+    reader = load_model(pretrained_checkpoint(args.gripper, "dense")) if args.grid_joints == "read" else None
     score, refiner = predictor.hypothesis_score(), predictor.refiner()
     print(f"{args.gripper}, {args.views} ray-cast views a case, one thread")
     print("| case | K | grid | rigid steps | within | oracle | best ranked | best of the 4 best ranked |")
@@ -134,8 +154,10 @@ def main() -> None:
                 if g:
                     with torch.no_grad():
                         best = joints[torch.arange(b), read_score.argmin(1)]  # (B, J)
-                        every = torch.cat([pose, grid_poses(score, model.gripper, points, best, hand, g)], 1)
-                        q = torch.cat([joints, best[:, None].expand(b, g, -1)], 1)
+                        grid = grid_poses(score, model.gripper, points, best, hand, g)
+                        every = torch.cat([pose, grid], 1)
+                        q = torch.cat([joints, best[:, None].expand(b, g, -1) if reader is None
+                                       else read_joints(reader, points, grid, hand)], 1)
                         ranking = score(points, every, q, hand)
                 if steps:
                     with torch.no_grad():
