@@ -5,7 +5,8 @@ Usage:
     python benchmarks/zoo.py --minutes 140    # train the unfinished recipes in turn for 140 minutes, detached
     python benchmarks/zoo.py --minutes 140 --foreground   # the same in this process (its log on stdout)
     python benchmarks/zoo.py --judge shadow-dense         # judge a finished recipe; ship it if it is better
-    (--steps S: at most S steps a recipe this session; --root DIR: recipes and states under DIR)
+    (--steps S: at most S steps a recipe this session; --only RECIPE ...: with --minutes, these recipes
+    alone; --root DIR: recipes and states under DIR)
 
 A recipe is ``configs/zoo/<gripper>-<kind>[-any-frame].yaml`` (:func:`load_recipe`): the configs
 it trains with, gripper, cloud kind, seed, step budget, further fit options, ``frame: any`` for an
@@ -384,12 +385,24 @@ def _fmt(value: float | None) -> str:
     return "-" if value is None else f"{value:.4f}"
 
 
+def chosen(only: list[str] | None) -> list[Recipe]:
+    """The recipes ``--minutes`` trains, in their order: all, or those named in ``only``; a ``SystemExit``
+    naming any name that is no recipe."""
+    every = recipes()
+    unknown = sorted(set(only or ()) - {r.name for r in every})
+    if unknown:
+        sys.exit(f"--only: no recipe {', '.join(unknown)} in {RECIPES} (recipes: {', '.join(r.name for r in every)})")
+    return [r for r in every if only is None or r.name in only]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--minutes", type=float, help="train the unfinished recipes in turn for this long")
     parser.add_argument("--foreground", action="store_true", help="with --minutes: train in this process")
     parser.add_argument("--judge", metavar="RECIPE", help="judge a finished recipe and ship it if it is better")
     parser.add_argument("--steps", type=int, default=0, help="with --minutes: at most this many steps a recipe")
+    parser.add_argument("--only", nargs="+", metavar="RECIPE", default=None,
+                        help="with --minutes: train (and judge) these recipes alone, in their order")
     parser.add_argument("--held-out", type=int, default=2000, help="clouds a finished recipe is judged on")
     parser.add_argument("--root", type=Path, default=ROOT,
                         help="the folder holding configs/zoo/ and training/ (default: this repository)")
@@ -402,12 +415,13 @@ def main() -> None:
     if args.minutes is None:
         report()
         return
+    turn = chosen(args.only)  # before detaching: a wrong name is the caller's to see
     if not args.foreground:  # detached: it outlives this shell; its log in outputs/zoo.log
         LOG.parent.mkdir(parents=True, exist_ok=True)
         with LOG.open("a") as log:
             child = subprocess.Popen([sys.executable, __file__, "--minutes", str(args.minutes), "--foreground",
                                       "--steps", str(args.steps), "--root", str(ROOT), "--held-out",
-                                      str(args.held_out)],
+                                      str(args.held_out), *(["--only", *args.only] if args.only else [])],
                                      stdout=log, stderr=subprocess.STDOUT, start_new_session=True, cwd=ROOT)
         print(f"zoo: training in the background (pid {child.pid}, {args.minutes:g} minutes); log: {LOG}")
         return
@@ -417,7 +431,7 @@ def main() -> None:
     # (from that checkpoint's step), and start nothing more
     stopped = []
     signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
-    for recipe in recipes():
+    for recipe in turn:
         steps, _ = progress(recipe)
         left = (deadline - time.monotonic()) / 60
         if steps >= recipe.max_steps or left <= 0:

@@ -58,6 +58,12 @@ def test_a_recipe_trains_across_sessions_and_ships_when_it_is_better(pincer, tmp
     (tmp_path / "configs/zoo/pincer-dense-long.yaml").write_text(
         "configs: [configs/tiny.yaml]\ngripper: pincer\ncloud: dense\nseed: 1\nmax_steps: 4\n"
         f"options: {{model.init_from: {pincer / 'pretrained/dense.ckpt'}}}\n")
+    # --only: the other recipes wait, whatever their order; a name that is no recipe is refused
+    assert "from step" not in zoo(tmp_path, "--minutes", "5", "--foreground", "--only", "pincer-dense")
+    wrong = subprocess.run([sys.executable, str(ZOO), "--root", str(tmp_path), "--minutes", "5", "--only",
+                            "pincer-dense-lnog"], capture_output=True, text=True, timeout=600)
+    assert wrong.returncode != 0 and "--only: no recipe pincer-dense-lnog" in wrong.stderr
+    assert "pincer-dense-long" in wrong.stderr and not (tmp_path / "training/pincer-dense-long").exists()
     script = _zoo_module(tmp_path)
     long = next(r for r in script.recipes() if r.name == "pincer-dense-long")
     script.train(long, 5)
