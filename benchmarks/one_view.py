@@ -44,7 +44,7 @@ import torch
 from gripper_cvae import GripperError, Predictor, load_model
 from gripper_cvae.data.preparation import ScenePreparation
 from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, posed_clouds, raycast_clouds, score_poses
+from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, VIEW_REFINE_STEPS, posed_clouds, raycast_clouds, score_poses
 from gripper_cvae.model.pretrained import pretrained_checkpoint
 from gripper_cvae.timing import median_ms
 
@@ -68,7 +68,7 @@ def main() -> None:
     parser.add_argument("--pick-after", type=int, nargs="+", default=None,
                         help="refine steps of all kept hypotheses before the best is picked (pick_after; default: all)")
     parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
-    parser.add_argument("--refine-steps", type=int, default=8)
+    parser.add_argument("--refine-steps", type=int, default=VIEW_REFINE_STEPS)
     parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
     parser.add_argument("--cases", nargs="+", choices=["alone", "scene"], default=["alone", "scene"],
                         help="views of the hand alone, views with an object and a table")
@@ -86,13 +86,19 @@ def main() -> None:
                              "taken out before preparation, as a perfect hand mask would: what the mask costs")
     parser.add_argument("--any-frame", default=None, metavar="CKPT",
                         help="another any-frame checkpoint of --gripper in place of the shipped one")
+    parser.add_argument("--joints", default=None, metavar="CKPT",
+                        help="another root-frame checkpoint of --gripper reading the joints in place of the shipped "
+                             "dense one")
     args = parser.parse_args()
     torch.set_num_threads(1)
     any_frame = load_model(args.any_frame or pretrained_checkpoint(args.gripper, "dense", "any"))
     if not any_frame.reads_any_frame or any_frame.gripper.name != args.gripper:
         parser.error(f"--any-frame {args.any_frame}: expected an any-frame model of {args.gripper}, got a "
                      f"{'any' if any_frame.reads_any_frame else 'root'}-frame model of {any_frame.gripper.name}")
-    joints = load_model(pretrained_checkpoint(args.gripper, "dense"))
+    joints = load_model(args.joints or pretrained_checkpoint(args.gripper, "dense"))
+    if joints.reads_any_frame or joints.gripper.name != args.gripper:
+        parser.error(f"--joints {args.joints}: expected a root-frame model of {args.gripper}, got a "
+                     f"{'any' if joints.reads_any_frame else 'root'}-frame model of {joints.gripper.name}")
     print(f"{args.gripper}, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, "
           "one thread")
     first = "ray-cast case" if args.renderer == "raycast" else "case"

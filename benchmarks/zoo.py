@@ -28,11 +28,16 @@ with its sessions under ``gripper_cvae.zoo``, and the zoo records of the models 
 under ``earlier``, so that their recipes stay done) and deletes its ``training/`` folder; else its
 record (steps, sessions, both models' figures) goes to ``training/<recipe>/judged.json``, so that it
 stays done, and its checkpoints are deleted, but for one another recipe starts from. An any-frame
-recipe is judged by the pose's mean rotation error (16 hypotheses) on held-out clouds of its own
-sensor, on complete clouds in a random camera's frame and on a quarter as many views ray-cast from
-the meshes (:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, as another renderer makes
-them), and a model with a hand mask on as many ray-cast scenes (a grasped object, a table) after
-scene preparation (:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE`): all lower, it ships. Both models answer
+recipe is judged by the pose's mean rotation error: the network's own answer (16 hypotheses) on
+held-out clouds of its own sensor and on complete clouds in a random camera's frame, and the answer a
+user gets from a camera's view (ranked by what the camera sees, refined:
+:data:`~gripper_cvae.evaluation.pose_table.VIEW_PREDICTOR`, the shipped root-frame model reading the
+joints) on a quarter as many views ray-cast from the meshes
+(:func:`~gripper_cvae.evaluation.pose_table.raycast_clouds`, as another renderer makes them), and for
+a model with a hand mask on as many ray-cast scenes (a grasped object, a table) after scene
+preparation (:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE`): all lower, it ships. The
+views are refined because the mask and the view term act through the refinement: a mask that keeps
+fewer hand points can lower the network's own error and raise the refined one. Both models answer
 the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
 table; how many each refused is printed).
 """
@@ -246,16 +251,18 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     from gripper_cvae.data.cloud_files import model_clouds
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.data.sensor import Sensor
-    from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, posed_clouds, raycast_clouds, score_poses
+    from gripper_cvae.evaluation.pose_table import (RAYCAST_SCENE, VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds,
+                                                    raycast_clouds, score_poses)
     from gripper_cvae.evaluation.table import score
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
+    from gripper_cvae.model.pretrained import shipped_joint_model
 
     best = best_path(recipe)
     if recipe.frame == "any":
         # the pose's rotation error on clouds of the recipe's own sensor and on complete clouds
         sensor = Sensor(**read_checkpoint(best)["datamodule_hyper_parameters"]["sensor"])
-        names, cases = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_rotation_deg"), \
+        names, cases = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg"), \
             (sensor, Sensor(camera=True), "raycast")
     else:  # the joints' error on the training sampler's clouds and on area-uniform points
         names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
@@ -274,7 +281,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         gripper = models["trained"].gripper
         views = [raycast_clouds(gripper, max(1, held_out // 4))]
         if getattr(models["trained"].hparams, "segment", False):  # a hand mask: ray-cast scenes too, prepared
-            names += ("raycast_scene_rotation_deg",)
+            names += ("raycast_scene_refined_rotation_deg",)
             scenes = raycast_clouds(gripper, max(1, held_out // 4), scene=True)
             views.append({**scenes, "points": [RAYCAST_SCENE(c).points for c in scenes["points"]]})
         for view in views:
@@ -293,13 +300,20 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
             continue
         model = models[name]
         if recipe.frame == "any":
-            predictor = Predictor(model, pose_hypotheses=16)
+            # the network's own answer on the sensor's and the complete clouds; the views answered as a
+            # camera's cloud is (docs/inference.md, section 7): ranked by what the camera sees, refined
+            unrefined = Predictor(model, pose_hypotheses=16)
+            joint_model = shipped_joint_model(model.gripper.name, recipe.cloud)
+            refined = Predictor(model, joint_model=load_model(joint_model) if joint_model else None,
+                                **VIEW_PREDICTOR)
             scores = []
-            for c, a, both in zip(clouds, accepted, both_accept):
+            for i, (c, a, both) in enumerate(zip(clouds, accepted, both_accept)):
+                predictor = unrefined if i < 2 else refined
                 kept = both if both.any() else a[name] if a[name].all() else None
                 scores.append(float("inf") if kept is None else score_poses(
-                    lambda x: predictor.predict(x, fit=False), predictor,
-                    {k: v[kept] for k, v in c.items()})["pose/rotation_deg"])
+                    lambda x, p=predictor, steps=0 if i < 2 else VIEW_REFINE_STEPS: p.predict(x, refine=steps,
+                                                                                            fit=False),
+                    predictor, {k: v[kept] for k, v in c.items()}, batch_size=100)["pose/rotation_deg"])
             rows[name] = tuple(scores)
         else:
             joints = held_out_joints(model.gripper, held_out)

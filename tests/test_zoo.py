@@ -108,7 +108,7 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     out = zoo(tmp_path, "--minutes", "5", "--foreground", "--held-out", "64")
     assert "sensor_rotation_deg" in out and "zoo: shipped" in out  # nothing shipped before: it ships
     record = torch.load(pincer / "pretrained/dense-any-frame.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
-    assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg", "raycast_rotation_deg"}
+    assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg"}
     assert all(0 < v <= 180 for v in record["figures"].values())
     # a recipe of scenes with a wide table, judged against that model, which never saw one and refuses
     # the scenes that are mostly table: both are scored on the clouds both accept, the refusals counted;
@@ -125,10 +125,10 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     both, trained, shipped = (int(g) for g in scored.groups())
     assert trained == 0 and 0 < shipped < 64 and both == 64 - shipped
     assert "complete_rotation_deg: 64 of 64 clouds scored (refused: trained 0, shipped 0)" in out
-    assert "raycast_rotation_deg: 16 of 16 clouds scored (refused: trained 0, shipped 0)" in out  # a quarter
-    assert re.search(r"raycast_scene_rotation_deg: \d+ of 16 clouds scored \(refused: trained 0, shipped \d+\)", out)
+    assert "raycast_refined_rotation_deg: 16 of 16 clouds scored (refused: trained 0, shipped 0)" in out  # a quarter
+    assert re.search(r"raycast_scene_refined_rotation_deg: \d+ of 16 clouds scored \(refused: trained 0, shipped \d+\)", out)
     assert re.search(r"shipped \(.*\): sensor_rotation_deg \d+\.\d+, complete_rotation_deg \d+\.\d+, "
-                     r"raycast_rotation_deg \d+\.\d+, raycast_scene_rotation_deg \d+\.\d+", out)
+                     r"raycast_refined_rotation_deg \d+\.\d+, raycast_scene_refined_rotation_deg \d+\.\d+", out)
 
 
 def test_a_stopped_zoo_records_the_session_its_fit_trained_and_starts_nothing_more(pincer, tmp_path):

@@ -96,6 +96,13 @@ such a view holds tens of thousands of points, so a 3 mm voxel grid, then the ta
 the points a model read, and farthest-point sampling favours such strays; no hand point is lost to
 either, ``benchmarks/scene_mask.py``)."""
 
+VIEW_PREDICTOR = {"pose_hypotheses": 16, "refine_hypotheses": 4, "viewpoint": "origin"}
+"""How a camera's view is answered in the one-view rows (docs/inference.md, section 7; ``benchmarks/one_view.py
+--k 16 --keep 4 --viewpoints origin``): 16 pose hypotheses ranked by what the camera at the origin sees,
+the best 4 refined (:class:`~gripper_cvae.inference.predictor.Predictor`'s options)."""
+VIEW_REFINE_STEPS = 8
+"""The refine steps of those rows (``one_view.py``'s default ``--refine-steps``)."""
+
 
 def raycast_clouds(gripper: Gripper, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
                    ) -> dict[str, torch.Tensor | list[torch.Tensor]]:
