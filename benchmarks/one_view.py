@@ -3,6 +3,7 @@
 Usage: python benchmarks/one_view.py [--clouds 500] [--k 16 64] [--keep 1] [--viewpoints none origin]
 [--refine-steps 8] [--renderer sensor|raycast] [--gripper allegro] [--cases alone scene]
 [--oversample 1] [--pixel-mm 4] [--occlusion zbuffer|mesh] [--remove nothing|object|foreign] [--pick-after 3]
+[--refine-points 256 512]
 [--any-frame CKPT]
 
 For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m growing with
@@ -15,7 +16,8 @@ and by what the camera at the origin would see (``viewpoint origin``:
 :class:`~gripper_cvae.inference.viewpoint.ViewScore`), refined by ``--refine-steps`` Gauss-Newton
 steps (``--keep m`` > 1: the ``m`` best-ranked hypotheses each refined, the best then kept:
 ``Predictor(refine_hypotheses=m)``; ``--pick-after s``: all ``m`` refined for the first ``s`` steps, the
-best of them alone for the rest, ``Predictor(pick_after=s)``, shown as ``m, 1 after s``); the table case through scene preparation (the plane at 5 mm,
+best of them alone for the rest, ``Predictor(pick_after=s)``, shown as ``m, 1 after s``; ``--refine-points n``:
+the refinement fits ``n`` of each view's points, ``Predictor(refine_points=n)``, shown as ``m, n points``); the table case through scene preparation (the plane at 5 mm,
 ``ScenePreparation(plane_mm=5)``). It prints the mean joint error (rad), rotation (degrees),
 translation (mm), the share within 10 degrees and the milliseconds per view at batch 1, one thread
 (the median over the first 20 views of each one's median of three calls).
@@ -67,6 +69,8 @@ def main() -> None:
     parser.add_argument("--keep", type=int, nargs="+", default=[1], help="hypotheses refined (refine_hypotheses)")
     parser.add_argument("--pick-after", type=int, nargs="+", default=None,
                         help="refine steps of all kept hypotheses before the best is picked (pick_after; default: all)")
+    parser.add_argument("--refine-points", type=int, nargs="+", default=[None],
+                        help="observed points the refinement fits (refine_points; default: the predictor's rule)")
     parser.add_argument("--viewpoints", nargs="+", default=["none", "origin"], choices=["none", "origin"])
     parser.add_argument("--refine-steps", type=int, default=VIEW_REFINE_STEPS)
     parser.add_argument("--gripper", default="allegro", help="a gripper that ships an any-frame model")
@@ -127,10 +131,12 @@ def main() -> None:
         listed = isinstance(clouds["points"], list)
         settings = ((v, k, m, s) for v in args.viewpoints for k in args.k for m in args.keep
                     for s in (None, *(args.pick_after or [])) if m > 1 or s is None)
-        for viewpoint, k, keep, pick_after in settings:
+        settings = ((*setting, n) for setting in settings for n in args.refine_points)
+        for viewpoint, k, keep, pick_after, points in settings:
             predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
-                                  scene=scene, refine_hypotheses=keep, pick_after=pick_after)
+                                  scene=scene, refine_hypotheses=keep, pick_after=pick_after, refine_points=points)
             refined = keep if pick_after is None or pick_after >= args.refine_steps else f"{keep}, 1 after {pick_after}"
+            refined = refined if points is None else f"{refined}, {points} points"
 
             def run(x, p=predictor, scene=scene):
                 return p.predict(list(x) if scene is not None else x, refine=args.refine_steps, fit=False)

@@ -56,6 +56,9 @@ quantile of that distance over clouds like the training ones (:meth:`Predictor.f
 POSE_RIGID_STEPS = 3
 """An any-frame model's refinement: its first steps move the pose alone."""
 
+COMPLETE_REFINE_POINTS = 256
+"""Observed points of a complete cloud that the refinement fits (``Predictor(refine_points=None)``)."""
+
 OWN_CLOUDS = 128
 """Clouds of its own that a predictor measures the fit limit on when the checkpoint records none."""
 
@@ -96,6 +99,11 @@ class Predictor:
             later one from the answer before (:class:`~gripper_cvae.inference.tracking.Tracker`), again in
             full where the track was lost; :attr:`Answer.tracked` says which.
         track_steps: with ``track``: the Gauss-Newton steps of a tracked frame.
+        refine_points: the observed points of each cloud that the refinement fits (an even stride through
+            its ``N``). ``None``: all ``N`` of a camera's view (``viewpoint="origin"``: one side of the hand,
+            whose every point holds a joint; refined from the true joints and pose of ray-cast views, 256 of
+            512 points drift to 0.053 rad and all of them to 0.021: docs/inference.md, section 7), and
+            :data:`COMPLETE_REFINE_POINTS` of a complete cloud, whose points repeat each other's.
         compile: the refinement's steps (a full answer's and a tracked frame's) through ``torch.compile``
             (:class:`~gripper_cvae.inference.refinement.Refiner`'s ``compile``): steps two to three times
             faster at batch 1 after a build of up to two minutes; for long streams.
@@ -118,12 +126,15 @@ class Predictor:
                  joint_model: GripperCVAE | None = None, pose_hypotheses: int = 16, strict: bool = False,
                  viewpoint: Literal["none", "origin"] = "none", scene: ScenePreparation | None = None,
                  refine_hypotheses: int = 1, track: bool = False, track_steps: int = TRACK_STEPS,
-                 compile: bool = False, pick_after: int | None = None):
+                 compile: bool = False, pick_after: int | None = None, refine_points: int | None = None):
         if pick_after is not None and pick_after < 0:
             raise GripperError(f"pick_after must be >= 0 (refine steps before the best hypothesis is picked), "
                                f"got {pick_after}")
         if select_of < 0 or refine_steps < 0:
             raise GripperError(f"select_of and refine_steps must be >= 0, got {select_of} and {refine_steps}")
+        if refine_points is not None and refine_points < 1:
+            raise GripperError(f"refine_points must be >= 1 (observed points the refinement fits) or None, got "
+                               f"{refine_points}")
         for name, value in (("pose_hypotheses", pose_hypotheses), ("refine_hypotheses", refine_hypotheses)):
             if value < 1:
                 raise GripperError(f"{name} must be >= 1, got {value}")
@@ -145,7 +156,7 @@ class Predictor:
         self.joint_model, self.pose_hypotheses, self.strict = joint_model, pose_hypotheses, strict
         self.scene = scene if scene is not None and scene.active else None
         self.viewpoint, self.refine_hypotheses, self.compile = viewpoint, refine_hypotheses, compile
-        self.pick_after = pick_after
+        self.pick_after, self.refine_points = pick_after, refine_points
         self._score: ChamferScore | ViewScore | None = None
         self._surface: SurfaceSamples | None = None  # read once for the tables below
         self._hand: HandCloud | None = None
@@ -320,13 +331,20 @@ class Predictor:
         model that reads any frame it refines pose and joints: Geman-McClure weights from 5 cm down to
         3 mm (foreign points do not pull the hand), the first :data:`POSE_RIGID_STEPS` steps on the pose
         alone (its robust loss keeps matches to the hidden side in check; matching only surface that faces the
-        camera answered one view worse in a trial)."""
+        camera answered one view worse in a trial). It fits ``refine_points`` of each cloud's points."""
         if self._refiner is None:
             robust = dict(robust_scale=0.003, robust_start=0.05, rigid_steps=POSE_RIGID_STEPS) \
                 if self.reads_any_frame else {}
             self._refiner = Refiner(self.model.gripper, surface=self.surface(), compile=self.compile,
-                                    **robust).to(self.model.device)
+                                    observed_points=self.observed_points(), **robust).to(self.model.device)
         return self._refiner
+
+    def observed_points(self) -> int:
+        """How many of each cloud's points the refinement fits: ``refine_points``, else all ``N`` of a
+        camera's view and :data:`COMPLETE_REFINE_POINTS` of a complete cloud."""
+        if self.refine_points is not None:
+            return self.refine_points
+        return self.model.hparams.num_points if self.viewpoint == "origin" else COMPLETE_REFINE_POINTS
 
     def fit_surface(self) -> SurfaceDistance:
         """The hand's surface :class:`~gripper_cvae.inference.steps.FitScore` measures against (built once)."""

@@ -93,7 +93,7 @@ class Tracker:
         robust = dict(robust_scale=0.003, robust_start=TRACK_ROBUST_START, rigid_steps=0) \
             if model.reads_any_frame else {}
         self.refiner = Refiner(model.gripper, surface=predictor.surface(), compile=predictor.compile,
-                               **robust).to(model.device)
+                               observed_points=predictor.observed_points(), **robust).to(model.device)
         self.reset()
 
     def reset(self) -> None:

@@ -209,3 +209,30 @@ def test_compile_without_a_cpp_compiler_is_refused_by_name(pincer_gripper, monke
     monkeypatch.setenv("CXX", "no-such-compiler-here")
     with pytest.raises(GripperError, match="no-such-compiler-here"):
         Refiner(pincer_gripper, compile=True)
+
+
+def test_a_camera_view_is_refined_against_all_its_points(pincer):
+    """One view is one side of the hand, and each of its points holds a joint: the refinement of a
+    camera's view (``viewpoint="origin"``) fits all ``N`` of them, a complete cloud 256, and
+    ``refine_points`` chooses. Refined from the true joints and pose, all 256 points of these views
+    drift to 0.050 rad, half of them to 0.078 (measured)."""
+    from gripper_cvae.data.sensor import Sensor
+
+    model = GripperCVAE(str(pincer), pose=True, **{**TINY, "num_points": 256}).eval()
+    assert Predictor(model, viewpoint="origin").observed_points() == 256
+    assert Predictor(model).observed_points() == 256 and Predictor(model, refine_points=100).observed_points() == 100
+    small = GripperCVAE(str(pincer), pose=True, **TINY).eval()  # 64 points
+    assert Predictor(small, viewpoint="origin").observed_points() == 64 and Predictor(small).observed_points() == 256
+    sensor = Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0)
+    batch = PairSampler(model.gripper, num_points=256, sensor=sensor).sample(24, seeded_generator(0, 3))
+    errors = {}
+    for points in (None, 128):
+        predictor = Predictor(model, viewpoint="origin", refine_points=points)
+        assert predictor.refiner().observed_points == predictor.observed_points()
+        with torch.no_grad():
+            q, _ = predictor.refiner().refine_pose(batch["points"], batch["joints"], batch["pose"], iterations=8,
+                                                   camera=torch.zeros(3))
+        errors[points] = (q - batch["joints"]).abs().mean()
+    assert errors[None] < 0.8 * errors[128]
+    with pytest.raises(GripperError, match="refine_points must be >= 1"):
+        Predictor(model, refine_points=0)
