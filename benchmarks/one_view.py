@@ -62,6 +62,17 @@ TIMED = 20
 """Views timed one at a time (batch 1), three calls each; the time column is the median of their medians."""
 
 
+def _model(parser: argparse.ArgumentParser, flag: str, path: str | None, gripper: str, frame: str):
+    """The model ``flag`` names (``path``), else ``gripper``'s shipped dense model of ``frame``; a parser error
+    naming the flag when it is another frame's or another gripper's."""
+    model = load_model(path or pretrained_checkpoint(gripper, "dense", frame))
+    found = "any" if model.reads_any_frame else "root"
+    if found != frame or model.gripper.name != gripper:
+        parser.error(f"{flag} {path}: expected a{'n' if frame == 'any' else ''} {frame}-frame model of {gripper}, "
+                     f"got a{'n' if found == 'any' else ''} {found}-frame model of {model.gripper.name}")
+    return model
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--clouds", type=int, default=500)
@@ -95,14 +106,8 @@ def main() -> None:
                              "dense one")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    any_frame = load_model(args.any_frame or pretrained_checkpoint(args.gripper, "dense", "any"))
-    if not any_frame.reads_any_frame or any_frame.gripper.name != args.gripper:
-        parser.error(f"--any-frame {args.any_frame}: expected an any-frame model of {args.gripper}, got a "
-                     f"{'any' if any_frame.reads_any_frame else 'root'}-frame model of {any_frame.gripper.name}")
-    joints = load_model(args.joints or pretrained_checkpoint(args.gripper, "dense"))
-    if joints.reads_any_frame or joints.gripper.name != args.gripper:
-        parser.error(f"--joints {args.joints}: expected a root-frame model of {args.gripper}, got a "
-                     f"{'any' if joints.reads_any_frame else 'root'}-frame model of {joints.gripper.name}")
+    any_frame = _model(parser, "--any-frame", args.any_frame, args.gripper, "any")
+    joints = _model(parser, "--joints", args.joints, args.gripper, "root")
     print(f"{args.gripper}, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, "
           "one thread")
     first = "ray-cast case" if args.renderer == "raycast" else "case"

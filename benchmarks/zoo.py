@@ -267,6 +267,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     else:  # the joints' error on the training sampler's clouds and on area-uniform points
         names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
     rows = {}
+    shipped_joints = shipped_joint_model(recipe.gripper, recipe.cloud) if recipe.frame == "any" else None
+    joint_model = load_model(shipped_joints) if shipped_joints else None  # reads the refined views' joints
     paths = {"trained": best, **({"shipped": recipe.shipped} if recipe.shipped.is_file() else {})}
     models = {name: load_model(path) for name, path in paths.items()}
     if recipe.frame == "any":
@@ -302,17 +304,13 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
         if recipe.frame == "any":
             # the network's own answer on the sensor's and the complete clouds; the views answered as a
             # camera's cloud is (docs/inference.md, section 7): ranked by what the camera sees, refined
-            unrefined = Predictor(model, pose_hypotheses=16)
-            joint_model = shipped_joint_model(model.gripper.name, recipe.cloud)
-            refined = Predictor(model, joint_model=load_model(joint_model) if joint_model else None,
-                                **VIEW_PREDICTOR)
+            refined = Predictor(model, joint_model=joint_model, **VIEW_PREDICTOR)
+            answers = [(Predictor(model, pose_hypotheses=16), 0)] * 2 + [(refined, VIEW_REFINE_STEPS)] * len(views)
             scores = []
-            for i, (c, a, both) in enumerate(zip(clouds, accepted, both_accept)):
-                predictor = unrefined if i < 2 else refined
+            for c, a, both, (predictor, steps) in zip(clouds, accepted, both_accept, answers):
                 kept = both if both.any() else a[name] if a[name].all() else None
                 scores.append(float("inf") if kept is None else score_poses(
-                    lambda x, p=predictor, steps=0 if i < 2 else VIEW_REFINE_STEPS: p.predict(x, refine=steps,
-                                                                                            fit=False),
+                    lambda x, p=predictor, n=steps: p.predict(x, refine=n, fit=False),
                     predictor, {k: v[kept] for k, v in c.items()}, batch_size=100)["pose/rotation_deg"])
             rows[name] = tuple(scores)
         else:
