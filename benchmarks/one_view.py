@@ -10,7 +10,9 @@ For each case (a pinhole camera's view of the hand alone, 1 mm range noise at 0.
 the square of the depth; the same with a grasped object and a table 0.6 m wide holding twice the
 hand's points) it draws ``--clouds`` held-out clouds from the project's sensor (the camera
 0.3-0.7 m from the hand, its direction uniform on the sphere; the evaluation stream), answers
-each with the shipped any-frame pair of ``--gripper`` (``dense-any-frame.ckpt``, its joints by ``dense.ckpt``)
+each with the shipped any-frame pair of ``--gripper`` (``dense-any-frame.ckpt``, its joints by ``dense.ckpt``,
+or with ``viewpoint origin`` by the view reader ``dense-view.ckpt`` where the gripper ships one:
+:func:`~gripper_cvae.model.pretrained.shipped_joint_model`)
 ranking ``K`` pose hypotheses by the chamfer to the whole hand (``viewpoint none``, the default)
 and by what the camera at the origin would see (``viewpoint origin``:
 :class:`~gripper_cvae.inference.viewpoint.ViewScore`), refined by ``--refine-steps`` Gauss-Newton
@@ -47,7 +49,7 @@ from gripper_cvae import GripperError, Predictor, load_model
 from gripper_cvae.data.preparation import ScenePreparation
 from gripper_cvae.data.sensor import Sensor
 from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, VIEW_REFINE_STEPS, posed_clouds, raycast_clouds, score_poses
-from gripper_cvae.model.pretrained import pretrained_checkpoint
+from gripper_cvae.model.pretrained import pretrained_checkpoint, shipped_joint_model
 from gripper_cvae.timing import median_ms
 
 CASES = {
@@ -103,11 +105,12 @@ def main() -> None:
                         help="another any-frame checkpoint of --gripper in place of the shipped one")
     parser.add_argument("--joints", default=None, metavar="CKPT",
                         help="another root-frame checkpoint of --gripper reading the joints in place of the shipped "
-                             "dense one")
+                             "one (viewpoint origin: the view reader where the gripper ships one, else the dense model)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     any_frame = _model(parser, "--any-frame", args.any_frame, args.gripper, "any")
-    joints = _model(parser, "--joints", args.joints, args.gripper, "root")
+    joints = {v: _model(parser, "--joints", args.joints or shipped_joint_model(args.gripper, "dense", v), args.gripper,
+                        "root") for v in args.viewpoints}
     print(f"{args.gripper}, {args.clouds} clouds a case ({args.renderer}), refined by {args.refine_steps} steps, "
           "one thread")
     first = "ray-cast case" if args.renderer == "raycast" else "case"
@@ -138,7 +141,7 @@ def main() -> None:
                     for s in (None, *(args.pick_after or [])) if m > 1 or s is None)
         settings = ((*setting, n) for setting in settings for n in args.refine_points)
         for viewpoint, k, keep, pick_after, points in settings:
-            predictor = Predictor(any_frame, joint_model=joints, pose_hypotheses=k, viewpoint=viewpoint,
+            predictor = Predictor(any_frame, joint_model=joints[viewpoint], pose_hypotheses=k, viewpoint=viewpoint,
                                   scene=scene, refine_hypotheses=keep, pick_after=pick_after, refine_points=points)
             refined = keep if pick_after is None or pick_after >= args.refine_steps else f"{keep}, 1 after {pick_after}"
             refined = refined if points is None else f"{refined}, {points} points"

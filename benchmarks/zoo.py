@@ -10,7 +10,7 @@ Usage:
 
 A recipe is ``configs/zoo/<gripper>-<kind>[-any-frame].yaml`` (:func:`load_recipe`): the configs
 it trains with, gripper, cloud kind, seed, step budget, further fit options, ``frame: any`` for an
-any-frame model and a ``priority`` (recipes train in its order). While it is unfinished, its
+any-frame model (``view`` for a view reader) and a ``priority`` (recipes train in its order). While it is unfinished, its
 full resumable state (weights, optimiser, loop and data-stream position: Lightning's
 ``last.ckpt``) lives in ``training/<recipe>/``, committed between sessions, with the best
 weights so far (``best-*.ckpt``) and ``sessions.json``, one entry per session (commit, steps,
@@ -39,7 +39,11 @@ preparation (:data:`~gripper_cvae.evaluation.pose_table.RAYCAST_SCENE`): all low
 views are refined because the mask and the view term act through the refinement: a mask that keeps
 fewer hand points can lower the network's own error and raise the refined one. Both models answer
 the same clouds, those both accept (a model trained without tables refuses scenes that are mostly
-table; how many each refused is printed).
+table; how many each refused is printed). A view reader (``frame: view``, shipped as ``<kind>-view.ckpt``:
+the root-frame model that reads the joints of a camera's view) is judged by the joints' error of views
+answered as a user's are, the shipped any-frame model's pose refined, each model reading the joints: on
+a quarter as many ray-cast views and as many views of the project's pinhole sensor, beside the shipped
+view reader or, before there is one, the root-frame model that reads views today (:func:`baseline`).
 """
 
 from __future__ import annotations
@@ -83,7 +87,8 @@ class Recipe:
     options: dict[str, object] = field(default_factory=dict)
     """Further ``fit`` options, ``{"model.lr": 0.001}`` -> ``--model.lr 0.001``."""
     frame: str = "root"
-    """``any`` for an any-frame model (shipped as ``<kind>-any-frame.ckpt``)."""
+    """``any`` for an any-frame model (shipped as ``<kind>-any-frame.ckpt``), ``view`` for a view reader (a
+    root-frame model that reads a camera's views, shipped as ``<kind>-view.ckpt``)."""
     priority: int = 100
     """Recipes train in this order (then by name): the hands grasp datasets use most first."""
 
@@ -104,7 +109,9 @@ class Recipe:
     def shipped(self) -> Path:
         from gripper_cvae.gripper.registry import find
 
-        suffix = "-any-frame" if self.frame == "any" else ""
+        from gripper_cvae.model.pretrained import ANY_FRAME, VIEW_READER
+
+        suffix = {"root": "", "any": ANY_FRAME, "view": VIEW_READER}[self.frame]
         return find(self.gripper) / "pretrained" / f"{self.cloud}{suffix}.ckpt"
 
 
@@ -117,8 +124,8 @@ def load_recipe(path: Path) -> Recipe:
     if not isinstance(data, dict) or set(data) - set(expected) or set(expected) - optional - set(data):
         sys.exit(f"{path}: a recipe has the fields {sorted(expected)} ({', '.join(sorted(optional))} optional), got "
                  f"{sorted(data) if isinstance(data, dict) else data!r}")
-    if data.get("frame", "root") not in ("root", "any"):
-        sys.exit(f"{path}, field 'frame': expected root or any, got {data['frame']!r}")
+    if data.get("frame", "root") not in ("root", "any", "view"):
+        sys.exit(f"{path}, field 'frame': expected root, any or view, got {data['frame']!r}")
     for key, kind in expected.items():
         if key in data and not isinstance(data[key], kind):
             sys.exit(f"{path}, field '{key}': expected {kind.__name__}, got {data[key]!r}")
@@ -243,87 +250,133 @@ def _cpu() -> str:
 
 
 def judge(recipe: Recipe, held_out: int = 2000) -> bool:
-    """Score a finished recipe's best weights beside the shipped model; ship them if both errors
-    are lower (module docstring). Returns whether it shipped."""
-    import torch
-
-    from gripper_cvae.checkpoints import read_checkpoint
-    from gripper_cvae.data.cloud_files import model_clouds
-    from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
-    from gripper_cvae.data.sensor import Sensor
-    from gripper_cvae.evaluation.pose_table import (RAYCAST_SCENE, VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds,
-                                                    raycast_clouds, score_poses)
-    from gripper_cvae.evaluation.table import score
-    from gripper_cvae.inference.predictor import Predictor
+    """Score a finished recipe's best weights beside the model it would replace; ship them if every
+    error is lower (module docstring). Returns whether it shipped."""
     from gripper_cvae.model.cvae import load_model
-    from gripper_cvae.model.pretrained import shipped_joint_model
 
-    best = best_path(recipe)
-    if recipe.frame == "any":
-        # the pose's rotation error on clouds of the recipe's own sensor and on complete clouds
-        sensor = Sensor(**read_checkpoint(best)["datamodule_hyper_parameters"]["sensor"])
-        names, cases = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg"), \
-            (sensor, Sensor(camera=True), "raycast")
-    else:  # the joints' error on the training sampler's clouds and on area-uniform points
-        names, cases = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
-    rows = {}
-    shipped_joints = shipped_joint_model(recipe.gripper, recipe.cloud) if recipe.frame == "any" else None
-    joint_model = load_model(shipped_joints) if shipped_joints else None  # reads the refined views' joints
-    paths = {"trained": best, **({"shipped": recipe.shipped} if recipe.shipped.is_file() else {})}
+    best, before = best_path(recipe), baseline(recipe)
+    paths = {"trained": best, **({"shipped": before} if before is not None else {})}
     models = {name: load_model(path) for name, path in paths.items()}
-    if recipe.frame == "any":
-        # the same clouds for both, made once; both models answer the clouds that both accept (a model
-        # trained without tables refuses a scene that holds much table), and the count each refused is
-        # printed; where no cloud is accepted by both, a model that accepts them all is scored on them all,
-        # and one that refused any scores infinity there
-        sampling = Predictor(models["trained"])
-        clouds = [posed_clouds(sampling, case, held_out) for case in cases[:2]]
-        # views ray-cast from the meshes, as another renderer makes them, resampled to the model's size
-        # as the predictor would: a quarter as many (each costs a render)
-        gripper = models["trained"].gripper
-        views = [raycast_clouds(gripper, max(1, held_out // 4))]
-        if getattr(models["trained"].hparams, "segment", False):  # a hand mask: ray-cast scenes too, prepared
-            names += ("raycast_scene_refined_rotation_deg",)
-            scenes = raycast_clouds(gripper, max(1, held_out // 4), scene=True)
-            views.append({**scenes, "points": [RAYCAST_SCENE(c).points for c in scenes["points"]]})
-        for view in views:
-            points = model_clouds(view["points"], models["trained"].hparams.num_points)[0]
-            clouds.append({"points": points, "joints": view["joints"], "pose": view["pose"],
-                           "hand": torch.ones(points.shape[:2], dtype=torch.bool)})
-        accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
-                    for c in clouds]
-        both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]
-        for name, a, both in zip(names, accepted, both_accept):
-            refused = ", ".join(f"{who} {int((~ok).sum())}" for who, ok in a.items())
-            print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
-    for name, path in (("trained", best), ("shipped", recipe.shipped)):
-        if name not in models:
-            rows[name] = tuple(float("inf") for _ in names)  # nothing shipped: any figure is better
-            continue
-        model = models[name]
-        if recipe.frame == "any":
-            # the network's own answer on the sensor's and the complete clouds; the views answered as a
-            # camera's cloud is (docs/inference.md, section 7): ranked by what the camera sees, refined
-            refined = Predictor(model, joint_model=joint_model, **VIEW_PREDICTOR)
-            answers = [(Predictor(model, pose_hypotheses=16), 0)] * 2 + [(refined, VIEW_REFINE_STEPS)] * len(views)
-            scores = []
-            for c, a, both, (predictor, steps) in zip(clouds, accepted, both_accept, answers):
-                kept = both if both.any() else a[name] if a[name].all() else None
-                scores.append(float("inf") if kept is None else score_poses(
-                    lambda x, p=predictor, n=steps: p.predict(x, refine=n, fit=False),
-                    predictor, {k: v[kept] for k, v in c.items()}, batch_size=100)["pose/rotation_deg"])
-            rows[name] = tuple(scores)
-        else:
-            joints = held_out_joints(model.gripper, held_out)
-            rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0,
-                                                                       u), joints, best_of=1)[""]["joint/rad"]
-                               for u in cases)
+    score = {"root": _root_frame_scores, "any": _any_frame_scores, "view": _view_reader_scores}[recipe.frame]
+    names, rows = score(recipe, models, held_out)
+    rows.setdefault("shipped", tuple(float("inf") for _ in names))  # nothing shipped: any figure is better
+    for name, path in paths.items():
         print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])))
     figures = dict(zip(names, rows["trained"]))
     if all(t < s for t, s in zip(rows["trained"], rows["shipped"])):
         return _ship(recipe, best, figures)
     _retire(recipe, figures, dict(zip(names, rows["shipped"])))
     return False
+
+
+def baseline(recipe: Recipe) -> Path | None:
+    """The model a finished recipe must beat: its shipped file; for a view reader that ships none yet, the
+    root-frame model that reads a camera's views today (:func:`~gripper_cvae.model.pretrained.shipped_joint_model`)."""
+    from gripper_cvae.model.pretrained import shipped_joint_model
+
+    if recipe.shipped.is_file():
+        return recipe.shipped
+    return shipped_joint_model(recipe.gripper, recipe.cloud, "origin") if recipe.frame == "view" else None
+
+
+def _root_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+    """The joints' error on the training sampler's clouds and on area-uniform points."""
+    from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
+    from gripper_cvae.evaluation.table import score
+    from gripper_cvae.inference.predictor import Predictor
+
+    names, spreads = ("evenly_spread_rad", "area_uniform_rad"), (0.0, 1.0)
+    rows = {}
+    for name, model in models.items():
+        joints = held_out_joints(model.gripper, held_out)
+        rows[name] = tuple(score(Predictor(model), held_out_clouds(model.gripper, joints, *model.cloud_spec, 0, u),
+                                 joints, best_of=1)[""]["joint/rad"] for u in spreads)
+    return names, rows
+
+
+def _any_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+    """The pose's rotation error: the network's own answer on its sensor's and on complete clouds, and
+    refined ray-cast views (and scenes, for a model with a hand mask) answered as a user's are."""
+    import torch
+
+    from gripper_cvae.checkpoints import read_checkpoint
+    from gripper_cvae.data.cloud_files import model_clouds
+    from gripper_cvae.data.sensor import Sensor
+    from gripper_cvae.evaluation.pose_table import (RAYCAST_SCENE, VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds,
+                                                    raycast_clouds, score_poses)
+    from gripper_cvae.inference.predictor import Predictor
+    from gripper_cvae.model.cvae import load_model
+    from gripper_cvae.model.pretrained import shipped_joint_model
+
+    sensor = Sensor(**read_checkpoint(best_path(recipe))["datamodule_hyper_parameters"]["sensor"])
+    names = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg")
+    shipped_joints = shipped_joint_model(recipe.gripper, recipe.cloud, VIEW_PREDICTOR["viewpoint"])
+    joint_model = load_model(shipped_joints) if shipped_joints else None  # reads the refined views' joints
+    # the same clouds for both, made once; both models answer the clouds that both accept (a model
+    # trained without tables refuses a scene that holds much table), and the count each refused is
+    # printed; where no cloud is accepted by both, a model that accepts them all is scored on them all,
+    # and one that refused any scores infinity there
+    sampling = Predictor(models["trained"])
+    clouds = [posed_clouds(sampling, case, held_out) for case in (sensor, Sensor(camera=True))]
+    # views ray-cast from the meshes, as another renderer makes them, resampled to the model's size
+    # as the predictor would: a quarter as many (each costs a render)
+    gripper = models["trained"].gripper
+    views = [raycast_clouds(gripper, max(1, held_out // 4))]
+    if getattr(models["trained"].hparams, "segment", False):  # a hand mask: ray-cast scenes too, prepared
+        names += ("raycast_scene_refined_rotation_deg",)
+        scenes = raycast_clouds(gripper, max(1, held_out // 4), scene=True)
+        views.append({**scenes, "points": [RAYCAST_SCENE(c).points for c in scenes["points"]]})
+    for view in views:
+        points = model_clouds(view["points"], models["trained"].hparams.num_points)[0]
+        clouds.append({"points": points, "joints": view["joints"], "pose": view["pose"],
+                       "hand": torch.ones(points.shape[:2], dtype=torch.bool)})
+    accepted = [{who: Predictor(m).training_range().accepts(c["points"], frame=False) for who, m in models.items()}
+                for c in clouds]
+    both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]
+    for name, a, both in zip(names, accepted, both_accept):
+        refused = ", ".join(f"{who} {int((~ok).sum())}" for who, ok in a.items())
+        print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
+    rows = {}
+    for name, model in models.items():
+        # the network's own answer on the sensor's and the complete clouds; the views answered as a
+        # camera's cloud is (docs/inference.md, section 7): ranked by what the camera sees, refined
+        answers = [(Predictor(model, pose_hypotheses=16), 0)] * 2 \
+            + [(Predictor(model, joint_model=joint_model, **VIEW_PREDICTOR), VIEW_REFINE_STEPS)] * len(views)
+        scores = []
+        for c, a, both, (predictor, steps) in zip(clouds, accepted, both_accept, answers):
+            kept = both if both.any() else a[name] if a[name].all() else None
+            scores.append(float("inf") if kept is None else score_poses(
+                lambda x, p=predictor, n=steps: p.predict(x, refine=n, fit=False),
+                predictor, {k: v[kept] for k, v in c.items()}, batch_size=100)["pose/rotation_deg"])
+        rows[name] = tuple(scores)
+    return names, rows
+
+
+def _view_reader_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+    """The joints' error of camera views answered as a user's are (the shipped any-frame model's pose, ranked
+    by what the camera sees, refined), each model reading the joints: a quarter of ``held_out`` views
+    ray-cast from the meshes and as many of the project's pinhole sensor."""
+    from gripper_cvae.data.cloud_files import model_clouds
+    from gripper_cvae.data.sensor import Sensor
+    from gripper_cvae.evaluation.pose_table import (VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds, raycast_clouds,
+                                                    score_poses)
+    from gripper_cvae.inference.predictor import Predictor
+    from gripper_cvae.model.cvae import load_model
+    from gripper_cvae.model.pretrained import pretrained_checkpoint
+
+    any_frame = load_model(pretrained_checkpoint(recipe.gripper, recipe.cloud, "any"))
+    n = max(1, held_out // 4)
+    rays = raycast_clouds(any_frame.gripper, n)
+    sensor = Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0)
+    clouds = [{**rays, "points": model_clouds(rays["points"], any_frame.hparams.num_points)[0]},
+              posed_clouds(Predictor(any_frame), sensor, n)]
+    names, rows = ("raycast_refined_joint_rad", "sensor_refined_joint_rad"), {}
+    for name, model in models.items():
+        predictor = Predictor(any_frame, joint_model=model, **VIEW_PREDICTOR)
+        rows[name] = tuple(score_poses(lambda x: predictor.predict(x, refine=VIEW_REFINE_STEPS, fit=False), predictor,
+                                       {k: c[k] for k in ("points", "joints", "pose")}, batch_size=100)["joint/rad"]
+                           for c in clouds)
+    return names, rows
 
 
 def _ship(recipe: Recipe, best: Path, figures: dict) -> bool:

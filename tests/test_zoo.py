@@ -12,6 +12,8 @@ from pathlib import Path
 
 import torch
 
+from gripper_cvae.model.pretrained import shipped_joint_model
+
 ZOO = Path(__file__).resolve().parents[1] / "benchmarks" / "zoo.py"
 
 TINY = """model: {point_widths: [16, 32], joint_widths: [32], decoder_widths: [64], latent_dim: 4, best_of: 4,
@@ -110,6 +112,20 @@ def test_an_any_frame_recipe_is_judged_on_its_sensors_clouds_and_on_complete_one
     record = torch.load(pincer / "pretrained/dense-any-frame.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
     assert set(record["figures"]) == {"sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg"}
     assert all(0 < v <= 180 for v in record["figures"].values())
+    # a view reader: judged by the joints of views answered with that model's pose, refined; the gripper
+    # ships no root-frame model that reads views today, so it ships, and a camera's view is read through it
+    (tmp_path / "configs/reader.yaml").write_text(
+        "data: {sensor: {camera: true, root_frame: true, pinhole: true, view: true, share: 0.75}}\n")
+    (tmp_path / "configs/zoo/pincer-dense-view.yaml").write_text(
+        "configs: [configs/tiny.yaml, configs/reader.yaml]\ngripper: pincer\ncloud: dense\nframe: view\nseed: 0\n"
+        "max_steps: 6\n")
+    out = zoo(tmp_path, "--minutes", "5", "--foreground", "--only", "pincer-dense-view", "--held-out", "64")
+    assert re.search(r"trained \(.*\): raycast_refined_joint_rad \d\.\d+, sensor_refined_joint_rad \d\.\d+", out), out
+    assert "zoo: shipped" in out and not (tmp_path / "training/pincer-dense-view").exists()
+    record = torch.load(pincer / "pretrained/dense-view.ckpt", weights_only=True)["gripper_cvae"]["zoo"]
+    assert set(record["figures"]) == {"raycast_refined_joint_rad", "sensor_refined_joint_rad"}
+    assert shipped_joint_model("pincer", "dense", "origin") == pincer / "pretrained/dense-view.ckpt"
+    assert shipped_joint_model("pincer", "dense") is None  # complete clouds: the model of the cloud kind, none here
     # a recipe of scenes with a wide table, judged against that model, which never saw one and refuses
     # the scenes that are mostly table: both are scored on the clouds both accept, the refusals counted;
     # a model with a hand mask is judged on prepared ray-cast scenes too

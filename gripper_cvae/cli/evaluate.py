@@ -56,18 +56,18 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from ..evaluation.table import evaluate  # torch and Lightning load only when the verb runs
     from ..gripper.registry import DEFAULT_GRIPPER
-    from ..model.pretrained import ANY_FRAME, pretrained_checkpoints, resolve_checkpoint, shipped_joint_model
+    from ..model.pretrained import ANY_FRAME, VIEW_READER, pretrained_checkpoints, resolve_checkpoint, shipped_joint_model
 
     keep_freed_memory()
     checkpoints, joints_checkpoint, gripper = args.ckpt_path, args.joints_ckpt_path, args.gripper
     if checkpoints:  # each read and checked, its gripper by the rule every verb follows
         resolved = [resolve_checkpoint(path, args.gripper) for path in checkpoints]
         checkpoints, gripper = [path for path, _ in resolved], resolved[0][1]
-    else:  # the gripper's shipped models of --frame (default: every one)
+    else:  # the gripper's shipped models of --frame (default: every one but its view readers, which read views)
         gripper = args.gripper or DEFAULT_GRIPPER
         shipped = pretrained_checkpoints(gripper)
-        checkpoints = [path for name, path in shipped.items()
-                       if args.frame is None or name.endswith(ANY_FRAME) == (args.frame == "any")]
+        checkpoints = [path for name, path in shipped.items() if not name.endswith(VIEW_READER)
+                       and (args.frame is None or name.endswith(ANY_FRAME) == (args.frame == "any"))]
         if not checkpoints:
             which = "" if args.frame is None else f" for --frame {args.frame}"
             raise GripperError(f"gripper '{gripper}' ships no pretrained models{which} (found {sorted(shipped)}); "

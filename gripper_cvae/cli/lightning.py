@@ -19,7 +19,9 @@
 * ``predict`` answers through a :class:`~gripper_cvae.inference.Predictor`
   (``--predictor.select_of K`` latent samples, ``--predictor.refine_steps S`` Gauss-Newton steps);
   an any-frame model's joints come from ``--joints_ckpt_path`` (a root-frame model; with
-  ``--frame any`` the gripper's shipped one) and its pose from ``--predictor.pose_hypotheses``.
+  ``--frame any`` the gripper's shipped one, and with ``--predictor.viewpoint origin`` its view reader
+  where it ships one: :func:`~gripper_cvae.model.pretrained.shipped_joint_model`) and its pose from
+  ``--predictor.pose_hypotheses``.
 * Only LightningCLI's public hooks are overridden: ``add_arguments_to_parser``,
   ``parse_arguments``, ``instantiate_trainer``, ``before_fit`` (the commit and config go into
   the checkpoints: :mod:`gripper_cvae.provenance`), ``before_predict``, ``after_fit``.
@@ -80,7 +82,8 @@ class GripperCLI(LightningCLI):
                             help="predict with an any-frame model: a root-frame model of the same gripper and cloud "
                                  "kind answers the joints from the cloud moved into the estimated root frame "
                                  "(default with --frame any and no --ckpt_path: the gripper's shipped root-frame "
-                                 "model of --data.cloud, if it ships one; 'none': the any-frame model's own)")
+                                 "model of --data.cloud, if it ships one, and with --predictor.viewpoint origin its "
+                                 "view reader <cloud>-view.ckpt where it ships one; 'none': the any-frame model's own)")
         parser.add_argument("--save_every_minutes", type=float, default=5.0,
                             help="also write last.ckpt every this many minutes of training within an epoch "
                                  "(0: only at epoch ends)")
@@ -137,7 +140,8 @@ class GripperCLI(LightningCLI):
             config.ckpt_path = str(path)
             _refuse_retired(read_checkpoint(path)["hyper_parameters"], config.ckpt_path)
             if ckpt is None and frame == "any" and config.get("joints_ckpt_path") is None:
-                joints = shipped_joint_model(config.gripper, config.data.cloud)
+                viewpoint = (config.get("predictor") or {}).get("viewpoint", "none")
+                joints = shipped_joint_model(config.gripper, config.data.cloud, viewpoint)
                 config.joints_ckpt_path = None if joints is None else str(joints)
         if config.get("joints_ckpt_path") == "none":
             config.joints_ckpt_path = None

@@ -71,7 +71,7 @@ def add_model_options(parser: argparse.ArgumentParser, several: bool = False, cl
     parser.add_argument("--frame", choices=["root", "any"], default=None if several else "root",
                         help="without --ckpt_path: the shipped model for clouds in the root frame (root) or in any "
                              "frame, a camera's (any: it answers the root frame's pose too)"
-                             + ("; default: every shipped model" if several else "; default root"))
+                             + ("; default: every shipped model but its view readers" if several else "; default root"))
     if not joints:
         return
     parser.add_argument("--joints_ckpt_path", metavar="PATH",

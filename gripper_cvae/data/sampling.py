@@ -85,8 +85,8 @@ class PairSampler(torch.nn.Module):
 
         Returns:
             ``points``: ``(n, N, 3)`` metres in the root frame (in a camera's frame with
-            ``sensor.camera``); ``joints``: ``(n, J)`` radians; with ``sensor.camera``, ``pose``
-            ``(n, 4, 4)``: the root frame's pose in the cloud's frame; with a sensor object or
+            ``sensor.camera``, unless ``sensor.root_frame``); ``joints``: ``(n, J)`` radians; in a camera's
+            frame, ``pose`` ``(n, 4, 4)``: the root frame's pose in the cloud's frame; with a sensor object or
             table, ``hand`` ``(n, N)`` bool: which points are the hand's.
         """
         return self.sample_batches(n, [generator])[0]
@@ -154,7 +154,7 @@ class PairSampler(torch.nn.Module):
         grasp = self.gripper.grasp_region(frames) if self.sensor.object != "none" else None
         seen = self.sensor.observe(points, generator, grasp, self.gripper.palm_normal, camera, frames, self.occlusion)
         out = {"points": seen["points"], "joints": joints}
-        if self.sensor.camera:
+        if self.sensor.gives_pose:
             out["pose"] = seen["pose"]
         if self.sensor.foreign:
             out["hand"] = seen["hand"]

@@ -19,6 +19,8 @@ that varies with the view; range noise that grows with the depth (``range_noise_
 ``distance_m`` from the hand, looking at it from a direction uniform on the sphere or within
 ``cone_degrees`` of ``toward``, the cloud given in the camera's frame with the root frame's
 pose. :meth:`Sensor.observe` returns the cloud with that pose and which points are the hand's.
+``root_frame`` gives the camera's cloud back in the root frame, without the pose: what a root-frame
+view reader learns from (the joints of a view, read once an any-frame model has moved it there).
 
 ``pinhole`` (with ``camera``): the view test is the camera's own, a perspective depth render from
 its position: each point's pixel is its direction from the camera (``pixel_mm`` at 0.5 m, so a
@@ -74,6 +76,9 @@ class Sensor:
         depth_tolerance_mm: a point behind the nearest depth of its pixel by more than this is hidden (mm).
         camera: give clouds in the frame of a camera placed around the hand (its ``+z`` the
             optical axis), with the root frame's pose in it (:meth:`observe`).
+        root_frame: with ``camera``: the camera's cloud given back in the root frame, without a pose:
+            what a root-frame model reads of a camera's view once an any-frame model has moved it there
+            (a view reader, ``Predictor(joint_model=...)`` with ``viewpoint="origin"``).
         pinhole: with ``camera`` and ``view``: the view test is a perspective render from the
             camera's position (:func:`visible_from_camera`), ``pixel_mm`` the pixel's size at
             0.5 m; range noise along each point's ray from the camera.
@@ -116,6 +121,7 @@ class Sensor:
     occlusion: str = "zbuffer"
     depth_tolerance_mm: float = 6.0
     camera: bool = False
+    root_frame: bool = False
     pinhole: bool = False
     fov_degrees: float = 90.0
     distance_m: tuple[float, float] = (0.3, 0.7)
@@ -168,6 +174,9 @@ class Sensor:
             raise GripperError(f"sensor.cone_degrees must be in (0, 180], got {self.cone_degrees}")
         if not 0 < self.fov_degrees < 180:
             raise GripperError(f"sensor.fov_degrees must be in (0, 180), got {self.fov_degrees}")
+        if self.root_frame and not self.camera:
+            raise GripperError("sensor.root_frame needs sensor.camera true (it gives a camera's cloud back in the "
+                               "root frame)")
         if self.pinhole and not self.camera:
             raise GripperError("sensor.pinhole needs sensor.camera true (the pinhole is the camera placed around "
                                "the hand)")
@@ -183,6 +192,11 @@ class Sensor:
                     or self.range_noise_mm or self.foreign)
 
     @property
+    def gives_pose(self) -> bool:
+        """Whether clouds come in a camera's frame with the root frame's pose (``camera`` without ``root_frame``)."""
+        return self.camera and not self.root_frame
+
+    @property
     def foreign(self) -> bool:
         """Whether clouds get points that are not the hand's (an object, a table)."""
         return self.object != "none" or self.table
@@ -190,7 +204,7 @@ class Sensor:
     @property
     def label(self) -> str:
         """A short description, e.g. ``view, noise 1 mm`` (``perfect`` when inactive)."""
-        parts = (["camera frame"] if self.camera else []) \
+        parts = ([f"camera{' (root frame)' if self.root_frame else ' frame'}"] if self.camera else []) \
             + ([("pinhole " if self.pinhole else "") + "view"
                 + (f" of {self.oversample}x dense samples" if self.oversample > 1 else "")] if self.view else []) \
             + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
@@ -268,10 +282,10 @@ class Sensor:
                 the gripper's :class:`~gripper_cvae.data.depth_camera.MeshOcclusion`.
 
         Returns:
-            ``points`` ``(B, N, 3)`` metres, in the camera's frame with ``camera``, else in the
-            root frame; ``hand`` ``(B, N)`` bool, whether each point is the hand's; and with
-            ``camera``, ``pose`` ``(B, 4, 4)``: the root frame's pose in the camera's frame (a
-            root-frame point ``x`` is at ``R x + t``).
+            ``points`` ``(B, N, 3)`` metres, in the camera's frame with ``camera`` (not ``root_frame``),
+            else in the root frame; ``hand`` ``(B, N)`` bool, whether each point is the hand's; and
+            in the camera's frame, ``pose`` ``(B, 4, 4)``: the root frame's pose in the camera's frame
+            (a root-frame point ``x`` is at ``R x + t``).
         """
         b, n, _ = points.shape
         if n % self.oversample:
@@ -375,7 +389,7 @@ class Sensor:
             out = torch.where(clean[:, None, None], thinned, out)
             hand = hand | clean[:, None]
         result = {"points": out, "hand": hand}
-        if self.camera:
+        if self.gives_pose:
             pose = camera_frames(centre, direction, distance, generator) if pose is None else pose
             result["points"] = apply_pose(pose, out)
             result["pose"] = pose

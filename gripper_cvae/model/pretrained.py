@@ -4,7 +4,10 @@ A gripper folder may carry trained checkpoints, one per cloud kind (the built-in
 ships dense, handprint and cluster; docs/pretrained.md is their model card), and any-frame
 models named ``<cloud kind>-any-frame.ckpt``. ``gripper-cvae predict --gripper allegro`` uses
 the dense one when no ``--ckpt_path`` is given (``--frame any``: the any-frame one), and
-``gripper-cvae evaluate --gripper allegro`` evaluates all of them.
+``gripper-cvae evaluate --gripper allegro`` evaluates all of them. A view reader,
+``<cloud kind>-view.ckpt``, is a root-frame model trained on camera views (configs/view-reader.yaml):
+it reads the joints of a camera's cloud (``--predictor.viewpoint origin``) once the any-frame model
+has moved it into the root frame (:func:`shipped_joint_model`); it is no model of its own.
 
 :func:`resolve_checkpoint` is the one rule every command (``predict``, ``view``, ``export``,
 ``evaluate``) follows to find its model: the path given, else the gripper's shipped model of the
@@ -24,6 +27,8 @@ from ..gripper.registry import DEFAULT_GRIPPER, checkpoint_gripper, find
 FOLDER = "pretrained"
 ANY_FRAME = "-any-frame"
 """Suffix of a shipped any-frame model's name: ``dense-any-frame.ckpt``."""
+VIEW_READER = "-view"
+"""Suffix of a shipped view reader's name: ``dense-view.ckpt`` (module docstring)."""
 
 
 def pretrained_checkpoints(gripper: str | Path) -> dict[str, Path]:
@@ -73,6 +78,9 @@ def resolve_checkpoint(ckpt_path: str | Path | None, gripper: str | Path | None 
     return path, str(gripper) if gripper is not None else checkpoint_gripper(checkpoint, path)
 
 
-def shipped_joint_model(gripper: str | Path, cloud: str) -> Path | None:
-    """The shipped root-frame model that answers a shipped any-frame model's joints, if the gripper has one."""
-    return pretrained_checkpoints(gripper).get(cloud)
+def shipped_joint_model(gripper: str | Path, cloud: str, viewpoint: str = "none") -> Path | None:
+    """The shipped root-frame model that answers a shipped any-frame model's joints, if the gripper has one:
+    for a camera's view (``viewpoint="origin"``) its view reader ``<cloud>-view.ckpt`` where it ships one,
+    else (and for complete clouds) its model of the cloud kind, ``<cloud>.ckpt``."""
+    shipped = pretrained_checkpoints(gripper)
+    return (viewpoint == "origin" and shipped.get(f"{cloud}{VIEW_READER}")) or shipped.get(cloud)

@@ -101,6 +101,7 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("table_chance", -0.5, "sensor.table_chance must be in"),
     ("oversample", 0, "sensor.oversample must be a whole number >= 1"),
     ("occlusion", "exact", "sensor.occlusion must be zbuffer or mesh"), ("occlusion", "mesh", "sensor.occlusion mesh needs"),
+    ("root_frame", True, "sensor.root_frame needs sensor.camera true"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
@@ -133,6 +134,20 @@ def test_a_camera_around_the_hand_gives_its_frame_and_the_pose_that_undoes_it(pi
     depth = seen["points"].mean(1)[:, 2]  # the hand's centre on the optical axis, 0.4-0.6 m ahead
     assert torch.allclose(seen["points"].mean(1)[:, :2], torch.zeros(32, 2), atol=1e-6)
     assert depth.min() >= 0.4 - 1e-6 and depth.max() <= 0.6 + 1e-6 and depth.std() > 0.03
+
+
+def test_a_camera_view_given_back_in_the_root_frame_is_the_same_view_without_its_pose(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    view = dict(camera=True, pinhole=True, view=True, range_noise_mm=1.0)
+    seen = PairSampler(g, num_points=64, sensor=Sensor(**view)).sample(32, seeded_generator(0, 2))
+    root = PairSampler(g, num_points=64, sensor=Sensor(**view, root_frame=True)).sample(32, seeded_generator(0, 2))
+    assert "pose" not in root and Sensor(**view, root_frame=True).label.startswith("camera (root frame), pinhole view")
+    pose = seen["pose"]
+    back = (seen["points"] - pose[:, None, :3, 3]) @ pose[:, :3, :3]  # R^T (p - t): the camera's view, undone
+    assert torch.allclose(root["points"], back, atol=1e-6) and torch.equal(root["joints"], seen["joints"])
+    complete = PairSampler(g, num_points=64).sample(32, seeded_generator(0, 2))["points"]
+    near = torch.cdist(complete, root["points"]).amin(2)  # complete points a view has nearby: one side
+    assert 0.5 < (near < 0.004).float().mean() < 0.8  # measured 0.67
 
 
 def test_camera_directions_fill_their_cone_and_range_noise_grows_with_depth():

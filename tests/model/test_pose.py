@@ -127,6 +127,17 @@ def test_predict_writes_the_poses_of_an_any_frame_model(pincer, tmp_path, monkey
     assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--joints_ckpt_path", "none",
                  "--data.path", "cam.npy", *CSV]) == 0
     assert np.allclose(np.load(tmp_path / "cam.joints.npy"), expected.joints.numpy(), atol=1e-5)
+    # with a view reader shipped too, a camera's view (viewpoint origin) is read by it, a complete cloud is not
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", "--seed_everything", "7", *CSV)]) == 0
+    reader = sorted(tmp_path.glob("outputs/version_*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)[-1]
+    shutil.copy(reader, pincer / "pretrained/dense-view.ckpt")
+    viewed = Predictor(load_model(ckpt), joint_model=load_model(reader), viewpoint="origin").predict(clouds)
+    assert not np.allclose(viewed.joints.numpy(), paired.joints.numpy(), atol=1e-3)
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--predictor.viewpoint", "origin",
+                 "--data.path", "cam.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "cam.joints.npy"), viewed.joints.numpy(), atol=1e-5)
+    assert main(["predict", "--gripper", str(pincer), "--frame", "any", "--data.path", "cam.npy", *CSV]) == 0
+    assert np.allclose(np.load(tmp_path / "cam.joints.npy"), paired.joints.numpy(), atol=1e-5)
     # a joint model that cannot read the any-frame model's clouds is refused, naming why
     assert main(["predict", "--ckpt_path", ckpt, "--joints_ckpt_path", ckpt, "--data.path", "cam.npy", *CSV]) == 2
     assert "joint_model must be a root-frame model" in capsys.readouterr().err

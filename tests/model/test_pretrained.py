@@ -18,7 +18,8 @@ from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.evaluation.pose_table import CASES, posed_clouds, score_poses
-from gripper_cvae.model.pretrained import ANY_FRAME, pretrained_checkpoint, pretrained_checkpoints
+from gripper_cvae.model.pretrained import (ANY_FRAME, VIEW_READER, pretrained_checkpoint, pretrained_checkpoints,
+                                          shipped_joint_model)
 
 from tests.docs import DOCS, documented, markdown_table
 
@@ -49,7 +50,7 @@ def test_shipped_dense_models_score_their_figure_in_the_all_grippers_table(name)
     assert numbers["cartesian/pct"] == documented(row["Cartesian (% of reach)"])
 
 
-ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if not k.endswith(ANY_FRAME)]
+ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if not k.endswith((ANY_FRAME, VIEW_READER))]
 ANY = [k for k in pretrained_checkpoints("allegro") if k.endswith(ANY_FRAME)]
 
 
@@ -67,10 +68,11 @@ def test_shipped_allegro_models_score_their_table_one_figure(kind):
 
 
 def any_frame_predictor(name: str, **options) -> Predictor:
-    """The shipped any-frame model ``name``, its joints from the shipped root-frame model of its
-    cloud kind, as ``predict --frame any`` and ``evaluate`` pair them."""
+    """The shipped any-frame model ``name``, its joints from the shipped root-frame model of its cloud kind
+    (for ``viewpoint="origin"`` its view reader), as ``predict --frame any`` and ``evaluate`` pair them."""
     model = load_model(pretrained_checkpoints("allegro")[name])
-    return Predictor(model, joint_model=load_model(pretrained_checkpoint("allegro", model.hparams.cloud)), **options)
+    joints = shipped_joint_model("allegro", model.hparams.cloud, options.get("viewpoint", "none"))
+    return Predictor(model, joint_model=load_model(joints), **options)
 
 
 @pytest.mark.slow
@@ -139,8 +141,8 @@ def test_the_shadow_and_leap_any_frame_pairs_score_their_one_view_figures(name):
                if r["case"] == "pinhole view, 1 mm range noise")
     assert (row["viewpoint"], row["K"], row["refined"]) == ("origin", "16", "4")
     any_frame = load_model(pretrained_checkpoint(name, "dense", "any"))
-    predictor = Predictor(any_frame, joint_model=load_model(pretrained_checkpoint(name, "dense")), pose_hypotheses=16,
-                          viewpoint="origin", refine_hypotheses=4)
+    predictor = Predictor(any_frame, joint_model=load_model(shipped_joint_model(name, "dense", "origin")),
+                          pose_hypotheses=16, viewpoint="origin", refine_hypotheses=4)
     clouds = posed_clouds(Predictor(any_frame), VIEW_CASES["pinhole view, 1 mm range noise"][0], 200)
     numbers = score_poses(lambda x: predictor.predict(x, refine=8, fit=False), predictor, clouds, batch_size=100)
     assert numbers["joint/rad"] == documented(row["joints (rad)"])
