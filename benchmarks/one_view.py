@@ -47,16 +47,15 @@ import torch
 
 from gripper_cvae import GripperError, Predictor, load_model
 from gripper_cvae.data.preparation import ScenePreparation
-from gripper_cvae.data.sensor import Sensor
-from gripper_cvae.evaluation.pose_table import RAYCAST_SCENE, VIEW_REFINE_STEPS, posed_clouds, raycast_clouds, score_poses
+from gripper_cvae.evaluation.pose_table import (PINHOLE_VIEW, RAYCAST_SCENE, VIEW_REFINE_STEPS, posed_clouds,
+                                                raycast_clouds, score_poses)
 from gripper_cvae.model.pretrained import pretrained_checkpoint, shipped_joint_model
 from gripper_cvae.timing import median_ms
 
 CASES = {
-    "pinhole view, 1 mm range noise": (Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0), None),
+    "pinhole view, 1 mm range noise": (PINHOLE_VIEW, None),
     "pinhole view, 1 mm range noise, object, table 0.6 m": (
-        Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0, object="any", table=True,
-               table_extent_m=0.3, table_share=2.0),
+        dataclasses.replace(PINHOLE_VIEW, object="any", table=True, table_extent_m=0.3, table_share=2.0),
         ScenePreparation(plane_mm=5)),
 }
 

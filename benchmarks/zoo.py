@@ -108,7 +108,6 @@ class Recipe:
     @property
     def shipped(self) -> Path:
         from gripper_cvae.gripper.registry import find
-
         from gripper_cvae.model.pretrained import ANY_FRAME, VIEW_READER
 
         suffix = {"root": "", "any": ANY_FRAME, "view": VIEW_READER}[self.frame]
@@ -261,7 +260,8 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     names, rows = score(recipe, models, held_out)
     rows.setdefault("shipped", tuple(float("inf") for _ in names))  # nothing shipped: any figure is better
     for name, path in paths.items():
-        print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])))
+        print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])),
+              flush=True)
     figures = dict(zip(names, rows["trained"]))
     if all(t < s for t, s in zip(rows["trained"], rows["shipped"])):
         return _ship(recipe, best, figures)
@@ -335,7 +335,8 @@ def _any_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tupl
     both_accept = [torch.stack(list(a.values())).all(0) for a in accepted]
     for name, a, both in zip(names, accepted, both_accept):
         refused = ", ".join(f"{who} {int((~ok).sum())}" for who, ok in a.items())
-        print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})")
+        print(f"zoo: {recipe.name}: {name}: {int(both.sum())} of {len(both)} clouds scored (refused: {refused})",
+              flush=True)
     rows = {}
     for name, model in models.items():
         # the network's own answer on the sensor's and the complete clouds; the views answered as a
@@ -357,9 +358,8 @@ def _view_reader_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tu
     by what the camera sees, refined), each model reading the joints: a quarter of ``held_out`` views
     ray-cast from the meshes and as many of the project's pinhole sensor."""
     from gripper_cvae.data.cloud_files import model_clouds
-    from gripper_cvae.data.sensor import Sensor
-    from gripper_cvae.evaluation.pose_table import (VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds, raycast_clouds,
-                                                    score_poses)
+    from gripper_cvae.evaluation.pose_table import (PINHOLE_VIEW, VIEW_PREDICTOR, VIEW_REFINE_STEPS, posed_clouds,
+                                                    raycast_clouds, score_poses)
     from gripper_cvae.inference.predictor import Predictor
     from gripper_cvae.model.cvae import load_model
     from gripper_cvae.model.pretrained import pretrained_checkpoint
@@ -367,9 +367,8 @@ def _view_reader_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tu
     any_frame = load_model(pretrained_checkpoint(recipe.gripper, recipe.cloud, "any"))
     n = max(1, held_out // 4)
     rays = raycast_clouds(any_frame.gripper, n)
-    sensor = Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0)
     clouds = [{**rays, "points": model_clouds(rays["points"], any_frame.hparams.num_points)[0]},
-              posed_clouds(Predictor(any_frame), sensor, n)]
+              posed_clouds(Predictor(any_frame), PINHOLE_VIEW, n)]
     names, rows = ("raycast_refined_joint_rad", "sensor_refined_joint_rad"), {}
     for name, model in models.items():
         predictor = Predictor(any_frame, joint_model=model, **VIEW_PREDICTOR)

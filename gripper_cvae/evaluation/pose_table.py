@@ -102,6 +102,9 @@ VIEW_PREDICTOR = {"pose_hypotheses": 16, "refine_hypotheses": 4, "viewpoint": "o
 the best 4 refined (:class:`~gripper_cvae.inference.predictor.Predictor`'s options)."""
 VIEW_REFINE_STEPS = 8
 """The refine steps of those rows (``one_view.py``'s default ``--refine-steps``)."""
+PINHOLE_VIEW = Sensor(camera=True, view=True, pinhole=True, range_noise_mm=1.0)
+"""The project's pinhole camera's view of the hand alone, 1 mm range noise at 0.5 m: the first case of those
+rows, and the sensor's views a view reader is judged on (``benchmarks/zoo.py``)."""
 
 
 def raycast_clouds(gripper: Gripper, n: int, scene: bool = False, seed: int = 0, range_noise_mm: float = 1.0
