@@ -56,7 +56,8 @@ def add_parser(sub, common: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from ..evaluation.table import evaluate  # torch and Lightning load only when the verb runs
     from ..gripper.registry import DEFAULT_GRIPPER
-    from ..model.pretrained import ANY_FRAME, VIEW_READER, pretrained_checkpoints, resolve_checkpoint, shipped_joint_model
+    from ..model.pretrained import (ANY_FRAME, pretrained_checkpoints, resolve_checkpoint, shipped_joint_model,
+                                    shipped_role)
 
     keep_freed_memory()
     checkpoints, joints_checkpoint, gripper = args.ckpt_path, args.joints_ckpt_path, args.gripper
@@ -66,14 +67,14 @@ def run(args) -> int:
     else:  # the gripper's shipped models of --frame (default: every one but its view readers, which read views)
         gripper = args.gripper or DEFAULT_GRIPPER
         shipped = pretrained_checkpoints(gripper)
-        checkpoints = [path for name, path in shipped.items() if not name.endswith(VIEW_READER)
-                       and (args.frame is None or name.endswith(ANY_FRAME) == (args.frame == "any"))]
+        checkpoints = [path for name, path in shipped.items() if shipped_role(name) != "view"
+                       and (args.frame is None or shipped_role(name) == args.frame)]
         if not checkpoints:
             which = "" if args.frame is None else f" for --frame {args.frame}"
             raise GripperError(f"gripper '{gripper}' ships no pretrained models{which} (found {sorted(shipped)}); "
                                f"pass --ckpt_path PATH (one per cloud kind)")
         if args.frame == "any" and joints_checkpoint is None:  # joints from the shipped model of the cloud kind
-            kinds = {name.removesuffix(ANY_FRAME) for name in shipped if name.endswith(ANY_FRAME)}
+            kinds = {name.removesuffix(ANY_FRAME) for name in shipped if shipped_role(name) == "any"}
             joints_checkpoint = next((shipped_joint_model(gripper, k) for k in sorted(kinds)
                                       if shipped_joint_model(gripper, k)), None)
     table = evaluate(checkpoints, args.joints, num_samples=args.num_samples, best_of=args.best_of,

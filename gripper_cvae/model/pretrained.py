@@ -31,6 +31,12 @@ VIEW_READER = "-view"
 """Suffix of a shipped view reader's name: ``dense-view.ckpt`` (module docstring)."""
 
 
+def shipped_role(name: str) -> str:
+    """What a shipped checkpoint's name (its stem) says it is: ``any`` (an any-frame model), ``view`` (a view
+    reader) or ``root`` (a root-frame model of its cloud kind)."""
+    return "any" if name.endswith(ANY_FRAME) else "view" if name.endswith(VIEW_READER) else "root"
+
+
 def pretrained_checkpoints(gripper: str | Path) -> dict[str, Path]:
     """Cloud kind -> checkpoint shipped with the gripper, in CloudKind order (empty when it ships none)."""
     folder = find(gripper) / FOLDER

@@ -18,8 +18,8 @@ from gripper_cvae.gripper.registry import discover
 from gripper_cvae.inference.predictor import Predictor
 from gripper_cvae.model.cvae import load_model
 from gripper_cvae.evaluation.pose_table import CASES, posed_clouds, score_poses
-from gripper_cvae.model.pretrained import (ANY_FRAME, VIEW_READER, pretrained_checkpoint, pretrained_checkpoints,
-                                          shipped_joint_model)
+from gripper_cvae.model.pretrained import (pretrained_checkpoint, pretrained_checkpoints, shipped_joint_model,
+                                          shipped_role)
 
 from tests.docs import DOCS, documented, markdown_table
 
@@ -50,8 +50,8 @@ def test_shipped_dense_models_score_their_figure_in_the_all_grippers_table(name)
     assert numbers["cartesian/pct"] == documented(row["Cartesian (% of reach)"])
 
 
-ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if not k.endswith((ANY_FRAME, VIEW_READER))]
-ANY = [k for k in pretrained_checkpoints("allegro") if k.endswith(ANY_FRAME)]
+ROOT_FRAME = [k for k in pretrained_checkpoints("allegro") if shipped_role(k) == "root"]
+ANY = [k for k in pretrained_checkpoints("allegro") if shipped_role(k) == "any"]
 
 
 @pytest.mark.slow
