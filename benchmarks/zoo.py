@@ -257,7 +257,7 @@ def judge(recipe: Recipe, held_out: int = 2000) -> bool:
     paths = {"trained": best, **({"shipped": before} if before is not None else {})}
     models = {name: load_model(path) for name, path in paths.items()}
     score = {"root": _root_frame_scores, "any": _any_frame_scores, "view": _view_reader_scores}[recipe.frame]
-    names, rows = score(recipe, models, held_out)
+    names, rows = score(recipe, models, held_out, best)
     rows.setdefault("shipped", tuple(float("inf") for _ in names))  # nothing shipped: any figure is better
     for name, path in paths.items():
         print(f"zoo: {recipe.name} {name} ({path}): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(names, rows[name])),
@@ -279,7 +279,7 @@ def baseline(recipe: Recipe) -> Path | None:
     return shipped_joint_model(recipe.gripper, recipe.cloud, "origin") if recipe.frame == "view" else None
 
 
-def _root_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+def _root_frame_scores(recipe: Recipe, models: dict, held_out: int, best: Path) -> tuple[tuple[str, ...], dict]:
     """The joints' error on the training sampler's clouds and on area-uniform points."""
     from gripper_cvae.data.held_out import held_out_clouds, held_out_joints
     from gripper_cvae.evaluation.table import score
@@ -294,7 +294,7 @@ def _root_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tup
     return names, rows
 
 
-def _any_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+def _any_frame_scores(recipe: Recipe, models: dict, held_out: int, best: Path) -> tuple[tuple[str, ...], dict]:
     """The pose's rotation error: the network's own answer on its sensor's and on complete clouds, and
     refined ray-cast views (and scenes, for a model with a hand mask) answered as a user's are."""
     import torch
@@ -308,7 +308,7 @@ def _any_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tupl
     from gripper_cvae.model.cvae import load_model
     from gripper_cvae.model.pretrained import shipped_joint_model
 
-    sensor = Sensor(**read_checkpoint(best_path(recipe))["datamodule_hyper_parameters"]["sensor"])
+    sensor = Sensor(**read_checkpoint(best)["datamodule_hyper_parameters"]["sensor"])  # the sensor it trained on
     names = ("sensor_rotation_deg", "complete_rotation_deg", "raycast_refined_rotation_deg")
     shipped_joints = shipped_joint_model(recipe.gripper, recipe.cloud, VIEW_PREDICTOR["viewpoint"])
     joint_model = load_model(shipped_joints) if shipped_joints else None  # reads the refined views' joints
@@ -353,7 +353,7 @@ def _any_frame_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tupl
     return names, rows
 
 
-def _view_reader_scores(recipe: Recipe, models: dict, held_out: int) -> tuple[tuple[str, ...], dict]:
+def _view_reader_scores(recipe: Recipe, models: dict, held_out: int, best: Path) -> tuple[tuple[str, ...], dict]:
     """The joints' error of camera views answered as a user's are (the shipped any-frame model's pose, ranked
     by what the camera sees, refined), each model reading the joints: a quarter of ``held_out`` views
     ray-cast from the meshes and as many of the project's pinhole sensor."""
