@@ -1,4 +1,4 @@
-"""Moving link-frame points and normals into the root frame: the one helper for it.
+"""Moving link-frame points and normals into the root frame, and poses: the one helper for each.
 
 Frames are ``[R | t]`` matrices ``(..., C, 3, 4)`` (metres), one per link, as
 :meth:`Kinematics.frames` and :meth:`Gripper.cloud_frames` return them. A point belongs to
@@ -7,7 +7,8 @@ one link; ``link`` says which, like pytorch-kinematics' ``Transform3d.transform_
 
 The product is written out per column (``t + R[:, 0] x + R[:, 1] y + R[:, 2] z``): elementwise
 broadcasting keeps the frames' memory layout, is differentiable, and is faster than a batch
-of tiny 3 x 3 matrix products.
+of tiny 3 x 3 matrix products. A pose is a ``(B, 4, 4)`` matrix, the root frame's in a cloud's frame
+(:func:`apply_pose`, :func:`pose_matrix`, :func:`perturb`).
 
 >>> import torch
 >>> frames = torch.zeros(1, 2, 3, 4)
@@ -20,7 +21,10 @@ tensor([[[0.0100, 0.0000, 0.0000],
 
 from __future__ import annotations
 
+import math
+
 import torch
+from pytorch_kinematics.transforms import so3_exp_map
 
 
 def link_frames(frames: torch.Tensor, link: torch.Tensor | None) -> torch.Tensor:
@@ -79,3 +83,25 @@ def frames_in(pose: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
 def apply_pose(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """Root-frame points ``(B, N, 3)`` -> the cloud's frame through ``(B, 4, 4)``: ``R x + t``."""
     return points @ pose[:, :3, :3].transpose(1, 2) + pose[:, None, :3, 3]
+
+
+def pose_matrix(rotation: torch.Tensor, translation: torch.Tensor) -> torch.Tensor:
+    """``(B, 3, 3)`` and ``(B, 3)`` metres -> ``(B, 4, 4)``."""
+    pose = torch.zeros(*rotation.shape[:-2], 4, 4, dtype=rotation.dtype, device=rotation.device)
+    pose[..., :3, :3] = rotation
+    pose[..., :3, 3] = translation
+    pose[..., 3, 3] = 1.0
+    return pose
+
+
+def perturb(pose: torch.Tensor, degrees: float, metres: float, generator: torch.Generator | None = None
+            ) -> torch.Tensor:
+    """``pose`` moved by a rotation of a random axis and an angle uniform in ``[0, degrees]`` and a
+    translation of random direction and length uniform in ``[0, metres]``, both in the root frame."""
+    b = pose.shape[0]
+    like = dict(device=pose.device, dtype=pose.dtype)
+    axis = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
+    angle = torch.rand(b, 1, generator=generator, **like) * math.radians(degrees)
+    shift = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
+    shift = shift * torch.rand(b, 1, generator=generator, **like) * metres
+    return pose @ pose_matrix(so3_exp_map(axis * angle), shift)

@@ -20,7 +20,9 @@ that varies with the view; range noise that grows with the depth (``range_noise_
 ``cone_degrees`` of ``toward``, the cloud given in the camera's frame with the root frame's
 pose. :meth:`Sensor.observe` returns the cloud with that pose and which points are the hand's.
 ``root_frame`` gives the camera's cloud back in the root frame, without the pose: what a root-frame
-view reader learns from (the joints of a view, read once an any-frame model has moved it there).
+view reader learns from (the joints of a view, read once an any-frame model has moved it there);
+``root_error_deg`` / ``root_error_mm`` move that root frame by a random error within those bounds, as
+an any-frame model's estimate of the pose is off before refinement.
 
 ``pinhole`` (with ``camera``): the view test is the camera's own, a perspective depth render from
 its position: each point's pixel is its direction from the camera (``pixel_mm`` at 0.5 m, so a
@@ -45,7 +47,7 @@ import numpy as np
 import torch
 
 from ..errors import GripperError
-from ..transforms import apply_pose
+from ..transforms import apply_pose, perturb
 from .point_clouds import farthest_walk
 from .scene import SHAPES, camera_directions, camera_frames, object_points, table_points
 
@@ -79,6 +81,11 @@ class Sensor:
         root_frame: with ``camera``: the camera's cloud given back in the root frame, without a pose:
             what a root-frame model reads of a camera's view once an any-frame model has moved it there
             (a view reader, ``Predictor(joint_model=...)`` with ``viewpoint="origin"``).
+        root_error_deg, root_error_mm: with ``root_frame``: the root frame the cloud is given back in is
+            off by a rotation of a random axis and an angle uniform in ``[0, root_error_deg]`` and a
+            shift of random direction and length uniform in ``[0, root_error_mm]``, drawn per cloud, as an
+            any-frame model's estimate of the pose is before refinement (a view reader that learns from
+            such clouds reads the joints at an estimated pose, not only at the true one).
         pinhole: with ``camera`` and ``view``: the view test is a perspective render from the
             camera's position (:func:`visible_from_camera`), ``pixel_mm`` the pixel's size at
             0.5 m; range noise along each point's ray from the camera.
@@ -122,6 +129,8 @@ class Sensor:
     depth_tolerance_mm: float = 6.0
     camera: bool = False
     root_frame: bool = False
+    root_error_deg: float = 0.0
+    root_error_mm: float = 0.0
     pinhole: bool = False
     fov_degrees: float = 90.0
     distance_m: tuple[float, float] = (0.3, 0.7)
@@ -174,6 +183,12 @@ class Sensor:
             raise GripperError(f"sensor.cone_degrees must be in (0, 180], got {self.cone_degrees}")
         if not 0 < self.fov_degrees < 180:
             raise GripperError(f"sensor.fov_degrees must be in (0, 180), got {self.fov_degrees}")
+        for name in ("root_error_deg", "root_error_mm"):
+            if getattr(self, name) < 0:
+                raise GripperError(f"sensor.{name} must be >= 0, got {getattr(self, name)}")
+        if (self.root_error_deg or self.root_error_mm) and not self.root_frame:
+            raise GripperError("sensor.root_error_deg and root_error_mm need sensor.root_frame true (they move the "
+                               "root frame a camera's cloud is given back in)")
         if self.root_frame and not self.camera:
             raise GripperError("sensor.root_frame needs sensor.camera true (it gives a camera's cloud back in the "
                                "root frame)")
@@ -204,7 +219,8 @@ class Sensor:
     @property
     def label(self) -> str:
         """A short description, e.g. ``view, noise 1 mm`` (``perfect`` when inactive)."""
-        parts = ([f"camera{' (root frame)' if self.root_frame else ' frame'}"] if self.camera else []) \
+        parts = ([f"camera{' (root frame' + self._root_error + ')' if self.root_frame else ' frame'}"]
+                 if self.camera else []) \
             + ([("pinhole " if self.pinhole else "") + "view"
                 + (f" of {self.oversample}x dense samples" if self.oversample > 1 else "")] if self.view else []) \
             + ([f"dropout {self.dropout:.0%}"] if self.dropout else []) \
@@ -219,6 +235,13 @@ class Sensor:
             parts[-1] += f" (in {self.foreign_share:.0%} of them)"
         label = ", ".join(parts) or "perfect"
         return label if self.share == 1 else f"{label} (on {self.share:.0%} of the clouds)"
+
+    @property
+    def _root_error(self) -> str:
+        """The label's words for ``root_error_*``: ``''`` without them."""
+        if not (self.root_error_deg or self.root_error_mm):
+            return ""
+        return f", off by up to {self.root_error_deg:g} degrees and {self.root_error_mm:g} mm"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -389,6 +412,10 @@ class Sensor:
             out = torch.where(clean[:, None, None], thinned, out)
             hand = hand | clean[:, None]
         result = {"points": out, "hand": hand}
+        if self.root_frame and (self.root_error_deg or self.root_error_mm):  # an estimated root frame's error
+            error = perturb(torch.eye(4, device=out.device, dtype=out.dtype).expand(b, 4, 4), self.root_error_deg,
+                            self.root_error_mm * 1e-3, generator)
+            result["points"] = apply_pose(error, out)
         if self.gives_pose:
             pose = camera_frames(centre, direction, distance, generator) if pose is None else pose
             result["points"] = apply_pose(pose, out)

@@ -27,30 +27,21 @@ True
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import torch
-from pytorch_kinematics.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix, so3_exp_map
+from pytorch_kinematics.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_6d_to_matrix
 from torch import nn
 from torchmetrics import MetricCollection
 
 from ..errors import GripperError
 from ..transforms import apply_pose as apply  # noqa: F401 (this module's name for it)
+from ..transforms import perturb, pose_matrix
 from .hand_mask import weighted_centroid
 from .networks import PointNet, mlp
 
 ReadFeatures = Callable[[torch.Tensor, "torch.Tensor | None"], torch.Tensor]
 """The decoder's reading of root-frame clouds: ``(B, N, 3)`` metres and hand weights -> ``(B, F)``."""
-
-
-def pose_matrix(rotation: torch.Tensor, translation: torch.Tensor) -> torch.Tensor:
-    """``(B, 3, 3)`` and ``(B, 3)`` metres -> ``(B, 4, 4)``."""
-    pose = torch.zeros(*rotation.shape[:-2], 4, 4, dtype=rotation.dtype, device=rotation.device)
-    pose[..., :3, :3] = rotation
-    pose[..., :3, 3] = translation
-    pose[..., 3, 3] = 1.0
-    return pose
 
 
 def invert(pose: torch.Tensor) -> torch.Tensor:
@@ -67,19 +58,6 @@ def compose(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 def canonical(points: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
     """Cloud-frame points ``(B, N, 3)`` -> the root frame of ``pose``: ``R^T (p - t)``."""
     return (points - pose[:, None, :3, 3]) @ pose[:, :3, :3]
-
-
-def perturb(pose: torch.Tensor, degrees: float, metres: float, generator: torch.Generator | None = None
-            ) -> torch.Tensor:
-    """``pose`` moved by a rotation of a random axis and an angle uniform in ``[0, degrees]`` and a
-    translation of random direction and length uniform in ``[0, metres]``, both in the root frame."""
-    b = pose.shape[0]
-    like = dict(device=pose.device, dtype=pose.dtype)
-    axis = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
-    angle = torch.rand(b, 1, generator=generator, **like) * math.radians(degrees)
-    shift = torch.nn.functional.normalize(torch.randn(b, 3, generator=generator, **like), dim=-1)
-    shift = shift * torch.rand(b, 1, generator=generator, **like) * metres
-    return compose(pose, pose_matrix(so3_exp_map(axis * angle), shift))
 
 
 def turns(k: int, seed: int = 0) -> torch.Tensor:

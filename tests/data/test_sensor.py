@@ -102,6 +102,8 @@ def test_noise_dropout_and_outliers_have_their_sizes():
     ("oversample", 0, "sensor.oversample must be a whole number >= 1"),
     ("occlusion", "exact", "sensor.occlusion must be zbuffer or mesh"), ("occlusion", "mesh", "sensor.occlusion mesh needs"),
     ("root_frame", True, "sensor.root_frame needs sensor.camera true"),
+    ("root_error_deg", 5.0, "sensor.root_error_deg and root_error_mm need sensor.root_frame true"),
+    ("root_error_mm", -1.0, "sensor.root_error_mm must be >= 0"),
 ])
 def test_bad_sensor_settings_are_clear(field, value, message):
     with pytest.raises(GripperError, match=message):
@@ -148,6 +150,25 @@ def test_a_camera_view_given_back_in_the_root_frame_is_the_same_view_without_its
     complete = PairSampler(g, num_points=64).sample(32, seeded_generator(0, 2))["points"]
     near = torch.cdist(complete, root["points"]).amin(2)  # complete points a view has nearby: one side
     assert 0.5 < (near < 0.004).float().mean() < 0.8  # measured 0.67
+
+
+def test_a_root_frame_given_back_with_an_error_is_the_same_view_moved_rigidly_within_the_error(pincer):
+    g = load_gripper(pincer, log=lambda *_: None)
+    view = dict(camera=True, pinhole=True, view=True, range_noise_mm=1.0, root_frame=True)
+    exact = PairSampler(g, num_points=64, sensor=Sensor(**view)).sample(64, seeded_generator(0, 2))
+    sensor = Sensor(**view, root_error_deg=10.0, root_error_mm=8.0)
+    off = PairSampler(g, num_points=64, sensor=sensor).sample(64, seeded_generator(0, 2))
+    assert "off by up to 10 degrees and 8 mm" in sensor.label and torch.equal(off["joints"], exact["joints"])
+    # the rigid motion taking each exact view onto its moved one (Kabsch on the same points, in order)
+    a, b = exact["points"] - exact["points"].mean(1, keepdim=True), off["points"] - off["points"].mean(1, keepdim=True)
+    u, _, vt = torch.linalg.svd(a.transpose(1, 2) @ b)
+    rotation = (u @ vt).transpose(1, 2)  # b = a R^T
+    assert torch.allclose(a @ rotation.transpose(1, 2), b, atol=1e-5)  # rigid: the view itself is unchanged
+    angle = torch.rad2deg(torch.arccos(((rotation.diagonal(dim1=1, dim2=2).sum(-1) - 1) / 2).clamp(-1, 1)))
+    centre, moved = exact["points"].mean(1, keepdim=True), off["points"].mean(1, keepdim=True)
+    shift = (moved - centre @ rotation.transpose(1, 2))[:, 0]  # where the root frame's origin went
+    assert angle.max() <= 10.0 + 1e-3 and angle.min() < 2.0 and angle.mean() == pytest.approx(5.0, abs=1.0)
+    assert shift.norm(dim=-1).max() <= 0.008 + 1e-6 and shift.norm(dim=-1).mean() == pytest.approx(0.004, abs=0.001)
 
 
 def test_camera_directions_fill_their_cone_and_range_noise_grows_with_depth():
