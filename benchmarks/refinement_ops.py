@@ -6,7 +6,7 @@ On held-out clouds of the checkpoint's kind (default: the shipped Allegro dense 
 a random frame, it times on one thread (medians of ``--rounds``) each piece of
 :class:`~gripper_cvae.inference.refinement.Refiner`'s step: the frames and their derivatives, the
 matches, the damped step (joints, and joints with the pose), and the coarse match's argmin over
-the last dimension against :func:`~gripper_cvae.inference.refinement.blocked_argmin`; then the
+the last dimension against :func:`~gripper_cvae.inference.reductions.blocked_min`; then the
 same pieces and five pose-and-joint steps through ``Refiner(compile=True)`` (its compilation,
 printed, not timed), with the largest difference between the two answers.
 """
@@ -20,7 +20,8 @@ import time
 import torch
 from common import add_model_arguments, model_and_clouds
 
-from gripper_cvae.inference.refinement import Refiner, blocked_argmin
+from gripper_cvae.inference.reductions import blocked_min
+from gripper_cvae.inference.refinement import Refiner
 from gripper_cvae.model.pose import turns
 from gripper_cvae.timing import median_ms as timer
 
@@ -68,7 +69,7 @@ def main() -> None:
                 pieces(eager, points[:b], q0[:b]).items(), pieces(compiled, points[:b], q0[:b]).values())}
             d = torch.randn(b, eager.observed_points, len(eager.coarse))
             timed[f"argmin over {d.shape[-1]} coarse points: argmin / blocked"] = (
-                median_ms(lambda: d.argmin(-1), args.rounds), median_ms(lambda: blocked_argmin(d), args.rounds))
+                median_ms(lambda: d.argmin(-1), args.rounds), median_ms(lambda: blocked_min(d), args.rounds))
             timed["5 steps, pose and joints"] = tuple(median_ms(
                 lambda r=r: r.refine_pose(posed[:b], q0[:b], pose[:b], iterations=5), args.rounds)
                 for r in (eager, compiled))

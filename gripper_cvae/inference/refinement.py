@@ -56,11 +56,8 @@ from ..gripper.collision import SelfCollision
 from ..gripper.gripper import Gripper
 from ..model.pose import invert, pose_matrix
 from ..transforms import link_frames, transform_normals, transform_points
+from .reductions import BLOCK, blocked_min
 from .viewpoint import OCCLUDER, TOLERANCE, Rays
-
-
-ARGMIN_BLOCK = 32
-"""Block length of :func:`blocked_argmin` over the coarse surface points."""
 
 
 class Refiner:
@@ -247,7 +244,7 @@ class Refiner:
         coarse = transform_points(frames, self.coarse_local, self.coarse_link)  # (B, M, 3)
         # |m|^2 - 2 p.m ranks the coarse points as |p - m|^2 does, in one fused pass over (B, N, M)
         d = torch.baddbmm((coarse * coarse).sum(-1)[:, None, :], p, coarse.transpose(1, 2), alpha=-2)
-        nearest = blocked_argmin(d)  # (B, N)
+        nearest = blocked_min(d)[1]  # (B, N)
         candidates = self.table[nearest]  # (B, N, K) fine indices, all on one link
         pose = link_frames(frames, self.coarse_link[nearest])  # (B, N, 3, 4)
         # the observed point moved into its candidates' link frame, R^T (p - t): one transform a point, not K
@@ -287,7 +284,8 @@ class Refiner:
         centre = p.mean(1, keepdim=True)
         near, seen = hand - centre, p - centre
         # |s|^2 - 2 h.s ranks the observed points as |h - s|^2 does: |h|^2 is added to the least alone
-        dist, nearest = torch.baddbmm((seen * seen).sum(-1)[:, None, :], near, seen.transpose(1, 2), alpha=-2).min(-1)
+        dist, nearest = blocked_min(torch.baddbmm((seen * seen).sum(-1)[:, None, :], near, seen.transpose(1, 2),
+                                                  alpha=-2))
         dist = (dist + (near * near).sum(-1)).clamp_min(0)  # (B, k) square metres
         hidden = Rays(hand - camera[:, None], p - camera[:, None]).hidden(self.occluder, self.tolerance)
         weight = self._weight(dist, scale) * (facing & ~hidden)
@@ -360,25 +358,6 @@ class Refiner:
         return w * jac.transpose(1, 2) @ jac, w * (jac * r[..., None]).sum(1)
 
 
-def blocked_argmin(d: torch.Tensor, block: int = ARGMIN_BLOCK) -> torch.Tensor:
-    """``d.argmin(-1)``, the same index (the first of equal minima), for ``(..., M)`` (``M`` not a
-    multiple of ``block``: ``argmin`` itself). The blocks' minima (``amin``, a vectorised reduction), the first block
-    holding the least, then the first least within it. On one CPU thread this is about twice as fast
-    as ``argmin`` over the last dimension, whose kernel is not vectorised (``benchmarks/refinement_ops.py``).
-
-    >>> d = torch.tensor([[3.0, 1.0, 2.0, 1.0, 5.0, 0.5, 0.5, 9.0]])
-    >>> blocked_argmin(d, block=2), d.argmin(-1)
-    (tensor([5]), tensor([5]))
-    """
-    m = d.shape[-1]
-    if m % block:
-        return d.argmin(-1)
-    blocks = d.unflatten(-1, (m // block, block))
-    first = blocks.amin(-1).argmin(-1, keepdim=True)  # (..., 1)
-    inner = blocks.gather(-2, first[..., None].expand(*first.shape, block)).squeeze(-2).argmin(-1)
-    return first.squeeze(-1) * block + inner
-
-
 def _check_compiler() -> None:
     """``torch.compile`` on a CPU builds C++ (its inductor backend): refuse clearly where no compiler is found."""
     names = [os.environ["CXX"]] if os.environ.get("CXX") else ["c++", "g++", "clang++"]
@@ -398,7 +377,7 @@ def _left_update(inverse: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
 def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int) -> tuple[np.ndarray, np.ndarray]:
     """``(M,)`` coarse surface indices spread over the links by area, and ``(M, K)`` for each the
     indices of its ``K`` nearest surface samples on the same link (itself first); ``M`` padded to a
-    multiple of :data:`ARGMIN_BLOCK`."""
+    multiple of :data:`~gripper_cvae.inference.reductions.BLOCK`."""
     share = surface.area / surface.area.sum()
     coarse, table = [], []
     for link in range(len(surface.area)):
@@ -410,5 +389,5 @@ def _coarse_to_fine(surface: SurfaceSamples, model_points: int, neighbours: int)
         table.append(np.pad(ids[near.indices.numpy()], ((0, 0), (0, neighbours - near.indices.shape[1])), mode="edge"))
         coarse.append(head)
     coarse, table = np.concatenate(coarse), np.concatenate(table)
-    pad = -len(coarse) % ARGMIN_BLOCK  # the last entry repeated: a duplicate is never the first least
+    pad = -len(coarse) % BLOCK  # the last entry repeated: a duplicate is never the first least
     return np.pad(coarse, (0, pad), mode="edge"), np.pad(table, ((0, pad), (0, 0)), mode="edge")

@@ -38,6 +38,7 @@ from ..gripper.gripper import Gripper
 from ..model.pose import canonical
 from ..transforms import transform_normals, transform_points
 from .fitting import HandCloud, chamfer_scores
+from .reductions import blocked_max
 
 
 TOLERANCE = 0.005
@@ -152,7 +153,7 @@ class Rays:
     def __init__(self, hand: torch.Tensor, seen: torch.Tensor):
         self.distance, depth = hand.norm(dim=-1), seen.norm(dim=-1)  # (R, S), (R, M)
         cosine = (hand / self.distance[..., None]) @ (seen / depth[..., None]).transpose(1, 2)  # (R, S, M)
-        self.cosine, nearest = cosine.max(-1)
+        self.cosine, nearest = blocked_max(cosine)
         self.behind = depth.gather(1, nearest) - self.distance
 
     def hidden(self, occluder: float, tolerance: float) -> torch.Tensor:

@@ -9,7 +9,8 @@ from gripper_cvae import GripperError, load_gripper
 from gripper_cvae.data.sampling import PairSampler, seeded_generator
 from gripper_cvae.gripper.collision import SelfCollision
 from gripper_cvae.inference import Predictor
-from gripper_cvae.inference.refinement import Refiner, blocked_argmin
+from gripper_cvae.inference.reductions import blocked_max, blocked_min
+from gripper_cvae.inference.refinement import Refiner
 from gripper_cvae.model.cvae import GripperCVAE
 from tests.helpers import MANIFEST, TINY, write_gripper
 
@@ -183,14 +184,16 @@ def test_on_one_view_the_hand_the_camera_would_see_is_drawn_to_it(pincer_gripper
     assert torch.allclose(unweighted[1], plain, atol=1e-5) and torch.allclose(unweighted[0], plain_q, atol=1e-5)
 
 
-def test_the_blocked_argmin_is_the_first_least_as_argmin_finds_it():
+def test_the_blocked_min_and_max_are_min_and_max_with_the_first_index_as_argmin_and_argmax_find_it():
     gen = torch.Generator().manual_seed(3)
     ties = torch.randint(0, 4, (5, 7, 256), generator=gen).float()  # many equal minima in every row
-    assert torch.equal(blocked_argmin(ties), ties.argmin(-1))
     spread = torch.randn(2, 300, 1024, generator=gen)
-    assert torch.equal(blocked_argmin(spread), spread.argmin(-1))
-    odd = torch.randn(3, 100, generator=gen)  # not a multiple of the block: argmin itself
-    assert torch.equal(blocked_argmin(odd), odd.argmin(-1))
+    odd = torch.randn(3, 100, generator=gen)  # not a multiple of the block: min itself
+    for d in (ties, spread, odd):
+        value, index = blocked_min(d)
+        assert torch.equal(index, d.argmin(-1)) and torch.equal(value, d.amin(-1))
+        value, index = blocked_max(d)
+        assert torch.equal(index, d.argmax(-1)) and torch.equal(value, d.amax(-1))
 
 
 @pytest.mark.slow
