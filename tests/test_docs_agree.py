@@ -91,7 +91,7 @@ QUOTES: list[tuple[str, str, tuple[Cell, ...]]] = [
                   r"ranked by the whole hand, and (\S+)% with the 4 best refined",
      (one_view("origin", 64, 1), one_view("none", 64, 1), one_view("origin", 64, 4))),
     ("inference.md", r"the viewpoint takes the share within 10 degrees from (\S+)% to (\S+)% \(K = 16\) and from (\S+)% to "
-                     r"(\S+)% \(K = 64\); refining the 4 best hypotheses adds \S+(?: to \S+)? points \((\S+)%, (\S+) degrees\)",
+                     r"(\S+)% \(K = 64\); refining the 4 best hypotheses adds \S+(?: to \S+)? points? \((\S+)%, (\S+) degrees\)",
      (one_view("none", 16, 1), one_view("origin", 16, 1), one_view("none", 64, 1), one_view("origin", 64, 1),
       one_view("origin", 64, 4), one_view("origin", 64, 4, "rotation (deg)"))),
     # Table I, quoted against the paper's figures
