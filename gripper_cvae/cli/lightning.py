@@ -149,11 +149,15 @@ class GripperCLI(LightningCLI):
             config.weights_only = True  # Lightning reads the checkpoint with the restricted unpickler too
         config.gripper = config.gripper or DEFAULT_GRIPPER
         config.data.gripper = config.model.gripper = config.gripper
-        if config.trainer.get("precision") is None:  # unset: the hardware's fastest (gripper_cvae.precision)
-            config.trainer.precision, why = fastest_precision(config.trainer.get("accelerator"))
+        if config.trainer.get("precision") is None and sub in ("fit", None):  # training (None: configured())
+            config.trainer.precision, why = fastest_precision(config.trainer.get("accelerator"))  # the fastest
             if sub == "fit":
                 print(f"gripper-cvae: training at precision {config.trainer.precision}: {why} "
                       f"(--trainer.precision sets it)", flush=True)
+        elif config.trainer.get("precision") is None:
+            # answers and scores in float32, as the Python API gives them: bf16 autocast would round the
+            # clouds' geometry (millimetres at 0.5 m) and the refinement's float32 steps refuse its tensors
+            config.trainer.precision = "32-true"
 
     def before_instantiate_classes(self) -> None:
         """The gripper chosen in :meth:`parse_arguments` builds the model and the data, whatever the

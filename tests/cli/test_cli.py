@@ -148,6 +148,25 @@ def test_predict_writes_named_joints_and_rejects_bad_clouds(pincer, tmp_path, mo
                        Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).joints)
 
 
+def test_predict_answers_in_float32_where_fit_trains_in_bf16(pincer, tmp_path, monkeypatch):
+    """On a CPU with bf16 units ``fit`` trains in bf16 autocast, the hardware's fastest; ``predict`` with no
+    precision given still answers as the Python API does, in float32 (here the hardware's rule is made to
+    say bf16, as it does on such a CPU, so that the check holds on every machine)."""
+    import gripper_cvae.cli.lightning as lightning
+    from gripper_cvae import Predictor, load_model
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(lightning, "fastest_precision", lambda accelerator=None: ("bf16-mixed", "bf16 units"))
+    assert main(["fit", *tiny(pincer, "--trainer.max_steps", "2", *CSV, precision=None)]) == 0
+    ckpt = str(tmp_path / "outputs/version_0/checkpoints/last.ckpt")
+    assert "precision: bf16-mixed" in (tmp_path / "outputs/version_0/config.yaml").read_text()
+    np.save(tmp_path / "clouds.npy", pincer_clouds(pincer, 6).numpy())
+    assert main(["predict", "--ckpt_path", ckpt, "--data.path", "clouds.npy", *CSV]) == 0
+    expected = Predictor(load_model(ckpt)).predict(np.load(tmp_path / "clouds.npy")).joints.numpy()
+    assert np.allclose(np.load(tmp_path / "clouds.joints.npy"), expected, atol=1e-5)
+    assert "precision: 32-true" in (tmp_path / "clouds.joints.config.yaml").read_text()
+
+
 def test_predict_answers_the_files_users_have_at_any_point_count(pincer, tmp_path, monkeypatch, capsys):
     import trimesh
     from pypcd4 import PointCloud
